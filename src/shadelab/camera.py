@@ -1,0 +1,122 @@
+"""The viewer: position, orientation and projection (OpenGL conventions).
+
+Eye space looks down -z with +y up. Clip space is ``P @ V @ [x, y, z, 1]``; NDC is clip / w with
+x, y, z in [-1, 1]. Pixel (col, row) has its centre at (col + 0.5, row + 0.5) and row 0 is the
+top of the image, so x_pixel = (x_ndc + 1) W / 2 and y_pixel = (1 - y_ndc) H / 2.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SceneError, choice, number, vector3
+from .vec import unit
+
+
+@dataclass(kw_only=True)
+class Camera:
+    """A pinhole (perspective) or parallel (orthographic) camera.
+
+    ``fov`` is the vertical field of view in degrees; ``ortho_height`` the visible height in
+    scene units for ``projection = "orthographic"``. ``near`` and ``far`` bound eye-space depth.
+
+    Scene file::
+
+        [camera]
+        position = [0, 0, 6]
+        look_at = [0, 0, 0]
+        up = [0, 1, 0]
+        fov = 30
+    """
+
+    position: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 6.0]))
+    look_at: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    up: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))
+    fov: float = 30.0
+    projection: str = "perspective"
+    ortho_height: float = 2.0
+    near: float = 0.01
+    far: float = 1000.0
+
+    def __post_init__(self):
+        self.position = vector3(self.position, "position")
+        self.look_at = vector3(self.look_at, "look_at")
+        self.up = vector3(self.up, "up", nonzero=True)
+        self.fov = number(self.fov, "fov", 0.0, 179.0, low_open=True)
+        self.projection = choice(self.projection, "projection", ("perspective", "orthographic"))
+        self.ortho_height = number(self.ortho_height, "ortho_height", 0.0, low_open=True)
+        self.near = number(self.near, "near", 0.0, low_open=True)
+        self.far = number(self.far, "far", self.near, low_open=True)
+        forward = self.look_at - self.position
+        if not np.any(forward):
+            raise SceneError("must differ from camera.position (the camera has no direction)", "look_at")
+        if np.linalg.norm(np.cross(forward, self.up)) <= 1e-12 * np.linalg.norm(forward):
+            raise SceneError("must not be parallel to the viewing direction", "up")
+
+    @property
+    def orthographic(self):
+        return self.projection == "orthographic"
+
+    def basis(self):
+        """(right, up, forward): the orthonormal camera frame in world space, forward = -z_eye."""
+        forward = unit(self.look_at - self.position)
+        right = unit(np.cross(forward, self.up))
+        return right, np.cross(right, forward), forward
+
+    def view_matrix(self):
+        """(4, 4): world space -> eye space."""
+        right, up, forward = self.basis()
+        view = np.eye(4)
+        view[0, :3], view[1, :3], view[2, :3] = right, up, -forward
+        view[:3, 3] = -view[:3, :3] @ self.position
+        return view
+
+    def projection_matrix(self, aspect):
+        """(4, 4): eye space -> clip space for an image of width / height = ``aspect``."""
+        n, f = self.near, self.far
+        proj = np.zeros((4, 4))
+        if self.orthographic:
+            top = self.ortho_height / 2
+            proj[0, 0], proj[1, 1] = 1 / (top * aspect), 1 / top
+            proj[2, 2], proj[2, 3], proj[3, 3] = -2 / (f - n), -(f + n) / (f - n), 1.0
+        else:
+            cot = 1 / math.tan(math.radians(self.fov) / 2)
+            proj[0, 0], proj[1, 1] = cot / aspect, cot
+            proj[2, 2], proj[2, 3], proj[3, 2] = -(f + n) / (f - n), -2 * f * n / (f - n), -1.0
+        return proj
+
+    def world_to_clip(self, width, height):
+        """(4, 4): world space -> clip space for a width x height image."""
+        return self.projection_matrix(width / height) @ self.view_matrix()
+
+    def project(self, points, width, height):
+        """(P, 3) world points -> (P, 2) pixel coordinates (row 0 at the top) and (P,) eye depth."""
+        clip = np.c_[np.asarray(points, float), np.ones(len(points))] @ self.world_to_clip(width, height).T
+        ndc = clip[:, :3] / clip[:, 3:]
+        pixels = np.c_[(ndc[:, 0] + 1) * width / 2, (1 - ndc[:, 1]) * height / 2]
+        return pixels, (np.asarray(points, float) - self.position) @ self.basis()[2]
+
+    def rays(self, width, height, offsets=None):
+        """Primary rays through pixel centres: origins and unit directions, (H, W, 3) each.
+
+        ``offsets`` (H, W, 2) in [0, 1) replaces the pixel centre (0.5, 0.5) for jittered samples.
+        """
+        right, up, forward = self.basis()
+        cols, rows = np.meshgrid(np.arange(width, dtype=float), np.arange(height, dtype=float))
+        if offsets is None:
+            cols, rows = cols + 0.5, rows + 0.5
+        else:
+            cols, rows = cols + offsets[..., 0], rows + offsets[..., 1]
+        x_ndc = 2 * cols / width - 1
+        y_ndc = 1 - 2 * rows / height
+        aspect = width / height
+        if self.orthographic:
+            half = self.ortho_height / 2
+            origins = (self.position + (x_ndc * half * aspect)[..., None] * right
+                       + (y_ndc * half)[..., None] * up)
+            return origins, np.broadcast_to(forward, origins.shape).copy()
+        tan_half = math.tan(math.radians(self.fov) / 2)
+        directions = (forward + (x_ndc * tan_half * aspect)[..., None] * right
+                      + (y_ndc * tan_half)[..., None] * up)
+        return np.broadcast_to(self.position, directions.shape).copy(), unit(directions)

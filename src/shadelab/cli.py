@@ -1,0 +1,114 @@
+"""The command line: ``shadelab render``, ``shadelab figures``. A thin layer over the API.
+
+Bad input never ends in a traceback: the one-line SceneError goes to stderr and the exit
+status is 2.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import SceneError
+
+AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
+            "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
+            "(J = light index), normal, depth, coverage, clipped, or all")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="shadelab", description="Render the classical lighting "
+                                     "and shading models of computer graphics.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    render = commands.add_parser("render", help="render a scene file to an image")
+    render.add_argument("scene", help="the scene file (TOML)")
+    render.add_argument("-o", "--output", default=None, help="the image to write (default: SCENE.png)")
+    render.add_argument("--shading", choices=("flat", "gouraud", "phong"), help="override [render] shading")
+    render.add_argument("--width", type=int, help="override [render] width")
+    render.add_argument("--height", type=int, help="override [render] height")
+    render.add_argument("--aov", default="", help=AOV_HELP)
+    render.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    render.set_defaults(run=_render)
+
+    figures = commands.add_parser("figures", help="regenerate every figure of the lecture")
+    figures.add_argument("-o", "--output", default="figures", help="the folder to write (default: figures)")
+    figures.add_argument("--only", default="", help="comma-separated figure names (default: all)")
+    figures.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    figures.set_defaults(run=_figures)
+
+    args = parser.parse_args(argv)
+    try:
+        args.run(args)
+    except SceneError as error:
+        print(f"shadelab: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("shadelab: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _render(args):
+    from .image import save_image
+    from .render import render
+    from .scenefile import load_scene
+
+    scene = load_scene(args.scene)
+    output = Path(args.output) if args.output else Path(args.scene).with_suffix(".png")
+    for name, value in (("--width", args.width), ("--height", args.height)):
+        if value is not None and not 1 <= value <= 16384:
+            raise SceneError(f"must be between 1 and 16384, got {value}", name)
+    names = [n.strip() for n in args.aov.split(",") if n.strip()]
+    options = dict(shading=args.shading, width=args.width, height=args.height)
+    if not names:
+        save_image(render(scene, **options), output)
+        written = [output]
+    else:
+        image, aovs = render(scene, aovs=True, **options)
+        if names == ["all"]:
+            names = list(aovs)
+        unknown = [n for n in names if n not in aovs]
+        if unknown:
+            raise SceneError(f"unknown term {unknown[0]!r} (this scene has: {', '.join(aovs)})", "--aov")
+        save_image(image, output)
+        written = [output] + [save_image(aov_picture(aovs[n], n), _beside(output, n)) for n in names]
+    if not args.quiet:
+        for path in written:
+            print(path)
+
+
+def aov_picture(values, name):
+    """An AOV as a picture: terms as they are, normals as (N + 1) / 2, depth from near (white) to
+    far (black), masks and factors as grey levels."""
+    import numpy as np
+
+    if name == "normal":
+        return np.where(np.any(values != 0, axis=-1, keepdims=True), (values + 1) / 2, 0)
+    if name == "depth":
+        hit = np.isfinite(values)
+        if not hit.any():
+            return np.zeros(values.shape + (3,))
+        near, far = values[hit].min(), values[hit].max()
+        scaled = np.where(hit, 1 - 0.8 * (values - near) / max(far - near, 1e-12), 0)
+        return np.repeat(scaled[..., None], 3, axis=2)
+    return values if values.ndim == 3 else np.repeat(values[..., None], 3, axis=2)
+
+
+def _beside(output, name):
+    return output.with_name(f"{output.stem}_{name}{output.suffix}")
+
+
+def _figures(args):
+    from .figures import FIGURES, write_figures
+
+    only = [n.strip() for n in args.only.split(",") if n.strip()]
+    unknown = [n for n in only if n not in FIGURES]
+    if unknown:
+        raise SceneError(f"unknown figure {unknown[0]!r} (known: {', '.join(FIGURES)})", "--only")
+    for path in write_figures(Path(args.output), only or None):
+        if not args.quiet:
+            print(path)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

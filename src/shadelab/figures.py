@@ -1,0 +1,208 @@
+"""The lecture's figures as scenes, and ``write_figures``, which renders them with captions.
+
+Every figure is rows of panels; a panel is a Scene and the captions printed under points of it
+(the slide's parameters under each sphere). The three-sphere slides use the lecture's light:
+Ia = 0.5, IL = 0.8 at (2, 2, 2), spheres of radius 0.5 at x = -1.2, 0, 1.2 seen from (0, 0, 6).
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .camera import Camera
+from .image import contact_sheet, save_image
+from .lights import DirectionalLight, PointLight, SpotLight
+from .material import Material
+from .objects import Plane, Sphere
+from .render import render
+from .scene import RenderSettings, Scene
+
+PANEL = (640, 300)
+SPHERE_X = (-1.2, 0.0, 1.2)
+LECTURE_LIGHT = dict(position=[2, 2, 2], intensity=0.8)
+
+
+@dataclass
+class Panel:
+    scene: Scene
+    labels: list = field(default_factory=list)   # (world point, caption text)
+    shading: str | None = None
+
+
+@dataclass
+class Figure:
+    title: str
+    rows: list
+
+
+def _three_spheres(materials, Ia, lights, captions, shading="phong", subdivisions=5):
+    spheres = [Sphere(center=[x, 0, 0], radius=0.5, material=m, subdivisions=subdivisions)
+               for x, m in zip(SPHERE_X, materials)]
+    scene = Scene(render=RenderSettings(width=PANEL[0], height=PANEL[1], shading=shading),
+                  camera=Camera(position=[0, 0, 6], fov=20), ambient=Ia, lights=lights, objects=spheres)
+    return Panel(scene, [([x, -0.5, 0], text) for x, text in zip(SPHERE_X, captions)])
+
+
+def _single(scene_objects, lights, caption, Ia=0.2, camera=None, shading="phong"):
+    scene = Scene(render=RenderSettings(width=300, height=300, shading=shading),
+                  camera=camera or Camera(position=[0, 0, 4], fov=25), ambient=Ia, lights=lights,
+                  objects=scene_objects)
+    return Panel(scene, [(None, caption)])
+
+
+def slide08_ambient():
+    kas = (0.4, 0.8, 0.6)
+    materials = [Material(ka=ka, kd=0, ks=0) for ka in kas]
+    return Figure("Slide 8: ambient light only, I = Ia ka (Ia = 1)",
+                  [[_three_spheres(materials, 1.0, [], [f"ka = {ka}" for ka in kas])]])
+
+
+def slide11_diffuse():
+    rows = []
+    for pairs in (((0.4, 0.4), (0.8, 0.4), (0.6, 0.4)), ((0.4, 0.4), (0.4, 0.8), (0.4, 0.6))):
+        materials = [Material(ka=ka, kd=kd, ks=0) for ka, kd in pairs]
+        rows.append([_three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
+                                    [f"ka = {ka}, kd = {kd}" for ka, kd in pairs])])
+    return Figure("Slide 11: ambient + Lambert diffuse, I = Ia ka + IL kd (N.L)  "
+                  "(Ia = 0.5, IL = 0.8 at (2, 2, 2))", rows)
+
+
+def slide14_specular():
+    rows = []
+    for triples in (((0.4, 0.8, 20), (0.4, 0.8, 5), (0.4, 0.8, 40)), ((0.4, 0.4, 5), (0.4, 0.8, 5), (0.4, 0.6, 5))):
+        materials = [Material(ka=ka, kd=0.4, ks=ks, n=n) for ka, ks, n in triples]
+        rows.append([_three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
+                                    [f"ka = {ka}, ks = {ks}, n = {n}" for ka, ks, n in triples])])
+    return Figure("Slide 14: Phong specular, I = Ia ka + IL (kd (N.L) + ks (R.V)^n)  "
+                  "(Ia = 0.5, IL = 0.8 at (2, 2, 2); kd = 0.4, which the slide leaves open)", rows)
+
+
+def section93_colour():
+    colours = ([1, 0.2, 0.2], [0.2, 1, 0.2], [0.2, 0.2, 1])
+    names = ("red", "green", "blue")
+    rows = []
+    for light_colour, light_name in (([1, 1, 1], "white"), ([1, 1, 0], "yellow"), ([0.3, 0.6, 1], "sky blue")):
+        materials = [Material(color=c, ka=0.3, kd=0.6, ks=0.5, n=30) for c in colours]
+        light = PointLight(position=[2, 2, 2], intensity=light_colour)
+        rows.append([_three_spheres(materials, np.multiply(0.3, light_colour), [light],
+                                    [f"Od = {n} {c}\nIL = {light_name} {light_colour}" for n, c in zip(names, colours)])])
+    return Figure("Section 9.3: light and surface colours, I = IL Od channel by channel "
+                  "(Ia = 0.3 IL; ka = 0.3, kd = 0.6, ks = 0.5, n = 30)", rows)
+
+
+def section94_lights():
+    lights = [PointLight(position=[-3, 2, 3], intensity=[0.9, 0.2, 0.2]),
+              DirectionalLight(direction=[0, -1, -0.6], intensity=[0.2, 0.8, 0.2]),
+              SpotLight(position=[3, 1, 4], direction=[-3, -1, -4], cutoff=15, exponent=20, intensity=[0.3, 0.4, 1.0])]
+    names = ("red point light at (-3, 2, 3)", "green directional light along (0, -1, -0.6)",
+             "blue spot at (3, 1, 4), cutoff 15, p = 20")
+    material = Material(ka=0.2, kd=0.7, ks=0.6, n=40)
+    rows = [[_three_spheres([material] * 3, 0.1, [light], ["", name, ""]) for light, name in zip(lights, names)],
+            [_three_spheres([material] * 3, 0.1, lights, ["", "all three lights: the sum of the panels above", ""])]]
+    return Figure("Section 9.4: several lights, I = Ia ka + sum over lights of fatt IL (kd (N.L) + ks (R.V)^n)", rows)
+
+
+def section95_shading():
+    material = Material(color=[0.9, 0.75, 0.3], ka=0.2, kd=0.6, ks=0.9, n=60)
+    light = [PointLight(position=[1.5, 2.5, 4], intensity=1.0)]
+    sphere = [Sphere(radius=1, subdivisions=1, material=material)]
+    camera = Camera(position=[0, 0, 4.2], fov=35)
+    panels = [_single(sphere, light, f"{mode}", Ia=0.3, camera=camera, shading=mode)
+              for mode in ("flat", "gouraud", "phong")]
+    for panel, text in zip(panels, ("flat: the model once per triangle, at its centroid",
+                                    "Gouraud: at the corners, intensities interpolated",
+                                    "Phong: normals interpolated, the model at every pixel")):
+        panel.labels = [(None, text)]
+    return Figure("Section 9.5: one 80-triangle sphere shaded flat, Gouraud and Phong "
+                  "(Gouraud misses the highlight inside large triangles and shows Mach bands)", [panels])
+
+
+def attenuation():
+    material = Material(ka=0.1, kd=0.8, ks=0.4, n=30)
+    panels = []
+    for c in ((1, 0, 0), (1, 0.25, 0), (1, 0.5, 0), (1, 0, 0.1), (1, 0, 0.3)):
+        light = PointLight(position=[2, 2, 3], intensity=1.0, attenuation=c)
+        d = np.linalg.norm([2, 2, 3 - 0.6])
+        fatt = min(1.0, 1 / (c[0] + c[1] * d + c[2] * d * d))
+        panels.append(_single([Sphere(radius=0.8, material=material)], [light],
+                              f"c1, c2, c3 = {c[0]}, {c[1]}, {c[2]}\nfatt = {fatt:.2f} at d = {d:.2f}", Ia=0.2))
+    return Figure("Distance attenuation: fatt = min(1, 1 / (c1 + c2 d + c3 d^2)), light at (2, 2, 3)", [panels])
+
+
+def spot():
+    material = Material(color=[0.9, 0.9, 0.9], ka=0.1, kd=0.8, ks=0.3, n=20)
+    camera = Camera(position=[0, 3, 5.5], look_at=[0, 0, 0], fov=35)
+    objects = [Sphere(center=[0, 0.5, 0], radius=0.5, material=material), Plane(size=8, material=material)]
+    rows = []
+    for values, label in ((((15, 5), (25, 5), (35, 5), (50, 5)), "cutoff"), (((40, 0), (40, 5), (40, 30), (40, 120)), "exponent")):
+        row = []
+        for cutoff, exponent in values:
+            light = SpotLight(position=[0, 4, 0], direction=[0, -1, 0], cutoff=cutoff, exponent=exponent, intensity=1.2)
+            row.append(_single(objects, [light], f"cutoff = {cutoff} deg, p = {exponent}", Ia=0.15, camera=camera))
+        rows.append(row)
+    return Figure("Spot light (Warn): spot = (-L.D)^p inside the cone of half-angle cutoff, 0 outside; "
+                  "first row varies the cutoff, second the exponent", rows)
+
+
+FIGURES = {
+    "slide08_ambient": slide08_ambient,
+    "slide11_diffuse": slide11_diffuse,
+    "slide14_specular": slide14_specular,
+    "section93_colour": section93_colour,
+    "section94_lights": section94_lights,
+    "section95_shading": section95_shading,
+    "attenuation": attenuation,
+    "spot": spot,
+}
+
+
+def panel_captions(panel):
+    """[(x_pixel, text)] for a panel: each caption under its point, or centred."""
+    settings = panel.scene.render
+    captions = []
+    for point, text in panel.labels:
+        if point is None:
+            captions.append((settings.width / 2, text))
+        else:
+            pixels, _ = panel.scene.camera.project(np.array([point], float), settings.width, settings.height)
+            captions.append((float(pixels[0, 0]), text))
+    return captions
+
+
+def write_figures(folder, names=None):
+    """Render the named figures (default: all) into ``folder``: one PNG per panel,
+    NAME_R_C.png, and a captioned contact sheet NAME.png per figure. Returns the paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in names or FIGURES:
+        figure = FIGURES[name]()
+        images, captions = [], []
+        columns = max(len(row) for row in figure.rows)
+        for r, row in enumerate(figure.rows):
+            for c in range(columns):
+                if c >= len(row):
+                    images.append(np.zeros_like(images[-1]))
+                    captions.append([])
+                    continue
+                panel = row[c]
+                image = render(panel.scene, shading=panel.shading)
+                written.append(save_image(image, folder / f"{name}_{r + 1}_{c + 1}.png"))
+                images.append(image)
+                captions.append(panel_captions(panel))
+        sheet = contact_sheet(images, columns, captions, figure.title)
+        written.append(save_image(sheet, folder / f"{name}.png"))
+    return written
+
+
+def figure_scenes():
+    """{NAME_R_C: Scene} for every panel of every figure (the examples/ folder holds these)."""
+    scenes = {}
+    for name, build in FIGURES.items():
+        for r, row in enumerate(build().rows):
+            for c, panel in enumerate(row):
+                if panel.shading:
+                    panel.scene.render.shading = panel.shading
+                scenes[f"{name}_{r + 1}_{c + 1}"] = panel.scene
+    return scenes

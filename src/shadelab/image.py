@@ -1,0 +1,119 @@
+"""Float RGB images to pixels and files: clamping, gamma, PNG, and contact sheets.
+
+Linear encoding is the lecture's: value = round(clamp(I, 0, 1) * 255). ``srgb`` applies the
+sRGB transfer curve to the clamped intensity first.
+"""
+
+import io
+import textwrap
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+
+
+class Image(np.ndarray):
+    """A rendered image: an (H, W, 3) float32 array of linear, unclamped intensities that also
+    shows itself inline in Jupyter (``_repr_png_``) with its scene's ``gamma``."""
+
+    def __new__(cls, array, gamma="linear"):
+        image = np.asarray(array, dtype=np.float32).view(cls)
+        image.gamma = gamma
+        return image
+
+    def __array_finalize__(self, obj):
+        self.gamma = getattr(obj, "gamma", "linear")
+
+    def _repr_png_(self):
+        return png_bytes(self, self.gamma)
+
+
+def encode(image, gamma="linear"):
+    """(H, W, 3) float intensities -> (H, W, 3) uint8 pixel values."""
+    values = np.clip(np.nan_to_num(np.asarray(image, dtype=np.float64), nan=0.0), 0.0, 1.0)
+    if gamma == "srgb":
+        values = np.where(values <= 0.0031308, 12.92 * values, 1.055 * values ** (1 / 2.4) - 0.055)
+    return np.floor(values * 255 + 0.5).astype(np.uint8)
+
+
+def to_pil(image, gamma="linear"):
+    from PIL import Image as PILImage
+
+    array = np.asarray(image)
+    if array.ndim == 2:
+        array = np.repeat(array[..., None], 3, axis=2)
+    return PILImage.fromarray(encode(array, gamma), "RGB")
+
+
+def png_bytes(image, gamma="linear"):
+    buffer = io.BytesIO()
+    to_pil(image, gamma).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def save_image(image, path, gamma=None):
+    """Write ``image`` (H, W, 3) floats, or a PIL image, to ``path`` (format from the suffix).
+
+    The file is written beside the target and renamed over it, so an existing file is replaced
+    only by a complete new one.
+    """
+    from PIL import Image as PILImage
+
+    path = Path(path)
+    image_format = PILImage.registered_extensions().get(path.suffix.lower())
+    if image_format is None:
+        raise SceneError(f'cannot write "{path}": unknown image format "{path.suffix}" (use .png)', "output")
+    directory = path.parent
+    if not directory.is_dir():
+        raise SceneError(f'cannot write "{path}": folder "{directory}" does not exist', "output")
+    if gamma is None:
+        gamma = getattr(image, "gamma", "linear")
+    picture = image if hasattr(image, "save") else to_pil(image, gamma)
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            picture.save(stream, format=image_format)
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+    return path
+
+
+def contact_sheet(panels, columns, captions=None, title=None, gamma="linear", caption_height=None):
+    """Panels (a list of (H, W, 3) float images of one size) laid out on a grid, left to right
+    then top to bottom, on a dark background; ``captions`` is a list (one per panel) of lists
+    of (x_pixel, text) lines printed under each panel at those x positions. Returns a PIL image.
+    """
+    from PIL import Image as PILImage
+    from PIL import ImageDraw, ImageFont
+
+    height, width = np.asarray(panels[0]).shape[:2]
+    font = ImageFont.load_default(size=max(11, width // 40))
+    line = font.size + 4
+    lines = max((len(t.splitlines()) for c in (captions or []) for _, t in c), default=0)
+    caption_height = caption_height if caption_height is not None else (lines * line + 8 if lines else 0)
+    rows = -(-len(panels) // columns)
+    gap = 6
+    if title:
+        per_line = max(20, int((columns * (width + gap)) / (font.size * 0.52)))
+        title = "\n".join(textwrap.wrap(title, per_line))
+    title_height = line * (len(title.splitlines()) + 1) if title else 0
+    sheet = PILImage.new("RGB", (columns * width + (columns + 1) * gap,
+                                 title_height + rows * (height + caption_height + gap) + gap), (24, 24, 24))
+    draw = ImageDraw.Draw(sheet)
+    if title:
+        draw.multiline_text((gap, line // 2), title, fill=(235, 235, 235), font=font)
+    for index, panel in enumerate(panels):
+        col, row = index % columns, index // columns
+        left = gap + col * (width + gap)
+        top = title_height + gap + row * (height + caption_height + gap)
+        sheet.paste(to_pil(panel, gamma), (left, top))
+        for x, text in (captions[index] if captions else []):
+            draw.multiline_text((left + x, top + height + 4), text, fill=(220, 220, 220), font=font,
+                                anchor="ma", align="center")
+    return sheet

@@ -1,0 +1,248 @@
+"""The rasterizer's compiled inner loops: near-plane clipping, triangle setup, binning into
+rows of the image, scan-line fill with a z-buffer, and the per-pixel loops of the shading modes.
+
+Coverage follows the top-left rule: a pixel is covered when its centre (x + 0.5, y + 0.5) lies
+inside the triangle, or on a left or top edge, so two triangles sharing an edge draw each of its
+pixels exactly once. Depth and the perspective-correct attributes 1/w, b1/w, b2/w are linear in
+screen space; each span steps them by their x gradient.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .shading import shade_point
+from .surface import surface_point
+
+BAND_ROWS = 16       # image rows per work unit of the parallel fill
+# A setup record per sub-triangle: the corners sorted top to bottom (x, y) * 3, then for each of
+# the attributes z_ndc, 1/w, b1/w, b2/w its value at the top corner and its x and y gradients.
+ATTRS = 4
+SETUP_SIZE = 6 + 3 * ATTRS
+
+
+@njit(cache=True, inline="always")
+def _edge_x(xa, ya, xb, yb, y):
+    """x where the edge from (xa, ya) to (xb, yb), ya < yb, crosses row centre y."""
+    return xa + (y - ya) * (xb - xa) / (yb - ya)
+
+
+@njit(cache=True)
+def _clip_near(clip):
+    """Sutherland-Hodgman clip of one (3, 4) clip-space triangle against z >= -w.
+
+    Returns (count, vertices (4, 4), barycentrics (4, 3) relative to the original corners). The
+    crossing point of an edge is computed from its inside corner, so the neighbour sharing that
+    edge computes the same point and no crack opens.
+    """
+    out = np.empty((4, 4))
+    bary = np.zeros((4, 3))
+    count = 0
+    for i in range(3):
+        j = (i + 1) % 3
+        di = clip[i, 2] + clip[i, 3]
+        dj = clip[j, 2] + clip[j, 3]
+        if di >= 0.0:
+            out[count] = clip[i]
+            bary[count, i] = 1.0
+            count += 1
+        if (di >= 0.0) != (dj >= 0.0):
+            a, b, da, db = (i, j, di, dj) if di >= 0.0 else (j, i, dj, di)
+            s = da / (da - db)
+            out[count] = clip[a] + s * (clip[b] - clip[a])
+            bary[count, a] = 1.0 - s
+            bary[count, b] = s
+            count += 1
+    return count, out, bary
+
+
+@njit(cache=True, parallel=True)
+def setup_triangles(clip, cull, width, height, setup, counts, rows):
+    """Clip, project, cull and set up every triangle.
+
+    clip : (T, 3, 4) clip-space corners; cull : (T,) True where back faces are dropped.
+    Writes setup (T, 2, SETUP_SIZE) for up to two sub-triangles, counts (T,) and their covered
+    row ranges rows (T, 2, 2) as [first, end).
+    """
+    for t in prange(clip.shape[0]):
+        counts[t] = 0
+        tri = clip[t]
+        finite = True
+        for i in range(3):
+            for c in range(4):
+                if not math.isfinite(tri[i, c]):
+                    finite = False
+        if not finite:
+            continue
+        n, poly, bary = _clip_near(tri)
+        if n < 3:
+            continue
+        screen = np.empty((4, 2 + ATTRS))
+        for v in range(n):
+            inv_w = 1.0 / poly[v, 3]
+            screen[v, 0] = (poly[v, 0] * inv_w + 1.0) * 0.5 * width
+            screen[v, 1] = (1.0 - poly[v, 1] * inv_w) * 0.5 * height
+            screen[v, 2] = poly[v, 2] * inv_w
+            screen[v, 3] = inv_w
+            screen[v, 4] = bary[v, 1] * inv_w
+            screen[v, 5] = bary[v, 2] * inv_w
+        for s in range(n - 2):
+            corners = (0, s + 1, s + 2)
+            x0, y0 = screen[corners[0], 0], screen[corners[0], 1]
+            x1, y1 = screen[corners[1], 0], screen[corners[1], 1]
+            x2, y2 = screen[corners[2], 0], screen[corners[2], 1]
+            area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+            # counter-clockwise in NDC (front facing) is clockwise with rows growing downwards
+            if area == 0.0 or (cull[t] and area > 0.0):
+                continue
+            first = max(0, int(math.ceil(min(y0, y1, y2) - 0.5)))
+            end = min(height, int(math.ceil(max(y0, y1, y2) - 0.5)))
+            x_first = int(math.ceil(min(x0, x1, x2) - 0.5))
+            x_end = int(math.ceil(max(x0, x1, x2) - 0.5))
+            if first >= end or x_end <= 0 or x_first >= width:
+                continue
+            order = (corners[0], corners[1], corners[2])
+            ya, yb, yc = screen[order[0], 1], screen[order[1], 1], screen[order[2], 1]
+            if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
+                order = (order[1], order[0], order[2])
+                ya, yb = yb, ya
+            if yb > yc or (yb == yc and screen[order[1], 0] > screen[order[2], 0]):
+                order = (order[0], order[2], order[1])
+                yb, yc = yc, yb
+            if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
+                order = (order[1], order[0], order[2])
+            record = setup[t, counts[t]]
+            for v in range(3):
+                record[2 * v] = screen[order[v], 0]
+                record[2 * v + 1] = screen[order[v], 1]
+            top = order[0]
+            for a in range(ATTRS):
+                a0 = screen[corners[0], 2 + a]
+                a1 = screen[corners[1], 2 + a]
+                a2 = screen[corners[2], 2 + a]
+                record[6 + 3 * a] = screen[top, 2 + a]
+                record[7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
+                record[8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
+            rows[t, counts[t], 0] = first
+            rows[t, counts[t], 1] = end
+            counts[t] += 1
+
+
+@njit(cache=True)
+def bin_rows(counts, rows, n_bands):
+    """Lists of sub-triangles per band of BAND_ROWS rows: (starts (n_bands + 1,), entries) with
+    entries t * 2 + s, in triangle order within each band."""
+    per_band = np.zeros(n_bands + 1, np.int64)
+    for t in range(counts.shape[0]):
+        for s in range(counts[t]):
+            for b in range(rows[t, s, 0] // BAND_ROWS, (rows[t, s, 1] - 1) // BAND_ROWS + 1):
+                per_band[b + 1] += 1
+    starts = np.cumsum(per_band)
+    fill = starts[:-1].copy()
+    entries = np.empty(starts[-1], np.int64)
+    for t in range(counts.shape[0]):
+        for s in range(counts[t]):
+            for b in range(rows[t, s, 0] // BAND_ROWS, (rows[t, s, 1] - 1) // BAND_ROWS + 1):
+                entries[fill[b]] = t * 2 + s
+                fill[b] += 1
+    return starts, entries
+
+
+@njit(cache=True)
+def _fill_triangle(record, t, row_first, row_end, depth, ids, b1, b2):
+    """Scan-line fill of one set-up sub-triangle over rows [row_first, row_end)."""
+    width = depth.shape[1]
+    xa, ya, xb, yb, xc, yc = record[0], record[1], record[2], record[3], record[4], record[5]
+    for r in range(row_first, row_end):
+        y = r + 0.5
+        x_long = _edge_x(xa, ya, xc, yc, y)
+        x_short = _edge_x(xa, ya, xb, yb, y) if y < yb else _edge_x(xb, yb, xc, yc, y)
+        x_left, x_right = min(x_long, x_short), max(x_long, x_short)
+        first = max(0, int(math.ceil(x_left - 0.5)))
+        end = min(width, int(math.ceil(x_right - 0.5)))
+        if first >= end:
+            continue
+        dx, dy = first + 0.5 - xa, y - ya
+        z = record[6] + record[7] * dx + record[8] * dy
+        inv_w = record[9] + record[10] * dx + record[11] * dy
+        b1w = record[12] + record[13] * dx + record[14] * dy
+        b2w = record[15] + record[16] * dx + record[17] * dy
+        for x in range(first, end):
+            if z < depth[r, x]:
+                depth[r, x] = z
+                ids[r, x] = t
+                b1[r, x] = b1w / inv_w
+                b2[r, x] = b2w / inv_w
+            z += record[7]
+            inv_w += record[10]
+            b1w += record[13]
+            b2w += record[16]
+
+
+@njit(cache=True, parallel=True)
+def fill_bands(setup, rows, starts, entries, depth, ids, b1, b2):
+    """Fill every band's sub-triangles in parallel (bands share no pixel)."""
+    height = depth.shape[0]
+    for band in prange(starts.shape[0] - 1):
+        band_first = band * BAND_ROWS
+        band_end = min(height, band_first + BAND_ROWS)
+        for e in range(starts[band], starts[band + 1]):
+            t, s = entries[e] // 2, entries[e] % 2
+            first = max(band_first, rows[t, s, 0])
+            end = min(band_end, rows[t, s, 1])
+            _fill_triangle(setup[t, s], t, first, end, depth, ids, b1, b2)
+
+
+@njit(cache=True, parallel=True)
+def shade_pixels(ids, b1, b2, triangles, vertex_normals, face_normals, two_sided, material_ids, materials,
+                 Ia, lights, eye, forward, ortho, out, factors):
+    """Phong shading: the lighting model at every covered pixel, with interpolated normals."""
+    width = ids.shape[1]
+    ones = np.ones(lights.shape[0])
+    for r in prange(ids.shape[0]):
+        for x in range(width):
+            t = ids[r, x]
+            if t < 0:
+                continue
+            p, N, V = surface_point(t, b1[r, x], b2[r, x], True, triangles, vertex_normals, face_normals,
+                                    two_sided, eye, forward, ortho)
+            shade_point(p, N, V, materials[material_ids[t]], Ia, lights, ones, out, r * width + x, factors)
+
+
+@njit(cache=True, parallel=True)
+def interpolate_corners(ids, b1, b2, corner_values, out):
+    """Gouraud: out[pixel] = b0 C0 + b1 C1 + b2 C2 from corner_values (T, 3, C)."""
+    width = ids.shape[1]
+    for r in prange(ids.shape[0]):
+        for x in range(width):
+            t = ids[r, x]
+            if t < 0:
+                continue
+            w1, w2 = b1[r, x], b2[r, x]
+            w0 = 1.0 - w1 - w2
+            k = r * width + x
+            for c in range(corner_values.shape[2]):
+                out[k, c] = w0 * corner_values[t, 0, c] + w1 * corner_values[t, 1, c] + w2 * corner_values[t, 2, c]
+
+
+@njit(cache=True, parallel=True)
+def gather_faces(ids, face_values, out):
+    """Flat: out[pixel] = face_values[triangle at that pixel], face_values (T, C)."""
+    width = ids.shape[1]
+    for r in prange(ids.shape[0]):
+        for x in range(width):
+            t = ids[r, x]
+            if t >= 0:
+                out[r * width + x] = face_values[t]
+
+
+@njit(cache=True)
+def visible_triangles(ids, count):
+    """(count,) bool: which triangles own at least one pixel of the id buffer."""
+    seen = np.zeros(count, np.bool_)
+    flat = ids.ravel()
+    for k in range(flat.shape[0]):
+        if flat[k] >= 0:
+            seen[flat[k]] = True
+    return seen

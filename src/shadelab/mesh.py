@@ -1,0 +1,128 @@
+"""Triangle meshes: vertex and face arrays, vertex normals, transforms, and mesh files.
+
+Faces wind counter-clockwise seen from outside, so the face normal is
+(v1 - v0) x (v2 - v0) / |...|. Mesh files are read by trimesh (OBJ with MTL, PLY, STL, glTF).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SceneError
+from .material import Material
+from .vec import unit
+
+
+@dataclass
+class Mesh:
+    """vertices (V, 3) float, faces (F, 3) int, normals (V, 3) unit float.
+
+    ``closed``: a watertight surface seen only from outside (its back faces are culled); an open
+    one is lit two-sided. ``face_groups`` (F,) int indexes ``materials``, the mesh's own
+    materials (from an MTL or glTF file), or is None.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    closed: bool = True
+    face_groups: np.ndarray | None = None
+    materials: tuple = ()
+
+    def transformed(self, matrix):
+        """This mesh under the (4, 4) affine ``matrix``; normals by its inverse transpose."""
+        linear = matrix[:3, :3]
+        vertices = self.vertices @ linear.T + matrix[:3, 3]
+        normals = unit(self.normals @ np.linalg.inv(linear))
+        faces = self.faces if np.linalg.det(linear) > 0 else self.faces[:, ::-1]
+        return Mesh(vertices, faces, normals, self.closed, self.face_groups, self.materials)
+
+
+def face_normals(triangles):
+    """(T, 3, 3) triangle corners -> (T, 3) unit face normals; degenerate triangles get zero."""
+    return unit(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]))
+
+
+def vertex_normals(vertices, faces):
+    """(V, 3), (F, 3) -> (V, 3): each vertex's area-weighted mean of its faces' normals.
+
+    The cross product (v1 - v0) x (v2 - v0) has length twice the face's area, so summing it
+    unnormalized weights each face by its area.
+    """
+    corners = vertices[faces]
+    weighted = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    sums = np.zeros_like(vertices, dtype=np.float64)
+    for corner in range(3):
+        np.add.at(sums, faces[:, corner], weighted)
+    return unit(sums)
+
+
+def load_mesh(path):
+    """Read a mesh file into one Mesh, with the file's normals and materials where it has them."""
+    import trimesh
+
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f'mesh file "{path}" does not exist', "path")
+    try:
+        loaded = trimesh.load(str(path), process=False, force="scene")
+    except Exception as error:  # trimesh raises many kinds for unreadable files
+        raise SceneError(f'cannot read mesh file "{path}": {error}', "path") from None
+    parts, materials, groups = [], [], []
+    for node in loaded.graph.nodes_geometry:
+        transform, name = loaded.graph[node]
+        geometry = loaded.geometry[name]
+        if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
+            continue
+        has_normals = "vertex_normals" in geometry._cache.cache
+        if not has_normals:
+            geometry = geometry.copy()
+            geometry.merge_vertices(merge_tex=True, merge_norm=True)
+        vertices = np.asarray(geometry.vertices, dtype=np.float64)
+        faces = np.asarray(geometry.faces, dtype=np.int64)
+        normals = (np.asarray(geometry.vertex_normals, dtype=np.float64) if has_normals
+                   else vertex_normals(vertices, faces))
+        mesh = Mesh(vertices, faces, normals).transformed(np.asarray(transform, dtype=np.float64))
+        material = _file_material(geometry)
+        groups.append(np.full(len(faces), len(materials) if material else -1))
+        if material:
+            materials.append(material)
+        parts.append(mesh)
+    if not parts:
+        raise SceneError(f'mesh file "{path}" holds no triangles', "path")
+    offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
+    vertices = np.concatenate([p.vertices for p in parts])
+    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets)])
+    normals = np.concatenate([p.normals for p in parts])
+    group_array = np.concatenate(groups)
+    return Mesh(vertices, faces, normals, _is_closed(vertices, faces),
+                group_array if materials else None, tuple(materials))
+
+
+def _file_material(geometry):
+    """The Material a trimesh geometry carries (MTL Ka/Kd/Ks/Ns or glTF base colour), or None."""
+    material = getattr(getattr(geometry, "visual", None), "material", None)
+    if material is None:
+        return None
+    mtl = getattr(material, "kwargs", {}) or {}
+    if "kd" in mtl or "ka" in mtl or "ks" in mtl:
+        def channel(key, default):
+            return np.asarray(mtl.get(key, default), dtype=np.float64)[:3]
+        return Material.from_mtl(channel("ka", [0, 0, 0]), channel("kd", [0.8, 0.8, 0.8]),
+                                 channel("ks", [0, 0, 0]), float(np.ravel(mtl.get("ns", 0))[0]))
+    base = getattr(material, "baseColorFactor", None)
+    if base is not None:
+        return Material(color=np.clip(np.asarray(base[:3], dtype=np.float64) / (255 if np.max(base) > 1 else 1), 0, 1))
+    diffuse = getattr(material, "diffuse", None)
+    if diffuse is not None:
+        return Material(color=np.asarray(diffuse[:3], dtype=np.float64) / 255)
+    return None
+
+
+def _is_closed(vertices, faces):
+    """True for a watertight, consistently wound mesh whose normals point outwards."""
+    import trimesh
+
+    merged = trimesh.Trimesh(vertices, faces, process=True)
+    return bool(merged.is_watertight and merged.is_winding_consistent and merged.volume > 0)

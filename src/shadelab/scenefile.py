@@ -1,0 +1,182 @@
+"""Scene files: TOML (read with tomllib) to Scene and back, and the wording of their errors.
+
+Every key is a constructor argument of the part it describes; a key that is none, a value of
+the wrong kind or out of range stops the load with a SceneError naming the file and the field
+(``scene.toml: lights[1].direction: must not be the zero vector (it has no direction)``).
+Arrays of tables are counted from 0, as ``lights[0]`` is the first ``[[lights]]``.
+"""
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from .camera import Camera
+from .errors import SceneError
+from .lights import LIGHT_TYPES
+from .material import Material
+from .objects import OBJECT_TYPES, MeshObject
+from .scene import RenderSettings, Scene
+
+TOP_LEVEL = ("render", "camera", "ambient", "lights", "materials", "objects")
+NOT_IN_FILES = {"mesh"}   # constructor arguments only Python code can give
+
+
+def load_scene(path):
+    """Read a scene file; raises SceneError naming the file and the field."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError("file not found", source=path) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise SceneError(f"cannot read the file: {error}", source=path) from None
+    return parse_scene(text, source=path, base=path.parent)
+
+
+def parse_scene(text, source="<string>", base="."):
+    """A Scene from TOML text; mesh paths are relative to ``base``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SceneError(f"invalid TOML: {error}", source=source) from None
+    try:
+        return _scene(data, Path(base))
+    except SceneError as error:
+        raise error.in_file(source) from None
+
+
+def _scene(data, base):
+    _known_keys(data, TOP_LEVEL, None)
+    render = _build(RenderSettings, _table(data, "render"), "render")
+    camera = _build(Camera, _table(data, "camera"), "camera")
+    ambient = data.get("ambient", {"intensity": 0.0})
+    if not isinstance(ambient, dict):
+        ambient = {"intensity": ambient}
+    _known_keys(ambient, ("intensity",), "ambient")
+    materials = {}
+    for name, table in _table(data, "materials").items():
+        materials[name] = _build(Material, _as_table(table, f"materials.{name}"), f"materials.{name}")
+    lights = [_typed(LIGHT_TYPES, table, f"lights[{i}]") for i, table in enumerate(_array(data, "lights"))]
+    objects = []
+    for i, table in enumerate(_array(data, "objects")):
+        table = dict(_as_table(table, f"objects[{i}]"))
+        if table.get("type") == "mesh" and isinstance(table.get("path"), str):
+            table["path"] = str(base / table["path"])
+        objects.append(_typed(OBJECT_TYPES, table, f"objects[{i}]"))
+    return Scene(render=render, camera=camera, ambient=ambient.get("intensity", 0.0),
+                 lights=lights, materials=materials, objects=objects)
+
+
+def _table(data, key):
+    return _as_table(data.get(key, {}), key)
+
+
+def _as_table(value, where):
+    if not isinstance(value, dict):
+        raise SceneError(f"expected a table, got {type(value).__name__}", where)
+    return value
+
+
+def _array(data, key):
+    value = data.get(key, [])
+    if not isinstance(value, list):
+        raise SceneError(f"expected an array of tables ([[{key}]]), got {type(value).__name__}", key)
+    return value
+
+
+def _typed(kinds, table, where):
+    table = _as_table(table, where)
+    if "type" not in table:
+        raise SceneError(f"missing required field (one of {' | '.join(kinds)})", f"{where}.type")
+    kind = table["type"]
+    if not isinstance(kind, str) or kind not in kinds:
+        raise SceneError(f"unknown type {kind!r} (expected one of {' | '.join(kinds)})", f"{where}.type")
+    return _build(kinds[kind], {k: v for k, v in table.items() if k != "type"}, where)
+
+
+def _fields(cls):
+    return [f for f in dataclasses.fields(cls) if f.name not in NOT_IN_FILES]
+
+
+def _build(cls, table, where):
+    names = [f.name for f in _fields(cls)]
+    _known_keys(table, names + (["type"] if cls in (*LIGHT_TYPES.values(), *OBJECT_TYPES.values()) else []), where)
+    for f in _fields(cls):
+        required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        if required and f.name not in table and not (cls is MeshObject and f.name == "path"):
+            raise SceneError("missing required field", f"{where}.{f.name}")
+    try:
+        return cls(**table)
+    except SceneError as error:
+        raise error.within(where) from None
+    except TypeError as error:  # a constructor argument the checks did not foresee
+        raise SceneError(str(error), where) from None
+
+
+def _known_keys(table, names, where):
+    for key in table:
+        if key not in names:
+            field = f"{where}.{key}" if where else key
+            raise SceneError(f"unknown key (expected one of {', '.join(names)})", field)
+
+
+# --- writing ---------------------------------------------------------------------------------
+
+def dump_scene(scene):
+    """The TOML text of ``scene``; ``load_scene`` of it renders the same image."""
+    materials = dict(scene.materials)
+    lines = [_section("render", _values(scene.render)), _section("camera", _values(scene.camera)),
+             _section("ambient", {"intensity": scene.ambient})]
+    kinds = {cls: name for name, cls in LIGHT_TYPES.items()}
+    for light in scene.lights:
+        lines.append(_section("[lights]", {"type": kinds[type(light)], **_values(light)}))
+    object_tables = []
+    kinds = {cls: name for name, cls in OBJECT_TYPES.items()}
+    for index, obj in enumerate(scene.objects):
+        values = _values(obj)
+        if isinstance(obj.material, Material):
+            name = next((n for n, m in materials.items() if m is obj.material), f"object{index}")
+            materials[name] = obj.material
+            values["material"] = name
+        if values.get("material") is None:
+            values.pop("material", None)
+        if isinstance(obj, MeshObject):
+            if obj.path is None:
+                raise SceneError("a mesh given as arrays cannot be written to a scene file", f"objects[{index}]")
+            values["path"] = str(Path(obj.path).resolve())
+        object_tables.append(_section("[objects]", {"type": kinds[type(obj)], **values}))
+    for name, material in materials.items():
+        lines.append(_section(f"materials.{_key(name)}", _values(material)))
+    return "\n".join(lines + object_tables)
+
+
+def _values(part):
+    return {f.name: getattr(part, f.name) for f in _fields(type(part))}
+
+
+def _section(name, values):
+    """A TOML table; ``name`` = "[objects]" gives an element of an array of tables."""
+    body = [f"{_key(k)} = {_toml(v)}" for k, v in values.items() if v is not None]
+    return "\n".join([f"[{name}]"] + body) + "\n"
+
+
+def _key(name):
+    return name if name.replace("_", "").replace("-", "").isalnum() else '"' + name.replace('"', '\\"') + '"'
+
+
+def _toml(value):
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf") if value == value else "nan"
+    if isinstance(value, (str, Path)):
+        return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml(v) for v in list(value)) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
