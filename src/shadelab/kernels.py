@@ -16,6 +16,7 @@ from .shading import shade_point
 from .surface import surface_point
 
 BAND_ROWS = 16       # image rows per work unit of the parallel fill
+SETUP_CHUNKS = 256   # work units of the parallel triangle setup, each with its own scratch arrays
 # A setup record per sub-triangle: the corners sorted top to bottom (x, y) * 3, then for each of
 # the attributes z_ndc, 1/w, b1/w, b2/w its value at the top corner and its x and y gradients.
 ATTRS = 4
@@ -28,16 +29,16 @@ def _edge_x(xa, ya, xb, yb, y):
     return xa + (y - ya) * (xb - xa) / (yb - ya)
 
 
-@njit(cache=True)
-def _clip_near(clip):
+@njit(cache=True, inline="always")
+def _clip_near(clip, out, bary):
     """Sutherland-Hodgman clip of one (3, 4) clip-space triangle against z >= -w.
 
-    Returns (count, vertices (4, 4), barycentrics (4, 3) relative to the original corners). The
-    crossing point of an edge is computed from its inside corner, so the neighbour sharing that
-    edge computes the same point and no crack opens.
+    Writes up to 4 vertices into out (4, 4) with their barycentrics relative to the original
+    corners into bary (4, 3); returns their count. The crossing point of an edge is computed
+    from its inside corner, so the neighbour sharing that edge computes the same point and no
+    crack opens.
     """
-    out = np.empty((4, 4))
-    bary = np.zeros((4, 3))
+    bary[:] = 0.0
     count = 0
     for i in range(3):
         j = (i + 1) % 3
@@ -54,79 +55,89 @@ def _clip_near(clip):
             bary[count, a] = 1.0 - s
             bary[count, b] = s
             count += 1
-    return count, out, bary
+    return count
 
 
 @njit(cache=True, parallel=True)
-def setup_triangles(clip, cull, width, height, setup, counts, rows):
-    """Clip, project, cull and set up every triangle.
+def setup_triangles(triangles, to_clip, cull, width, height, setup, counts, rows):
+    """Transform, clip, project, cull and set up every triangle.
 
-    clip : (T, 3, 4) clip-space corners; cull : (T,) True where back faces are dropped.
-    Writes setup (T, 2, SETUP_SIZE) for up to two sub-triangles, counts (T,) and their covered
-    row ranges rows (T, 2, 2) as [first, end).
+    triangles : (T, 3, 3) world-space corners; to_clip : (4, 4) world -> clip space;
+    cull : (T,) True where back faces are dropped. Writes setup (T, 2, SETUP_SIZE) for up to
+    two sub-triangles, counts (T,) and their covered row ranges rows (T, 2, 2) as [first, end).
     """
-    for t in prange(clip.shape[0]):
-        counts[t] = 0
-        tri = clip[t]
-        finite = True
-        for i in range(3):
-            for c in range(4):
-                if not math.isfinite(tri[i, c]):
-                    finite = False
-        if not finite:
-            continue
-        n, poly, bary = _clip_near(tri)
-        if n < 3:
-            continue
+    chunk = -(-triangles.shape[0] // SETUP_CHUNKS)
+    for part in prange(SETUP_CHUNKS):
+        tri, poly, bary = np.empty((3, 4)), np.empty((4, 4)), np.empty((4, 3))
         screen = np.empty((4, 2 + ATTRS))
-        for v in range(n):
-            inv_w = 1.0 / poly[v, 3]
-            screen[v, 0] = (poly[v, 0] * inv_w + 1.0) * 0.5 * width
-            screen[v, 1] = (1.0 - poly[v, 1] * inv_w) * 0.5 * height
-            screen[v, 2] = poly[v, 2] * inv_w
-            screen[v, 3] = inv_w
-            screen[v, 4] = bary[v, 1] * inv_w
-            screen[v, 5] = bary[v, 2] * inv_w
-        for s in range(n - 2):
-            corners = (0, s + 1, s + 2)
-            x0, y0 = screen[corners[0], 0], screen[corners[0], 1]
-            x1, y1 = screen[corners[1], 0], screen[corners[1], 1]
-            x2, y2 = screen[corners[2], 0], screen[corners[2], 1]
-            area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
-            # counter-clockwise in NDC (front facing) is clockwise with rows growing downwards
-            if area == 0.0 or (cull[t] and area > 0.0):
-                continue
-            first = max(0, int(math.ceil(min(y0, y1, y2) - 0.5)))
-            end = min(height, int(math.ceil(max(y0, y1, y2) - 0.5)))
-            x_first = int(math.ceil(min(x0, x1, x2) - 0.5))
-            x_end = int(math.ceil(max(x0, x1, x2) - 0.5))
-            if first >= end or x_end <= 0 or x_first >= width:
-                continue
-            order = (corners[0], corners[1], corners[2])
-            ya, yb, yc = screen[order[0], 1], screen[order[1], 1], screen[order[2], 1]
-            if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
-                order = (order[1], order[0], order[2])
-                ya, yb = yb, ya
-            if yb > yc or (yb == yc and screen[order[1], 0] > screen[order[2], 0]):
-                order = (order[0], order[2], order[1])
-                yb, yc = yc, yb
-            if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
-                order = (order[1], order[0], order[2])
-            record = setup[t, counts[t]]
-            for v in range(3):
-                record[2 * v] = screen[order[v], 0]
-                record[2 * v + 1] = screen[order[v], 1]
-            top = order[0]
-            for a in range(ATTRS):
-                a0 = screen[corners[0], 2 + a]
-                a1 = screen[corners[1], 2 + a]
-                a2 = screen[corners[2], 2 + a]
-                record[6 + 3 * a] = screen[top, 2 + a]
-                record[7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
-                record[8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
-            rows[t, counts[t], 0] = first
-            rows[t, counts[t], 1] = end
-            counts[t] += 1
+        for t in range(part * chunk, min(triangles.shape[0], (part + 1) * chunk)):
+            _setup_one(t, triangles, to_clip, cull, width, height, setup, counts, rows, tri, poly, bary, screen)
+
+
+@njit(cache=True, inline="always")
+def _setup_one(t, triangles, to_clip, cull, width, height, setup, counts, rows, tri, poly, bary, screen):
+    """setup_triangles for triangle t, with scratch arrays tri, poly, bary, screen."""
+    counts[t] = 0
+    finite = True
+    for i in range(3):
+        for r in range(4):
+            tri[i, r] = (to_clip[r, 0] * triangles[t, i, 0] + to_clip[r, 1] * triangles[t, i, 1]
+                         + to_clip[r, 2] * triangles[t, i, 2] + to_clip[r, 3])
+            if not math.isfinite(tri[i, r]):
+                finite = False
+    if not finite:
+        return
+    n = _clip_near(tri, poly, bary)
+    if n < 3:
+        return
+    for v in range(n):
+        inv_w = 1.0 / poly[v, 3]
+        screen[v, 0] = (poly[v, 0] * inv_w + 1.0) * 0.5 * width
+        screen[v, 1] = (1.0 - poly[v, 1] * inv_w) * 0.5 * height
+        screen[v, 2] = poly[v, 2] * inv_w
+        screen[v, 3] = inv_w
+        screen[v, 4] = bary[v, 1] * inv_w
+        screen[v, 5] = bary[v, 2] * inv_w
+    for s in range(n - 2):
+        corners = (0, s + 1, s + 2)
+        x0, y0 = screen[corners[0], 0], screen[corners[0], 1]
+        x1, y1 = screen[corners[1], 0], screen[corners[1], 1]
+        x2, y2 = screen[corners[2], 0], screen[corners[2], 1]
+        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        # counter-clockwise in NDC (front facing) is clockwise with rows growing downwards
+        if area == 0.0 or (cull[t] and area > 0.0):
+            continue
+        first = max(0, int(math.ceil(min(y0, y1, y2) - 0.5)))
+        end = min(height, int(math.ceil(max(y0, y1, y2) - 0.5)))
+        x_first = int(math.ceil(min(x0, x1, x2) - 0.5))
+        x_end = int(math.ceil(max(x0, x1, x2) - 0.5))
+        if first >= end or x_end <= 0 or x_first >= width:
+            continue
+        order = (corners[0], corners[1], corners[2])
+        ya, yb, yc = screen[order[0], 1], screen[order[1], 1], screen[order[2], 1]
+        if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
+            order = (order[1], order[0], order[2])
+            ya, yb = yb, ya
+        if yb > yc or (yb == yc and screen[order[1], 0] > screen[order[2], 0]):
+            order = (order[0], order[2], order[1])
+            yb, yc = yc, yb
+        if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
+            order = (order[1], order[0], order[2])
+        record = setup[t, counts[t]]
+        for v in range(3):
+            record[2 * v] = screen[order[v], 0]
+            record[2 * v + 1] = screen[order[v], 1]
+        top = order[0]
+        for a in range(ATTRS):
+            a0 = screen[corners[0], 2 + a]
+            a1 = screen[corners[1], 2 + a]
+            a2 = screen[corners[2], 2 + a]
+            record[6 + 3 * a] = screen[top, 2 + a]
+            record[7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
+            record[8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
+        rows[t, counts[t], 0] = first
+        rows[t, counts[t], 1] = end
+        counts[t] += 1
 
 
 @njit(cache=True)
@@ -196,53 +207,101 @@ def fill_bands(setup, rows, starts, entries, depth, ids, b1, b2):
 
 @njit(cache=True, parallel=True)
 def shade_pixels(ids, b1, b2, triangles, vertex_normals, face_normals, two_sided, material_ids, materials,
-                 Ia, lights, eye, forward, ortho, out, factors):
-    """Phong shading: the lighting model at every covered pixel, with interpolated normals."""
+                 Ia, lights, eye, forward, ortho, vis, background, out, factors):
+    """Phong: the lighting model at every covered pixel k = row * W + col, with interpolated
+    normals; vis (H*W, K) per pixel and light row, or empty for all visible. out (H*W, T, 3)
+    need not be zeroed: with T = 1 it receives the image, ``background`` where nothing is."""
     width = ids.shape[1]
-    ones = np.ones(lights.shape[0])
+    all_visible = np.empty(0)
     for r in prange(ids.shape[0]):
         for x in range(width):
+            k = r * width + x
             t = ids[r, x]
+            _clear(out, k, background, t < 0)
             if t < 0:
                 continue
             p, N, V = surface_point(t, b1[r, x], b2[r, x], True, triangles, vertex_normals, face_normals,
                                     two_sided, eye, forward, ortho)
-            shade_point(p, N, V, materials[material_ids[t]], Ia, lights, ones, out, r * width + x, factors)
+            shade_point(p, N, V, materials[material_ids[t]], Ia, lights,
+                        vis[k] if vis.shape[0] > 0 else all_visible, out, k, factors)
+
+
+@njit(cache=True, inline="always")
+def _clear(out, k, background, empty):
+    """out[k] = 0, or the background colour for an empty pixel of a summed (T = 1) image."""
+    for term in range(out.shape[1]):
+        for c in range(out.shape[2]):
+            out[k, term, c] = background[c] if empty and out.shape[1] == 1 else 0.0
 
 
 @njit(cache=True, parallel=True)
-def interpolate_corners(ids, b1, b2, corner_values, out):
-    """Gouraud: out[pixel] = b0 C0 + b1 C1 + b2 C2 from corner_values (T, 3, C)."""
+def shade_samples(tri_ids, b1, b2, smooth, triangles, vertex_normals, face_normals, two_sided, material_ids,
+                  materials, Ia, lights, eye, forward, ortho, vis, out, factors):
+    """The lighting model at hits (tri_ids, b1, b2) (P,): corners for Gouraud, centroids with
+    face normals (``smooth`` False) for flat; vis (P, K) or empty."""
+    all_visible = np.empty(0)
+    for k in prange(tri_ids.shape[0]):
+        t = tri_ids[k]
+        out[k] = 0.0
+        p, N, V = surface_point(t, b1[k], b2[k], smooth, triangles, vertex_normals, face_normals,
+                                two_sided, eye, forward, ortho)
+        shade_point(p, N, V, materials[material_ids[t]], Ia, lights,
+                    vis[k] if vis.shape[0] > 0 else all_visible, out, k, factors)
+
+
+@njit(cache=True, parallel=True)
+def interpolate_corners(ids, b1, b2, corner_index, corner_values, background, out):
+    """Gouraud: out[pixel] = b0 C0 + b1 C1 + b2 C2, with the values of triangle t's corners at
+    rows 3 corner_index[t] + (0, 1, 2) of corner_values (3 V, C). Empty pixels get
+    ``background`` in their first channels (zeros for none)."""
     width = ids.shape[1]
     for r in prange(ids.shape[0]):
         for x in range(width):
+            k = r * width + x
             t = ids[r, x]
             if t < 0:
+                _empty(out, k, background)
                 continue
             w1, w2 = b1[r, x], b2[r, x]
             w0 = 1.0 - w1 - w2
-            k = r * width + x
-            for c in range(corner_values.shape[2]):
-                out[k, c] = w0 * corner_values[t, 0, c] + w1 * corner_values[t, 1, c] + w2 * corner_values[t, 2, c]
+            base = 3 * corner_index[t]
+            for c in range(corner_values.shape[1]):
+                out[k, c] = (w0 * corner_values[base, c] + w1 * corner_values[base + 1, c]
+                             + w2 * corner_values[base + 2, c])
 
 
 @njit(cache=True, parallel=True)
-def gather_faces(ids, face_values, out):
-    """Flat: out[pixel] = face_values[triangle at that pixel], face_values (T, C)."""
+def gather_faces(ids, face_index, face_values, background, out):
+    """Flat: out[pixel] = face_values[face_index[triangle at that pixel]], face_values (V, C);
+    empty pixels as in interpolate_corners."""
     width = ids.shape[1]
     for r in prange(ids.shape[0]):
         for x in range(width):
+            k = r * width + x
             t = ids[r, x]
-            if t >= 0:
-                out[r * width + x] = face_values[t]
+            if t < 0:
+                _empty(out, k, background)
+                continue
+            for c in range(face_values.shape[1]):
+                out[k, c] = face_values[face_index[t], c]
+
+
+@njit(cache=True, inline="always")
+def _empty(out, k, background):
+    for c in range(out.shape[1]):
+        out[k, c] = background[c] if c < background.shape[0] else 0.0
 
 
 @njit(cache=True)
 def visible_triangles(ids, count):
-    """(count,) bool: which triangles own at least one pixel of the id buffer."""
-    seen = np.zeros(count, np.bool_)
+    """(V,) int64 the triangles owning at least one pixel of the id buffer, in order, and (count,)
+    int64 each triangle's position in that list (-1 where not visible)."""
+    index = np.full(count, -1, np.int64)
     flat = ids.ravel()
     for k in range(flat.shape[0]):
         if flat[k] >= 0:
-            seen[flat[k]] = True
-    return seen
+            index[flat[k]] = 0
+    visible = np.flatnonzero(index == 0)
+    for v in range(visible.shape[0]):
+        index[visible[v]] = v
+    return visible, index

@@ -11,8 +11,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import kernels
-from .shading import FACTORS, shade, term_count
-from .surface import surface_arrays
+from .shading import FACTORS, term_count
 
 
 class VisibilityBuffer(NamedTuple):
@@ -33,73 +32,87 @@ def rasterize(packed, camera, width, height):
     b1, b2 = np.zeros((height, width)), np.zeros((height, width))
     if count == 0:
         return VisibilityBuffer(ids, b1, b2, depth)
-    to_clip = camera.world_to_clip(width, height)
-    clip = np.ascontiguousarray(packed.triangles @ to_clip[:, :3].T + to_clip[:, 3])
     setup = np.empty((count, 2, kernels.SETUP_SIZE))
-    counts = np.zeros(count, np.int64)
-    rows = np.zeros((count, 2, 2), np.int64)
-    kernels.setup_triangles(clip, ~packed.two_sided, width, height, setup, counts, rows)
+    counts = np.empty(count, np.int64)
+    rows = np.empty((count, 2, 2), np.int64)
+    kernels.setup_triangles(packed.triangles, camera.world_to_clip(width, height), ~packed.two_sided,
+                            width, height, setup, counts, rows)
     n_bands = -(-height // kernels.BAND_ROWS)
     starts, entries = kernels.bin_rows(counts, rows, n_bands)
     kernels.fill_bands(setup, rows, starts, entries, depth, ids, b1, b2)
     return VisibilityBuffer(ids, b1, b2, depth)
 
 
-def phong(buffer, packed, camera, split=False, factors=False):
+def phong(buffer, packed, camera, background, split=False, factors=False, vis=None):
     """Normals interpolated and renormalized, the model evaluated at every covered pixel.
 
-    Returns terms (H*W, T, 3) and factors (H*W, J, FACTORS) or None (see ``shading.shade``)."""
+    ``vis`` (H*W, K): visibility of each light row per pixel, or None. Returns terms
+    (H*W, T, 3) and factors (H*W, J, FACTORS) or None (see ``shading.shade``). Without
+    ``split`` the terms are the float32 image, ``background`` where no surface is; with it,
+    float64 and zero there."""
     pixels = buffer.ids.size
-    out = np.zeros((pixels, term_count(packed.n_lights) if split else 1, 3))
+    out = (np.empty((pixels, term_count(packed.n_lights), 3)) if split
+           else np.empty((pixels, 1, 3), np.float32))
     fac = np.zeros((pixels if factors else 0, packed.n_lights, FACTORS))
     kernels.shade_pixels(buffer.ids, buffer.b1, buffer.b2, packed.triangles, packed.vertex_normals,
                          packed.face_normals, packed.two_sided, packed.material_ids, packed.materials,
                          packed.ambient, packed.lights, camera.position, camera.basis()[2],
-                         camera.orthographic, out, fac)
+                         camera.orthographic, _visibility(vis, packed), np.asarray(background, float), out, fac)
     return out, (fac if factors else None)
 
 
-def gouraud(buffer, packed, camera, split=False, factors=False):
+def gouraud(buffer, packed, camera, background, split=False, factors=False, vis=None):
     """The model evaluated at each visible triangle's corners with the vertex normals, the
-    resulting intensities interpolated (perspective-correct) across the triangle."""
-    visible = np.flatnonzero(kernels.visible_triangles(buffer.ids, len(packed.triangles)))
-    corner_ids = np.repeat(visible, 3)
-    corner_b1 = np.tile([0.0, 1.0, 0.0], len(visible))
-    corner_b2 = np.tile([0.0, 0.0, 1.0], len(visible))
-    values, shape = _model_values(corner_ids, corner_b1, corner_b2, True, packed, camera, split, factors)
-    corners = np.zeros((len(packed.triangles), 3, values.shape[1]))
-    corners[visible] = values.reshape(len(visible), 3, -1)
-    out = np.zeros((buffer.ids.size, values.shape[1]))
-    kernels.interpolate_corners(buffer.ids, buffer.b1, buffer.b2, corners, out)
+    resulting intensities interpolated (perspective-correct) across the triangle.
+
+    ``vis`` (3 V, K): visibility per corner of the visible triangles (see ``sample_points``)."""
+    visible, index = kernels.visible_triangles(buffer.ids, len(packed.triangles))
+    corners = np.repeat(visible, 3), np.tile([0.0, 1.0, 0.0], len(visible)), np.tile([0.0, 0.0, 1.0], len(visible))
+    values, shape = _model_values(*corners, True, packed, camera, split, factors, vis)
+    out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
+    kernels.interpolate_corners(buffer.ids, buffer.b1, buffer.b2, index, values, _empty_value(background, split), out)
     return _unflatten(out, shape)
 
 
-def flat(buffer, packed, camera, split=False, factors=False):
-    """One intensity per triangle: the model at its centroid with the face normal."""
-    visible = np.flatnonzero(kernels.visible_triangles(buffer.ids, len(packed.triangles)))
+def flat(buffer, packed, camera, background, split=False, factors=False, vis=None):
+    """One intensity per triangle: the model at its centroid with the face normal.
+
+    ``vis`` (V, K): visibility per centroid of the visible triangles (see ``sample_points``)."""
+    visible, index = kernels.visible_triangles(buffer.ids, len(packed.triangles))
     third = np.full(len(visible), 1.0 / 3.0)
-    values, shape = _model_values(visible, third, third, False, packed, camera, split, factors)
-    faces = np.zeros((len(packed.triangles), values.shape[1]))
-    faces[visible] = values
-    out = np.zeros((buffer.ids.size, values.shape[1]))
-    kernels.gather_faces(buffer.ids, faces, out)
+    values, shape = _model_values(visible, third, third, False, packed, camera, split, factors, vis)
+    out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
+    kernels.gather_faces(buffer.ids, index, values, _empty_value(background, split), out)
     return _unflatten(out, shape)
 
 
 SHADERS = {"flat": flat, "gouraud": gouraud, "phong": phong}
 
 
-def _model_values(ids, b1, b2, smooth, packed, camera, split, factors):
-    """The model at hit points, terms and factors flattened side by side into (P, C)."""
-    points, normals, views = surface_arrays(ids, b1, b2, packed, camera, smooth)
-    terms, fac = shade(points, normals, views, packed.material_ids[ids], packed.materials, packed.ambient,
-                       packed.lights, packed.n_lights, split=split, factors=factors)
-    parts = [terms.reshape(len(ids), -1)] + ([fac.reshape(len(ids), -1)] if factors else [])
-    return np.concatenate(parts, axis=1), (terms.shape[1], fac.shape[1] if factors else None)
+def _empty_value(background, split):
+    """What an empty pixel holds: the background in a summed image, zeros in separate terms."""
+    return np.zeros(0) if split else np.asarray(background, dtype=np.float64)
+
+
+def _visibility(vis, packed):
+    return np.ones((0, len(packed.lights))) if vis is None else np.ascontiguousarray(vis, dtype=np.float64)
+
+
+def _model_values(ids, b1, b2, smooth, packed, camera, split, factors, vis):
+    """The model at hits, terms and factors flattened side by side into (P, C)."""
+    count = len(ids)
+    terms = np.empty((count, term_count(packed.n_lights) if split else 1, 3))
+    fac = np.zeros((count if factors else 0, packed.n_lights, FACTORS))
+    kernels.shade_samples(ids, b1, b2, smooth, packed.triangles, packed.vertex_normals, packed.face_normals,
+                          packed.two_sided, packed.material_ids, packed.materials, packed.ambient, packed.lights,
+                          camera.position, camera.basis()[2], camera.orthographic, _visibility(vis, packed),
+                          terms, fac)
+    parts = [terms.reshape(count, -1)] + ([fac.reshape(count, -1)] if factors else [])
+    return np.concatenate(parts, axis=1), (terms.shape[1], packed.n_lights if factors else None)
 
 
 def _unflatten(values, shape):
     n_terms, n_lights = shape
     terms = values[:, :n_terms * 3].reshape(-1, n_terms, 3)
     fac = values[:, n_terms * 3:].reshape(-1, n_lights, FACTORS) if n_lights is not None else None
-    return np.ascontiguousarray(terms), fac
+    return terms, fac

@@ -28,10 +28,12 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     width, height = width or settings.width, height or settings.height
     packed = packed if packed is not None else scene.pack()
     buffer = rasterize(packed, scene.camera, width, height)
-    terms, factors = SHADERS[mode](buffer, packed, scene.camera, split=aovs, factors=aovs)
-    covered = buffer.ids >= 0
-    image = np.where(covered[..., None], terms.sum(axis=1).reshape(height, width, 3), settings.background)
-    image = Image(image, settings.gamma)
+    terms, factors = SHADERS[mode](buffer, packed, scene.camera, settings.background, split=aovs, factors=aovs)
+    if aovs:
+        image = Image(terms.sum(axis=1).reshape(height, width, 3), settings.gamma)
+        image[buffer.ids < 0] = settings.background
+    else:
+        image = Image(terms.reshape(height, width, 3), settings.gamma)
     if not aovs:
         return image
     return image, _aovs(image, terms, factors, buffer, packed, scene, mode, (height, width))

@@ -42,21 +42,21 @@ def shade_point(p, N, V, mat, Ia, lights, vis, out, k, factors):
 
     p, N, V : 3-tuples, world space; N and V unit, N outward, V towards the eye.
     mat : (MATERIAL_COLUMNS,) the packed material; Ia : (3,) the ambient light.
-    lights : (K, LIGHT_COLUMNS) packed light rows; vis : (K,) visibility of each row.
-    out : (P, T, 3), T = 1 (the sum) or term_count(J); factors : (P, J, FACTORS) or empty,
-    receiving per scene light the weighted N.L, R.V, fatt and spot.
+    lights : (K, LIGHT_COLUMNS) packed light rows; vis : (K,) visibility of each row, or an
+    empty array for all 1. out : (P, T, 3), T = 1 (the sum) or term_count(J); factors :
+    (P, J, FACTORS) or empty, receiving per scene light the weighted N.L, R.V, fatt and spot.
     """
     split = out.shape[1] > 1
     record = factors.shape[0] > 0
-    a_slot = AMBIENT if split else 0
-    i_slot = INTRINSIC if split else 0
+    lit = mat[mt.KD] != 0.0 or mat[mt.KS] != 0.0
+    # lecture 9.2: I = ki (intrinsic) and Ia ka (ambient), coloured by Od (9.3)
+    r = g = b = 0.0
     for c in range(3):
-        out[k, i_slot, c] += mat[mt.KI] * mat[mt.OD + c]              # lecture 9.2: I = ki
-        out[k, a_slot, c] += Ia[c] * mat[mt.KA] * mat[mt.OD + c]      # lecture 9.2: Ia ka
-    unlit = mat[mt.KD] == 0.0 and mat[mt.KS] == 0.0
+        out[k, INTRINSIC if split else 0, c] += mat[mt.KI] * mat[mt.OD + c]
+        out[k, AMBIENT if split else 0, c] += Ia[c] * mat[mt.KA] * mat[mt.OD + c]
     for i in range(lights.shape[0]):
-        if unlit and not record:
-            continue
+        if not (lit or record):
+            break
         L, d, fatt, spot = lt.incident(lights[i], p)
         n_dot_l = N[0] * L[0] + N[1] * L[1] + N[2] * L[2]
         cosine = 0.0
@@ -79,27 +79,44 @@ def shade_point(p, N, V, mat, Ia, lights, vis, out, k, factors):
             factors[k, j, 1] += w * cosine
             factors[k, j, 2] += w * fatt
             factors[k, j, 3] += w * spot
-        scale = vis[i] * fatt * spot
+        scale = fatt * spot * (vis[i] if vis.shape[0] > 0 else 1.0)
         if scale == 0.0 or n_dot_l == 0.0:
             continue
-        highlight = cosine ** mat[mt.N_EXP]
-        d_slot = diffuse_slot(j) if split else 0
-        s_slot = d_slot + 1 if split else 0
-        for c in range(3):
-            E = scale * lights[i, lt.IL + c]
-            # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours per channel (9.3)
-            out[k, d_slot, c] += E * mat[mt.KD] * mat[mt.OD + c] * n_dot_l
-            out[k, s_slot, c] += E * mat[mt.KS] * mat[mt.OS + c] * highlight
+        diffuse = scale * mat[mt.KD] * n_dot_l
+        specular = scale * mat[mt.KS] * cosine ** mat[mt.N_EXP]
+        # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours channel by channel (9.3)
+        dr = diffuse * lights[i, lt.IL] * mat[mt.OD]
+        dg = diffuse * lights[i, lt.IL + 1] * mat[mt.OD + 1]
+        db = diffuse * lights[i, lt.IL + 2] * mat[mt.OD + 2]
+        sr = specular * lights[i, lt.IL] * mat[mt.OS]
+        sg = specular * lights[i, lt.IL + 1] * mat[mt.OS + 1]
+        sb = specular * lights[i, lt.IL + 2] * mat[mt.OS + 2]
+        if split:
+            slot = diffuse_slot(j)
+            out[k, slot, 0] += dr
+            out[k, slot, 1] += dg
+            out[k, slot, 2] += db
+            out[k, slot + 1, 0] += sr
+            out[k, slot + 1, 1] += sg
+            out[k, slot + 1, 2] += sb
+        else:
+            r += dr + sr
+            g += dg + sg
+            b += db + sb
+    if not split:
+        out[k, 0, 0] += r
+        out[k, 0, 1] += g
+        out[k, 0, 2] += b
 
 
 @njit(cache=True, parallel=True)
 def _shade_many(points, normals, views, mat_ids, materials, Ia, lights, vis, out, factors):
-    ones = np.ones(lights.shape[0])
+    all_visible = np.empty(0)
     for k in prange(points.shape[0]):
         p = (points[k, 0], points[k, 1], points[k, 2])
         N = (normals[k, 0], normals[k, 1], normals[k, 2])
         V = (views[k, 0], views[k, 1], views[k, 2])
-        row_vis = vis[k] if vis.shape[0] > 0 else ones
+        row_vis = vis[k] if vis.shape[0] > 0 else all_visible
         shade_point(p, N, V, materials[mat_ids[k]], Ia, lights, row_vis, out, k, factors)
 
 

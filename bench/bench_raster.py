@@ -1,0 +1,102 @@
+"""Rasterizer benchmark: seconds per frame, triangles per second and peak memory.
+
+A UV sphere of about 200,000 or 2,000,000 triangles fills most of a 1920x1080 frame; each
+shading mode renders it with 1 and with 8 point lights. A frame is rasterization plus shading
+of already packed arrays (``render(scene, packed=...)``); packing, done once per scene, is
+timed separately. Each case runs in its own process so its peak memory is its own.
+
+    python bench/bench_raster.py            # the full table
+    python bench/bench_raster.py --quick    # 200k triangles only
+"""
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+
+WIDTH, HEIGHT = 1920, 1080
+RUNS = 7
+
+
+def uv_sphere(triangles):
+    """Vertices, faces, exact normals of a unit UV sphere with about ``triangles`` triangles."""
+    import numpy as np
+
+    n = max(4, int(round((triangles / 2) ** 0.5)))
+    theta = np.linspace(0, np.pi, n + 1)
+    phi = np.linspace(0, 2 * np.pi, n + 1)
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    normals = np.stack([np.sin(t) * np.cos(p), np.cos(t), -np.sin(t) * np.sin(p)], -1).reshape(-1, 3)
+    index = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]
+    faces = np.concatenate([np.c_[a.ravel(), b.ravel(), c.ravel()], np.c_[a.ravel(), c.ravel(), d.ravel()]])
+    return normals, faces, normals
+
+
+def scene_for(triangles, n_lights):
+    import numpy as np
+
+    import shadelab
+
+    vertices, faces, normals = uv_sphere(triangles)
+    rng = np.random.default_rng(1)
+    lights = [shadelab.PointLight(position=rng.uniform(-4, 4, 3) + [0, 0, 5], intensity=0.8 / n_lights)
+              for _ in range(n_lights)]
+    return shadelab.Scene(
+        render=shadelab.RenderSettings(width=WIDTH, height=HEIGHT),
+        camera=shadelab.Camera(position=[0, 0, 4.3], fov=30),
+        ambient=0.2, lights=lights,
+        materials={"m": shadelab.Material(ka=0.3, kd=0.6, ks=0.5, n=30)},
+        objects=[shadelab.MeshObject.from_arrays(vertices, faces, normals, material="m")],
+    )
+
+
+def run_case(triangles, n_lights, modes):
+    """Time one scene in this process; prints one JSON line per mode."""
+    import resource
+
+    import shadelab
+
+    scene = scene_for(triangles, n_lights)
+    start = time.perf_counter()
+    packed = scene.pack()
+    pack_seconds = time.perf_counter() - start
+    for mode in modes:
+        shadelab.render(scene, shading=mode, packed=packed)          # warm-up (and compile)
+        times = []
+        for _ in range(RUNS):
+            start = time.perf_counter()
+            shadelab.render(scene, shading=mode, packed=packed)
+            times.append(time.perf_counter() - start)
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(json.dumps(dict(triangles=len(packed.triangles), lights=n_lights, mode=mode,
+                              seconds=statistics.median(times), pack=pack_seconds, peak_mb=peak)), flush=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="200k triangles only")
+    parser.add_argument("--case", nargs=2, type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    modes = ("flat", "gouraud", "phong")
+    if args.case:
+        run_case(args.case[0], args.case[1], modes)
+        return
+    sizes = (200_000,) if args.quick else (200_000, 2_000_000)
+    rows = []
+    for triangles in sizes:
+        for n_lights in (1, 8):
+            out = subprocess.run([sys.executable, __file__, "--case", str(triangles), str(n_lights)],
+                                 check=True, capture_output=True, text=True).stdout
+            rows += [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    print(f"{WIDTH}x{HEIGHT}, median of {RUNS} frames after a warm-up")
+    print(f"{'triangles':>10} {'lights':>6} {'shading':>8} {'s/frame':>8} {'Mtri/s':>7} {'pack s':>7} {'peak MB':>8}")
+    for r in rows:
+        print(f"{r['triangles']:>10,} {r['lights']:>6} {r['mode']:>8} {r['seconds']:>8.3f} "
+              f"{r['triangles'] / r['seconds'] / 1e6:>7.1f} {r['pack']:>7.2f} {r['peak_mb']:>8.0f}")
+
+
+if __name__ == "__main__":
+    main()
