@@ -59,37 +59,49 @@ def _clip_near(clip, out, bary):
 
 
 @njit(cache=True, parallel=True)
-def setup_triangles(triangles, to_clip, cull, width, height, setup, counts, rows):
-    """Transform, clip, project, cull and set up every triangle.
+def count_triangles(triangles, to_clip, cull, width, height, counts):
+    """How many sub-triangles of each triangle survive clipping, culling and the screen bounds:
+    counts (T,) in 0..2."""
+    _each_triangle(triangles, to_clip, cull, width, height, counts, np.zeros(0, np.int64),
+                   np.empty((0, SETUP_SIZE)), np.empty(0, np.int64), np.empty((0, 2), np.int64))
 
-    triangles : (T, 3, 3) world-space corners; to_clip : (4, 4) world -> clip space;
-    cull : (T,) True where back faces are dropped. Writes setup (T, 2, SETUP_SIZE) for up to
-    two sub-triangles, counts (T,) and their covered row ranges rows (T, 2, 2) as [first, end).
-    """
+
+@njit(cache=True, parallel=True)
+def setup_triangles(triangles, to_clip, cull, width, height, offsets, setup, owner, rows):
+    """Set up the surviving sub-triangles: triangle t's go to records offsets[t] onwards
+    (offsets (T + 1,) from count_triangles), each with setup (R, SETUP_SIZE), its triangle
+    owner (R,) and its covered rows (R, 2) as [first, end)."""
+    _each_triangle(triangles, to_clip, cull, width, height, np.empty(triangles.shape[0], np.int64),
+                   offsets, setup, owner, rows)
+
+
+@njit(cache=True, inline="always")
+def _each_triangle(triangles, to_clip, cull, width, height, counts, offsets, setup, owner, rows):
+    write = offsets.shape[0] > 0
     chunk = -(-triangles.shape[0] // SETUP_CHUNKS)
     for part in prange(SETUP_CHUNKS):
         tri, poly, bary = np.empty((3, 4)), np.empty((4, 4)), np.empty((4, 3))
         screen = np.empty((4, 2 + ATTRS))
         for t in range(part * chunk, min(triangles.shape[0], (part + 1) * chunk)):
-            _setup_one(t, triangles, to_clip, cull, width, height, setup, counts, rows, tri, poly, bary, screen)
+            if write and offsets[t + 1] == offsets[t]:
+                continue
+            base = offsets[t] if write else 0
+            counts[t] = _setup_one(t, triangles, to_clip, cull, width, height, write, base, setup, owner, rows,
+                                   tri, poly, bary, screen)
 
 
 @njit(cache=True, inline="always")
-def _setup_one(t, triangles, to_clip, cull, width, height, setup, counts, rows, tri, poly, bary, screen):
-    """setup_triangles for triangle t, with scratch arrays tri, poly, bary, screen."""
-    counts[t] = 0
-    finite = True
+def _setup_one(t, triangles, to_clip, cull, width, height, write, base, setup, owner, rows, tri, poly, bary, screen):
+    """Transform, clip, project and cull triangle t (scratch arrays tri, poly, bary, screen);
+    with ``write``, set up its sub-triangles as records base, base + 1. Returns their count."""
+    count = 0
     for i in range(3):
         for r in range(4):
             tri[i, r] = (to_clip[r, 0] * triangles[t, i, 0] + to_clip[r, 1] * triangles[t, i, 1]
                          + to_clip[r, 2] * triangles[t, i, 2] + to_clip[r, 3])
             if not math.isfinite(tri[i, r]):
-                finite = False
-    if not finite:
-        return
+                return 0
     n = _clip_near(tri, poly, bary)
-    if n < 3:
-        return
     for v in range(n):
         inv_w = 1.0 / poly[v, 3]
         screen[v, 0] = (poly[v, 0] * inv_w + 1.0) * 0.5 * width
@@ -113,50 +125,61 @@ def _setup_one(t, triangles, to_clip, cull, width, height, setup, counts, rows, 
         x_end = int(math.ceil(max(x0, x1, x2) - 0.5))
         if first >= end or x_end <= 0 or x_first >= width:
             continue
-        order = (corners[0], corners[1], corners[2])
-        ya, yb, yc = screen[order[0], 1], screen[order[1], 1], screen[order[2], 1]
-        if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
-            order = (order[1], order[0], order[2])
-            ya, yb = yb, ya
-        if yb > yc or (yb == yc and screen[order[1], 0] > screen[order[2], 0]):
-            order = (order[0], order[2], order[1])
-            yb, yc = yc, yb
-        if ya > yb or (ya == yb and screen[order[0], 0] > screen[order[1], 0]):
-            order = (order[1], order[0], order[2])
-        record = setup[t, counts[t]]
-        for v in range(3):
-            record[2 * v] = screen[order[v], 0]
-            record[2 * v + 1] = screen[order[v], 1]
-        top = order[0]
-        for a in range(ATTRS):
-            a0 = screen[corners[0], 2 + a]
-            a1 = screen[corners[1], 2 + a]
-            a2 = screen[corners[2], 2 + a]
-            record[6 + 3 * a] = screen[top, 2 + a]
-            record[7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
-            record[8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
-        rows[t, counts[t], 0] = first
-        rows[t, counts[t], 1] = end
-        counts[t] += 1
+        if write:
+            _write_record(screen, corners, area, setup[base + count])
+            owner[base + count] = t
+            rows[base + count, 0] = first
+            rows[base + count, 1] = end
+        count += 1
+    return count
+
+
+@njit(cache=True, inline="always")
+def _write_record(screen, corners, area, record):
+    """The setup record of the sub-triangle ``corners`` of the projected polygon ``screen``."""
+    x0, y0 = screen[corners[0], 0], screen[corners[0], 1]
+    x1, y1 = screen[corners[1], 0], screen[corners[1], 1]
+    x2, y2 = screen[corners[2], 0], screen[corners[2], 1]
+    order = (corners[0], corners[1], corners[2])
+    # sort the corners top to bottom (ties left to right) so a shared edge is always walked
+    # from the same end, whichever triangle walks it
+    if screen[order[0], 1] > screen[order[1], 1] or (
+            screen[order[0], 1] == screen[order[1], 1] and screen[order[0], 0] > screen[order[1], 0]):
+        order = (order[1], order[0], order[2])
+    if screen[order[1], 1] > screen[order[2], 1] or (
+            screen[order[1], 1] == screen[order[2], 1] and screen[order[1], 0] > screen[order[2], 0]):
+        order = (order[0], order[2], order[1])
+    if screen[order[0], 1] > screen[order[1], 1] or (
+            screen[order[0], 1] == screen[order[1], 1] and screen[order[0], 0] > screen[order[1], 0]):
+        order = (order[1], order[0], order[2])
+    for v in range(3):
+        record[2 * v] = screen[order[v], 0]
+        record[2 * v + 1] = screen[order[v], 1]
+    top = order[0]
+    for a in range(ATTRS):
+        a0 = screen[corners[0], 2 + a]
+        a1 = screen[corners[1], 2 + a]
+        a2 = screen[corners[2], 2 + a]
+        record[6 + 3 * a] = screen[top, 2 + a]
+        record[7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
+        record[8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
 
 
 @njit(cache=True)
-def bin_rows(counts, rows, n_bands):
-    """Lists of sub-triangles per band of BAND_ROWS rows: (starts (n_bands + 1,), entries) with
-    entries t * 2 + s, in triangle order within each band."""
+def bin_rows(rows, n_bands):
+    """Lists of records per band of BAND_ROWS rows: (starts (n_bands + 1,), entries), the
+    records of band b being entries[starts[b]:starts[b + 1]], in record order."""
     per_band = np.zeros(n_bands + 1, np.int64)
-    for t in range(counts.shape[0]):
-        for s in range(counts[t]):
-            for b in range(rows[t, s, 0] // BAND_ROWS, (rows[t, s, 1] - 1) // BAND_ROWS + 1):
-                per_band[b + 1] += 1
+    for e in range(rows.shape[0]):
+        for b in range(rows[e, 0] // BAND_ROWS, (rows[e, 1] - 1) // BAND_ROWS + 1):
+            per_band[b + 1] += 1
     starts = np.cumsum(per_band)
     fill = starts[:-1].copy()
     entries = np.empty(starts[-1], np.int64)
-    for t in range(counts.shape[0]):
-        for s in range(counts[t]):
-            for b in range(rows[t, s, 0] // BAND_ROWS, (rows[t, s, 1] - 1) // BAND_ROWS + 1):
-                entries[fill[b]] = t * 2 + s
-                fill[b] += 1
+    for e in range(rows.shape[0]):
+        for b in range(rows[e, 0] // BAND_ROWS, (rows[e, 1] - 1) // BAND_ROWS + 1):
+            entries[fill[b]] = e
+            fill[b] += 1
     return starts, entries
 
 
@@ -192,17 +215,17 @@ def _fill_triangle(record, t, row_first, row_end, depth, ids, b1, b2):
 
 
 @njit(cache=True, parallel=True)
-def fill_bands(setup, rows, starts, entries, depth, ids, b1, b2):
-    """Fill every band's sub-triangles in parallel (bands share no pixel)."""
+def fill_bands(setup, owner, rows, starts, entries, depth, ids, b1, b2):
+    """Fill every band's records in parallel (bands share no pixel)."""
     height = depth.shape[0]
     for band in prange(starts.shape[0] - 1):
         band_first = band * BAND_ROWS
         band_end = min(height, band_first + BAND_ROWS)
         for e in range(starts[band], starts[band + 1]):
-            t, s = entries[e] // 2, entries[e] % 2
-            first = max(band_first, rows[t, s, 0])
-            end = min(band_end, rows[t, s, 1])
-            _fill_triangle(setup[t, s], t, first, end, depth, ids, b1, b2)
+            record = entries[e]
+            first = max(band_first, rows[record, 0])
+            end = min(band_end, rows[record, 1])
+            _fill_triangle(setup[record], owner[record], first, end, depth, ids, b1, b2)
 
 
 @njit(cache=True, parallel=True)

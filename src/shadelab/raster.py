@@ -32,14 +32,16 @@ def rasterize(packed, camera, width, height):
     b1, b2 = np.zeros((height, width)), np.zeros((height, width))
     if count == 0:
         return VisibilityBuffer(ids, b1, b2, depth)
-    setup = np.empty((count, 2, kernels.SETUP_SIZE))
+    to_clip, cull = camera.world_to_clip(width, height), ~packed.two_sided
     counts = np.empty(count, np.int64)
-    rows = np.empty((count, 2, 2), np.int64)
-    kernels.setup_triangles(packed.triangles, camera.world_to_clip(width, height), ~packed.two_sided,
-                            width, height, setup, counts, rows)
-    n_bands = -(-height // kernels.BAND_ROWS)
-    starts, entries = kernels.bin_rows(counts, rows, n_bands)
-    kernels.fill_bands(setup, rows, starts, entries, depth, ids, b1, b2)
+    kernels.count_triangles(packed.triangles, to_clip, cull, width, height, counts)
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    records = int(offsets[-1])
+    setup, owner = np.empty((records, kernels.SETUP_SIZE)), np.empty(records, np.int64)
+    rows = np.empty((records, 2), np.int64)
+    kernels.setup_triangles(packed.triangles, to_clip, cull, width, height, offsets, setup, owner, rows)
+    starts, entries = kernels.bin_rows(rows, -(-height // kernels.BAND_ROWS))
+    kernels.fill_bands(setup, owner, rows, starts, entries, depth, ids, b1, b2)
     return VisibilityBuffer(ids, b1, b2, depth)
 
 
