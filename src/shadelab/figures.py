@@ -37,10 +37,12 @@ class Figure:
 
 
 def _three_spheres(materials, Ia, lights, captions, shading="phong", subdivisions=5):
-    spheres = [Sphere(center=[x, 0, 0], radius=0.5, material=m, subdivisions=subdivisions)
-               for x, m in zip(SPHERE_X, materials)]
+    names = ("left", "center", "right")
+    spheres = [Sphere(center=[x, 0, 0], radius=0.5, material=name, subdivisions=subdivisions)
+               for x, name in zip(SPHERE_X, names)]
     scene = Scene(render=RenderSettings(width=PANEL[0], height=PANEL[1], shading=shading),
-                  camera=Camera(position=[0, 0, 6], fov=20), ambient=Ia, lights=lights, objects=spheres)
+                  camera=Camera(position=[0, 0, 6], fov=20), ambient=Ia, lights=lights,
+                  materials=dict(zip(names, materials)), objects=spheres)
     return Panel(scene, [([x, -0.5, 0], text) for x, text in zip(SPHERE_X, captions)])
 
 

@@ -157,11 +157,11 @@ class DirectionalLight(Light):
     intensity: np.ndarray = 1.0
 
     def __post_init__(self):
-        self.direction = unit(vector3(self.direction, "direction", nonzero=True))
+        self.direction = vector3(self.direction, "direction", nonzero=True)
         self.intensity = rgb(self.intensity, "intensity")
 
     def rows(self, seed=0):
-        return _row(DIRECTIONAL, self.intensity, direction=self.direction)[None]
+        return _row(DIRECTIONAL, self.intensity, direction=unit(self.direction))[None]
 
 
 @dataclass(kw_only=True)
@@ -188,14 +188,14 @@ class SpotLight(Light):
 
     def __post_init__(self):
         self.position = vector3(self.position, "position")
-        self.direction = unit(vector3(self.direction, "direction", nonzero=True))
+        self.direction = vector3(self.direction, "direction", nonzero=True)
         self.cutoff = number(self.cutoff, "cutoff", 0.0, 90.0, low_open=True)
         self.exponent = number(self.exponent, "exponent", 0.0)
         self.intensity = rgb(self.intensity, "intensity")
         self.attenuation = _attenuation(self.attenuation)
 
     def rows(self, seed=0):
-        return _row(SPOT, self.intensity, self.position, self.direction, self.attenuation,
+        return _row(SPOT, self.intensity, self.position, unit(self.direction), self.attenuation,
                     math.cos(math.radians(self.cutoff)), self.exponent)[None]
 
 

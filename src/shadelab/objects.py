@@ -99,7 +99,7 @@ class Plane(SceneObject):
     def __post_init__(self):
         super().__post_init__()
         self.point = vector3(self.point, "point")
-        self.normal = unit(vector3(self.normal, "normal", nonzero=True))
+        self.normal = vector3(self.normal, "normal", nonzero=True)
         if isinstance(self.size, (list, tuple, np.ndarray)):
             if len(self.size) != 2:
                 raise SceneError("expected a number or [width, height]", "size")
@@ -109,13 +109,14 @@ class Plane(SceneObject):
         self.subdivisions = integer(self.subdivisions, "subdivisions", 1, 1024)
 
     def axes(self):
-        """(u, v): unit in-plane axes with u x v = normal."""
-        helper = np.array([0.0, 0.0, 1.0]) if abs(self.normal[1]) > 0.9 else np.array([0.0, 1.0, 0.0])
-        u = unit(np.cross(helper, self.normal))
-        return u, np.cross(self.normal, u)
+        """(u, v, n): unit in-plane axes and the unit normal, u x v = n."""
+        normal = unit(self.normal)
+        helper = np.array([0.0, 0.0, 1.0]) if abs(normal[1]) > 0.9 else np.array([0.0, 1.0, 0.0])
+        u = unit(np.cross(helper, normal))
+        return u, np.cross(normal, u), normal
 
     def tessellate(self):
-        u, v = self.axes()
+        u, v, normal = self.axes()
         k = self.subdivisions
         s, t = np.meshgrid(np.linspace(-0.5, 0.5, k + 1), np.linspace(-0.5, 0.5, k + 1), indexing="ij")
         vertices = (self.point + (s.reshape(-1, 1) * self.size[0]) * u
@@ -123,7 +124,7 @@ class Plane(SceneObject):
         index = np.arange((k + 1) ** 2).reshape(k + 1, k + 1)
         a, b, c, d = index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]
         faces = np.concatenate([np.c_[a.ravel(), b.ravel(), c.ravel()], np.c_[a.ravel(), c.ravel(), d.ravel()]])
-        return Mesh(vertices, faces, np.tile(self.normal, (len(vertices), 1)), closed=False)
+        return Mesh(vertices, faces, np.tile(normal, (len(vertices), 1)), closed=False)
 
 
 @dataclass(kw_only=True)

@@ -138,7 +138,7 @@ def dump_scene(scene):
     for index, obj in enumerate(scene.objects):
         values = _values(obj)
         if isinstance(obj.material, Material):
-            name = next((n for n, m in materials.items() if m is obj.material), f"object{index}")
+            name = next((n for n, m in materials.items() if m is obj.material), f"material{index}")
             materials[name] = obj.material
             values["material"] = name
         if values.get("material") is None:
@@ -153,13 +153,43 @@ def dump_scene(scene):
     return "\n".join(lines + object_tables)
 
 
+ALWAYS_WRITTEN = ("color", "ka", "kd", "ks", "n")   # a material's lecture parameters
+
+
 def _values(part):
-    return {f.name: getattr(part, f.name) for f in _fields(type(part))}
+    """The fields of a scene part that differ from their defaults (and a material's lecture
+    parameters always)."""
+    values = {}
+    for f in _fields(type(part)):
+        value = getattr(part, f.name)
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            values[f.name] = value
+            continue
+        if _numeric(value) and _numeric(default):
+            same = np.array_equal(*np.broadcast_arrays(np.asarray(value, dtype=float), np.asarray(default, dtype=float)))
+        else:
+            same = value == default
+        if not same or (isinstance(part, Material) and f.name in ALWAYS_WRITTEN):
+            values[f.name] = value
+    return values
+
+
+def _numeric(value):
+    return isinstance(value, (int, float, np.ndarray, list, tuple)) and not isinstance(value, bool)
+
+
+RGB_KEYS = ("intensity", "color", "specular_color", "background")
 
 
 def _section(name, values):
-    """A TOML table; ``name`` = "[objects]" gives an element of an array of tables."""
-    body = [f"{_key(k)} = {_toml(v)}" for k, v in values.items() if v is not None]
+    """A TOML table; ``name`` = "[objects]" gives an element of an array of tables. An RGB value
+    with three equal channels is written as one number."""
+    body = [f"{_key(k)} = {_toml(v[0] if k in RGB_KEYS and np.ndim(v) == 1 and np.all(v == v[0]) else v)}"
+            for k, v in values.items() if v is not None]
     return "\n".join([f"[{name}]"] + body) + "\n"
 
 
