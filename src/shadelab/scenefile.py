@@ -93,8 +93,12 @@ def _typed(kinds, table, where):
         raise SceneError(f"missing required field (one of {' | '.join(kinds)})", f"{where}.type")
     kind = table["type"]
     if not isinstance(kind, str) or kind not in kinds:
-        raise SceneError(f"unknown type {kind!r} (expected one of {' | '.join(kinds)})", f"{where}.type")
+        raise SceneError(f"unknown type {_quoted(kind)} (expected one of {' | '.join(kinds)})", f"{where}.type")
     return _build(kinds[kind], {k: v for k, v in table.items() if k != "type"}, where)
+
+
+def _quoted(value):
+    return f'"{value}"' if isinstance(value, str) else repr(value)
 
 
 def _fields(cls):

@@ -50,10 +50,13 @@ def shade_point(p, N, V, mat, Ia, lights, vis, out, k, factors):
     record = factors.shape[0] > 0
     lit = mat[mt.KD] != 0.0 or mat[mt.KS] != 0.0
     # lecture 9.2: I = ki (intrinsic) and Ia ka (ambient), coloured by Od (9.3)
-    r = g = b = 0.0
-    for c in range(3):
-        out[k, INTRINSIC if split else 0, c] += mat[mt.KI] * mat[mt.OD + c]
-        out[k, AMBIENT if split else 0, c] += Ia[c] * mat[mt.KA] * mat[mt.OD + c]
+    r = mat[mt.KI] * mat[mt.OD] + Ia[0] * mat[mt.KA] * mat[mt.OD]
+    g = mat[mt.KI] * mat[mt.OD + 1] + Ia[1] * mat[mt.KA] * mat[mt.OD + 1]
+    b = mat[mt.KI] * mat[mt.OD + 2] + Ia[2] * mat[mt.KA] * mat[mt.OD + 2]
+    if split:
+        for c in range(3):
+            out[k, INTRINSIC, c] += mat[mt.KI] * mat[mt.OD + c]
+            out[k, AMBIENT, c] += Ia[c] * mat[mt.KA] * mat[mt.OD + c]
     for i in range(lights.shape[0]):
         if not (lit or record):
             break
