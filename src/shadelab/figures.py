@@ -12,7 +12,7 @@ import numpy as np
 
 from .camera import Camera
 from .image import contact_sheet, save_image
-from .lights import DirectionalLight, PointLight, SpotLight
+from .lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .material import Material
 from .objects import Plane, Sphere
 from .render import render
@@ -28,6 +28,14 @@ class Panel:
     scene: Scene
     labels: list = field(default_factory=list)   # (world point, caption text)
     shading: str | None = None
+    term: str | None = None                      # show this term of the model (an AOV) alone
+
+    def image(self):
+        if self.term is None:
+            return render(self.scene, shading=self.shading)
+        _, terms = render(self.scene, shading=self.shading, aovs=True)
+        picture = terms[self.term]
+        return picture if picture.ndim == 3 else np.repeat(picture[..., None], 3, axis=2)
 
 
 @dataclass
@@ -147,6 +155,92 @@ def spot():
                   "first row varies the cutoff, second the exponent", rows)
 
 
+def terms():
+    materials = [Material(ka=0.4, kd=0.4, ks=0.8, n=n) for n in (20, 5, 40)]
+    captions = [f"n = {n}" for n in (20, 5, 40)]
+    rows = []
+    for term, text in (("ambient", "ambient: Ia ka Od"), ("diffuse", "diffuse: fatt IL kd Od (N.L)"),
+                       ("specular", "specular: fatt IL ks Os (R.V)^n"), (None, "the sum I, as displayed"),
+                       ("clipped", "clipped: where I > 1 before the PNG clamps it")):
+        panel = _three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
+                               [captions[0], f"{captions[1]}\n{text}", captions[2]])
+        panel.term = term
+        rows.append([panel])
+    return Figure("Each term of the equation on its own: I = Ia ka Od + fatt IL (kd Od (N.L) + ks Os (R.V)^n), "
+                  "slide 14's first row (ka = 0.4, kd = 0.4, ks = 0.8)", rows)
+
+
+# --- shadows and inter-reflection (ray traced) ------------------------------------------------
+
+TRACE_PANEL = (560, 315)
+FLOOR_Y = -0.5
+
+
+def _floor_scene(materials, lights, renderer="raytrace", shadows=None, floor=None, samples=1, extra=()):
+    """The lecture's three spheres (``materials``) resting on a floor, seen from above the front."""
+    spheres = [Sphere(center=[x, 0, 0], radius=0.5, material=m, subdivisions=5) for x, m in zip(SPHERE_X, materials)]
+    floor = floor or [Plane(point=[0, FLOOR_Y, 0], size=14, material=Material(color=[0.85, 0.85, 0.8], ka=0.4, kd=0.6, ks=0))]
+    return Scene(render=RenderSettings(width=TRACE_PANEL[0], height=TRACE_PANEL[1], renderer=renderer, shadows=shadows,
+                                       samples=samples, background=[0.05, 0.07, 0.12]),
+                 camera=Camera(position=[0, 1.4, 6], look_at=[0, -0.1, 0], fov=30), ambient=0.3,
+                 lights=lights, objects=spheres + floor + list(extra))
+
+
+def _matte(color):
+    return Material(color=color, ka=0.4, kd=0.6, ks=0.5, n=30)
+
+
+SPHERE_COLOURS = ([0.9, 0.3, 0.25], [0.9, 0.85, 0.3], [0.25, 0.45, 0.9])
+
+
+def _beside_raster(materials, lights, caption, floor=None, samples=1):
+    """A row: the scene rasterized without shadows, and ray traced."""
+    return [Panel(_floor_scene(materials, lights, "raster", False, floor), [(None, "rasterized, no shadows")]),
+            Panel(_floor_scene(materials, lights, "raytrace", True, floor, samples), [(None, caption)])]
+
+
+def shadows_hard():
+    materials = [_matte(c) for c in SPHERE_COLOURS]
+    return Figure("Hard shadows: a shadow ray from every visible point to the point light (IL = 0.8 at (2, 2, 2), "
+                  "Ia = 0.3); where it is blocked, only Ia ka Od remains",
+                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: hard shadows")])
+
+
+def shadows_soft():
+    materials = [_matte(c) for c in SPHERE_COLOURS]
+    sphere = SphereLight(position=[2, 2, 2], radius=0.5, intensity=0.8, samples=64)
+    line = LineLight(start=[0, 2.2, 2], end=[4, 1.8, 2], intensity=0.8, samples=64)
+    row = [Panel(_floor_scene(materials, [PointLight(**LECTURE_LIGHT)]), [(None, "point light: hard shadows")]),
+           Panel(_floor_scene(materials, [sphere], samples=4), [(None, "spherical light, radius 0.5")]),
+           Panel(_floor_scene(materials, [line], samples=4), [(None, "linear light, (0, 2.2, 2) to (4, 1.8, 2)")])]
+    return Figure("Soft shadows: an area light is 64 point lights over its extent, each IL / 64 with its own shadow "
+                  "ray; the penumbra is where only some of them are blocked", [row])
+
+
+def mirror():
+    materials = [_matte(SPHERE_COLOURS[0]), Material(color=0.9, ka=0.05, kd=0.1, ks=0.8, n=80, kr=0.8),
+                 _matte(SPHERE_COLOURS[2])]
+    return Figure("Inter-reflection: the middle sphere is a mirror (kr = 0.8), I = local + kr I(R) with "
+                  "R = 2 (N.V) N - V, traced up to 5 bounces",
+                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: reflection and shadows")])
+
+
+def _checker_floor(tiles=12):
+    light, dark = (Material(color=c, ka=0.4, kd=0.6, ks=0) for c in ([0.9, 0.9, 0.85], [0.2, 0.25, 0.35]))
+    offset = tiles / 2 - 0.5
+    return [Plane(point=[i - offset, FLOOR_Y, j - offset], size=1, material=light if (i + j) % 2 else dark)
+            for i in range(tiles) for j in range(tiles)]
+
+
+def glass():
+    materials = [_matte(SPHERE_COLOURS[0]), Material(color=1, ka=0.0, kd=0.05, ks=0.8, n=100, kr=0.1, kt=0.85, ior=1.5),
+                 _matte(SPHERE_COLOURS[2])]
+    return Figure("Refraction: the middle sphere is glass (kt = 0.85, ior = 1.5, kr = 0.1); the floor seen "
+                  "through it is bent by Snell's law and turned upside down, and its shadow is lighter (kt per surface)",
+                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: refraction",
+                                  floor=_checker_floor())])
+
+
 FIGURES = {
     "slide08_ambient": slide08_ambient,
     "slide11_diffuse": slide11_diffuse,
@@ -156,6 +250,11 @@ FIGURES = {
     "section95_shading": section95_shading,
     "attenuation": attenuation,
     "spot": spot,
+    "terms": terms,
+    "shadows_hard": shadows_hard,
+    "shadows_soft": shadows_soft,
+    "mirror": mirror,
+    "glass": glass,
 }
 
 
@@ -189,7 +288,7 @@ def write_figures(folder, names=None):
                     captions.append([])
                     continue
                 panel = row[c]
-                image = render(panel.scene, shading=panel.shading)
+                image = panel.image()
                 written.append(save_image(image, folder / f"{name}_{r + 1}_{c + 1}.png"))
                 images.append(image)
                 captions.append(panel_captions(panel))
