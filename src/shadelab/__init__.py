@@ -8,6 +8,7 @@
 
 from .camera import Camera
 from .errors import SceneError
+from . import explore
 from .image import Image, save_image
 from .lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .material import Material
@@ -20,6 +21,6 @@ from .scenefile import dump_scene, load_scene, parse_scene
 __all__ = [
     "Box", "Camera", "Cylinder", "DirectionalLight", "Image", "LineLight", "Material", "Mesh",
     "MeshObject", "Plane", "PointLight", "RenderSettings", "Scene", "SceneError", "Sphere",
-    "SphereLight", "SpotLight", "Torus", "dump_scene", "load_mesh", "load_scene", "parse_scene",
+    "SphereLight", "SpotLight", "Torus", "dump_scene", "explore", "load_mesh", "load_scene", "parse_scene",
     "render", "save_image",
 ]

@@ -1,0 +1,97 @@
+"""The probe: everything the lighting model used at one pixel, in the lecture's notation.
+
+The terms and factors are the renderer's own (``render(scene, aovs=True)`` at that pixel), so
+they sum to the pixel's intensity. The geometry comes from the hit record: the point p, N and V
+from ``surface_arrays``, L and d from ``lights.incident_arrays``, for each point where the
+shading mode evaluates the model (the pixel for Phong, the triangle's centroid for flat, its
+three corners for Gouraud, whose intensities the pixel interpolates with weights b0, b1, b2;
+each corner's terms come from ``shading.shade``).
+"""
+
+import numpy as np
+
+from .. import lights as lt
+from .. import material as mt
+from ..errors import SceneError
+from ..image import encode
+from ..raster import rasterize
+from ..render import render
+from ..shading import shade
+from ..surface import surface_arrays
+from .state import jsonable, pack
+from .views import QUIET
+
+
+def probe(scene, packed, x, y, shading=None):
+    """A dict (JSON-ready) of what made pixel (x, y) of ``scene`` (row 0 at the top)."""
+    settings = scene.render
+    mode = shading or settings.shading
+    for name, value, size in (("x", x, settings.width), ("y", y, settings.height)):
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < size:
+            raise SceneError(f"expected a pixel between 0 and {size - 1}, got {value!r}", name)
+    image = render(scene, packed=packed, shading=mode, **QUIET)
+    pixel = np.asarray(image[y, x], dtype=np.float64)
+    result = {"x": x, "y": y, "shading": mode, "pixel": pixel, "clipped": bool(np.any(pixel > 1)),
+              "encoded": encode(pixel[None, None], settings.gamma)[0, 0], "Ia": packed.ambient}
+    geometry = pack(scene, exact=False) if len(getattr(packed, "spheres", ())) or len(getattr(packed, "planes", ())) \
+        else packed     # the ray tracer's exact spheres and planes: find the point on their tessellation
+    buffer = rasterize(geometry, scene.camera, settings.width, settings.height)
+    t = int(buffer.ids[y, x])
+    result["hit"] = t >= 0
+    if t < 0:
+        result["background"] = settings.background
+        return jsonable(result)
+    _, aovs = render(scene, aovs=True, packed=packed, shading=mode, **QUIET)
+    kinds = {cls: kind for kind, cls in lt.LIGHT_TYPES.items()}
+    terms = [("ki Od", "intrinsic", None), ("Ia ka Od", "ambient", None)]
+    for j in range(packed.n_lights):
+        terms += [("fatt spot IL kd Od (N.L)", f"diffuse_{j}", j), ("fatt spot IL ks Os (R.V)^n", f"specular_{j}", j)]
+    terms += [(name, aov, None) for name, aov in (("kr I(R)", "reflected"), ("kt I(T)", "transmitted")) if aov in aovs]
+    result["terms"] = [{"name": name, "aov": aov, "light": j, "value": aovs[aov][y, x]} for name, aov, j in terms]
+    result["sum"] = np.sum([aovs[aov][y, x].astype(np.float64) for _, aov, _ in terms], axis=0)
+    result["lights"] = [{"light": j, "kind": kinds[type(light)], "IL": light.intensity,
+                         **{name: float(aovs[f"{name}_{j}"][y, x]) for name in ("n_dot_l", "r_dot_v", "fatt", "spot")}}
+                        for j, light in enumerate(scene.lights)]
+    row = geometry.materials[geometry.material_ids[t]]
+    result["material"] = {"name": _material_name(scene, row), "Od": row[mt.OD:mt.OD + 3], "Os": row[mt.OS:mt.OS + 3],
+                          "ki": row[mt.KI], "ka": row[mt.KA], "kd": row[mt.KD], "ks": row[mt.KS], "n": row[mt.N_EXP],
+                          "specular": mt.SPECULAR_MODELS[int(row[mt.MODEL])]}
+    result["samples"] = _samples(geometry, scene.camera, mode, t, float(buffer.b1[y, x]), float(buffer.b2[y, x]))
+    return jsonable(result)
+
+
+def _samples(packed, camera, mode, t, b1, b2):
+    """Where ``mode`` evaluated the model for a pixel of triangle t at barycentrics (b1, b2)."""
+    if mode == "phong":
+        where, weights, bary = ["the pixel"], [1.0], [(b1, b2)]
+    elif mode == "flat":
+        where, weights, bary = ["the triangle's centroid"], [1.0], [(1 / 3, 1 / 3)]
+    else:
+        where, weights, bary = ["corner 0", "corner 1", "corner 2"], [1.0 - b1 - b2, b1, b2], [(0, 0), (1, 0), (0, 1)]
+    ids = np.full(len(bary), t)
+    sb1, sb2 = (np.array(column, dtype=np.float64) for column in zip(*bary))
+    points, normals, views = surface_arrays(ids, sb1, sb2, packed, camera, smooth=mode != "flat")
+    terms, _ = shade(points, normals, views, packed.material_ids[ids], packed.materials, packed.ambient,
+                     packed.lights, packed.n_lights, split=True)
+    L, d, _, _ = lt.incident_arrays(packed.lights, points)
+    owners = packed.lights[:, lt.OWNER].astype(int)
+    samples = []
+    for k in range(len(bary)):
+        N = normals[k]
+        per_light = []
+        for j in range(packed.n_lights):
+            rows = owners == j
+            towards = L[rows, k].mean(axis=0)          # an area light: the mean over its samples
+            towards = towards / (np.linalg.norm(towards) or 1.0)
+            # the mirror direction of L about N (the direction convention of vec.py), for display
+            mirror = 2 * float(N @ towards) * N - towards
+            per_light.append({"light": j, "L": towards, "R": mirror, "d": float(np.mean(d[rows, k])),
+                              "samples": int(rows.sum())})
+        samples.append({"where": where[k], "weight": weights[k], "point": points[k], "N": N, "V": views[k],
+                        "lights": per_light, "I": terms[k].sum(axis=0)})
+    return samples
+
+
+def _material_name(scene, row):
+    names = [name for name, m in scene.materials.items() if np.array_equal(m.packed(), row)]
+    return names[0] if len(names) == 1 else None

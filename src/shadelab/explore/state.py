@@ -1,0 +1,542 @@
+"""One page's explorer state: a Scene, its packed arrays, what the page shows, and the edits.
+
+Every browser tab (and every notebook widget) owns one ``ExplorerState``. An edit names a field
+by its scene-file path and gives the new value::
+
+    {"op": "set", "field": "materials.left.ks", "value": 0.5}
+    {"op": "set", "field": "lights[0].attenuation", "value": [1, 0.1, 0]}
+    {"op": "set", "field": "render.shading", "value": "gouraud"}
+
+The part is rebuilt through its own constructor, so a bad value is refused with the same
+SceneError a scene file would get (``materials.left.ks: must be between 0 and 1, got 2``) and
+the state stays as it was. Parts are replaced, never changed in place, so a snapshot taken for a
+render stays valid while later edits arrive.
+
+Packing is done once per geometry: an edit of a material, a light or the ambient light patches
+the packed arrays; an edit of an object (its tessellation, its placement, its material) marks
+them stale and ``packed_arrays`` packs again.
+"""
+
+import dataclasses
+import json
+import math
+import re
+import tomllib
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import scene as scene_module
+from ..errors import SceneError
+from ..lights import LIGHT_TYPES, PointLight
+from ..material import SPECULAR_MODELS, Material
+from ..objects import MeshObject, Plane
+from ..scene import GAMMAS, SHADING_MODES, Scene
+from ..scenefile import _fields, _known_keys, load_scene, parse_scene
+from ..vec import unit
+
+# What a request may ask for: more would stall the page (and every other tab of the server).
+CAPS = {"width": 2048, "height": 2048, "samples": 64, "max_depth": 8, "depth": 8,
+        "subdivisions": 7, "segments": 2048, "tube_segments": 1024}
+CAPS_BY_KIND = {(Plane, "subdivisions"): 512}
+
+VIEWS = ("image", "ambient", "diffuse", "specular", "normal", "n_dot_l", "r_dot_v", "fatt", "spot",
+         "clipped", "depth")
+PER_LIGHT = ("n_dot_l", "r_dot_v", "fatt", "spot")          # views that need one light
+SPLIT_BY_LIGHT = ("diffuse", "specular")                      # views of all lights or one
+GAINS = (1, 2, 4, 8, 16, 32)
+DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain")
+MAX_MESSAGE = 64 * 1024
+
+_PART = re.compile(r"^(lights|objects)\[(\d+)\]\.(\w+)$|^materials\.(.+)\.(\w+)$|^(render|camera)\.(\w+)$")
+
+
+@dataclasses.dataclass(frozen=True)
+class Display:
+    """What the page shows: the final image or one term (``view``, of light ``light`` or all
+    lights when None), or with ``compare`` flat, Gouraud and Phong side by side and the
+    difference of the shading modes ``pair`` times ``gain``."""
+
+    view: str = "image"
+    light: int | None = None
+    compare: bool = False
+    pair: tuple = ("gouraud", "phong")
+    gain: int = 4
+
+
+class Snapshot(NamedTuple):
+    """An immutable view of a state at one moment, for a render in another thread."""
+
+    scene: Scene
+    packed: scene_module.PackedScene | None
+    display: Display
+    version: int
+
+
+class ExplorerState:
+    """The scene of one page and what it shows; ``root`` is the only folder it reads files from."""
+
+    def __init__(self, scene, root=".", packed=None):
+        self.root = Path(root).resolve()
+        self.initial = named_materials(scene)
+        self.initial_packed = packed
+        self.version = 0
+        self.reset()
+
+    @classmethod
+    def from_file(cls, path):
+        """The state of a scene file; its folder becomes the root."""
+        path = Path(path)
+        return cls(load_scene(path), path.resolve().parent)
+
+    def reset(self):
+        self.scene, self.packed = self.initial, self.initial_packed
+        self.display = Display()
+        self.version += 1
+
+    def snapshot(self):
+        return Snapshot(self.scene, self.packed, self.display, self.version)
+
+    def packed_arrays(self):
+        """The packed arrays of the current scene, packing it if an edit made them stale."""
+        if self.packed is None:
+            self.packed = pack(self.scene)
+        return self.packed
+
+    # --- the protocol ----------------------------------------------------------------------
+
+    def handle(self, message):
+        """Apply one edit message (a dict, see ``parse_message``); returns True when the
+        controls must be rebuilt (a light added, removed or of another kind, a scene opened)."""
+        op = message.get("op")
+        if op == "set":
+            return self.set(_required(message, "field", str), _required(message, "value", object))
+        if op == "display":
+            self.set_display(**{k: message[k] for k in DISPLAY_KEYS if k in message})
+            return False
+        if op == "add_light":
+            self._replace_scene(lights=self.scene.lights + [PointLight(position=[2, 2, 2], intensity=0.5)])
+            return True
+        if op == "remove_light":
+            index = self._index(_required(message, "index", int), self.scene.lights, "lights")
+            self._replace_scene(lights=self.scene.lights[:index] + self.scene.lights[index + 1:])
+            if self.display.light is not None and self.display.light >= len(self.scene.lights):
+                self.display = dataclasses.replace(self.display, light=None)
+            return True
+        if op == "open":
+            self.open(_required(message, "path", str))
+            return True
+        if op == "reset":
+            self.reset()
+            return True
+        raise SceneError(f"unknown operation {op!r} (expected one of set, display, add_light, remove_light, "
+                         "open, reset, probe, scene_toml, png)", "op")
+
+    def set(self, field, value):
+        """Set one field (its scene-file path) to ``value``; see the module docstring."""
+        scene = self.scene
+        if field == "ambient.intensity":
+            self._replace_scene(ambient=value)
+            return False
+        match = _PART.match(field)
+        if not match:
+            raise SceneError("unknown field (expected ambient.intensity, render.*, camera.*, materials.NAME.*, "
+                             "lights[J].*, objects[K].*)", field)
+        many, index, key, material, material_key, single, single_key = match.groups()
+        if single:
+            part = getattr(scene, single)
+            self._replace_scene(**{single: _rebuilt(part, single_key, value, single)})
+            return single_key == "renderer"             # the ray tracer's own controls come and go
+        if material is not None:
+            if material not in scene.materials:
+                raise SceneError(f'no material named "{material}"', field)
+            old = scene.materials[material]
+            new = _rebuilt(old, material_key, value, f"materials.{material}")
+            self._replace_scene(materials={**scene.materials, material: new}, patch_material=(material, old, new))
+            return False
+        parts = getattr(scene, many)
+        index = self._index(int(index), parts, many)
+        where = f"{many}[{index}]"
+        if many == "lights":
+            new = _light_of_kind(parts[index], value, where) if key == "type" else _rebuilt(parts[index], key, value, where)
+        else:
+            new = self._object(parts[index], key, value, where)
+        self._replace_scene(**{many: parts[:index] + [new] + parts[index + 1:]})
+        return key in ("type", "material")
+
+    def set_display(self, view=None, light=None, compare=None, pair=None, gain=None):
+        """Change what the page shows; any argument left None keeps its value (light = "all"
+        chooses all lights)."""
+        display = self.display
+        if view is not None:
+            display = dataclasses.replace(display, view=_choice(view, "view", VIEWS))
+        if light is not None:
+            if light == "all":
+                display = dataclasses.replace(display, light=None)
+            else:
+                display = dataclasses.replace(display, light=self._index(light, self.scene.lights, "light"))
+        if compare is not None:
+            if not isinstance(compare, bool):
+                raise SceneError(f"expected true or false, got {compare!r}", "compare")
+            display = dataclasses.replace(display, compare=compare)
+        if pair is not None:
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise SceneError("expected two shading modes, as [\"gouraud\", \"phong\"]", "pair")
+            display = dataclasses.replace(display, pair=tuple(_choice(m, "pair", SHADING_MODES) for m in pair))
+        if gain is not None:
+            if gain not in GAINS or isinstance(gain, bool):
+                raise SceneError(f"expected one of {', '.join(map(str, GAINS))}, got {gain!r}", "gain")
+            display = dataclasses.replace(display, gain=int(gain))
+        self.display = display
+        self.version += 1
+
+    def open(self, path):
+        """Replace the scene by the scene file ``path`` (inside the root folder)."""
+        file = confined(self.root, path, "path")
+        try:
+            text = file.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise SceneError(f"cannot read the file: {error}", source=path) from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as error:
+            raise SceneError(f"invalid TOML: {error}", source=path) from None
+        for i, table in enumerate(data.get("objects", []) if isinstance(data.get("objects"), list) else []):
+            if isinstance(table, dict) and isinstance(table.get("path"), str):
+                confined(self.root, file.parent / table["path"], f"objects[{i}].path", shown=table["path"])
+        self.initial, self.initial_packed = named_materials(parse_scene(text, source=path, base=file.parent)), None
+        self.reset()
+
+    def scene_files(self):
+        """The scene files a page may open: *.toml in the root folder, by name."""
+        try:
+            return sorted(p.name for p in self.root.glob("*.toml") if p.is_file())[:200]
+        except OSError:
+            return []
+
+    # --- the parts -------------------------------------------------------------------------
+
+    def _object(self, obj, key, value, where):
+        if key == "path":
+            if not isinstance(obj, MeshObject):
+                raise SceneError("only a mesh object has a path", f"{where}.path")
+            if not isinstance(value, str):
+                raise SceneError(f"expected the path of a mesh file, got {value!r}", f"{where}.path")
+            file = confined(self.root, value, f"{where}.path")
+            try:
+                return dataclasses.replace(obj, path=str(file), mesh=None)
+            except SceneError as error:
+                raise error.within(where) from None
+        if key == "material" and isinstance(value, str) and value not in self.scene.materials:
+            known = ", ".join(f'"{m}"' for m in self.scene.materials) or "none are defined"
+            raise SceneError(f'unknown material "{value}" (known: {known})', f"{where}.material")
+        _check_cap(type(obj), key, value, f"{where}.{key}")
+        return _rebuilt(obj, key, value, where)
+
+    def _index(self, index, parts, name):
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(parts):
+            raise SceneError(f"no such index {index!r} (there are {len(parts)})", name)
+        return index
+
+    def _replace_scene(self, patch_material=None, **changes):
+        """Swap in a scene with ``changes``, patching or dropping the packed arrays to match."""
+        scene = dataclasses.replace(self.scene, **changes)
+        packed = self.packed
+        if packed is not None:
+            if "objects" in changes or ("render" in changes and _packing(scene) != _packing(self.scene)):
+                packed = None
+            elif "lights" in changes or "ambient" in changes:
+                lit = Scene(ambient=scene.ambient, lights=scene.lights).pack(_packing(scene)[0])
+                packed = packed._replace(lights=lit.lights, n_lights=lit.n_lights, ambient=lit.ambient)
+            elif patch_material is not None:
+                packed = _patched_materials(packed, scene, *patch_material)
+        self.scene, self.packed = scene, packed
+        self.version += 1
+
+
+def pack(scene, exact=None):
+    """``scene``'s packed arrays as ``render`` makes them: area lights sampled with the render
+    seed, and spheres and planes kept exact for the ray tracer (or as ``exact`` says)."""
+    seed, traced = _packing(scene)
+    return scene.pack(seed, exact=True) if (traced if exact is None else exact) else scene.pack(seed)
+
+
+def _packing(scene):
+    settings = scene.render
+    return getattr(settings, "seed", 0), getattr(settings, "renderer", "raster") == "raytrace"
+
+
+def default_scene():
+    """The lecture's three spheres with the first row of slide 14's parameters (the specular
+    figure): ka = 0.4, ks = 0.8 and n = 20, 5, 40 from left to right, Ia = 0.5, IL = 0.8."""
+    from ..figures import slide14_specular
+
+    return slide14_specular().rows[0][0].scene
+
+
+def named_materials(scene):
+    """``scene`` with every material an object holds given a name in ``scene.materials`` (as
+    ``dump_scene`` names them), so the page can address each one as ``materials.NAME``."""
+    materials, objects = dict(scene.materials), []
+    for index, obj in enumerate(scene.objects):
+        if isinstance(obj.material, Material):
+            name = next((n for n, m in materials.items() if m is obj.material), None)
+            if name is None:
+                name = f"object{index}"
+                while name in materials:
+                    name += "_"
+                materials[name] = obj.material
+            obj = dataclasses.replace(obj, material=name)
+        objects.append(obj)
+    return dataclasses.replace(scene, materials=materials, objects=objects)
+
+
+def confined(root, path, field, shown=None):
+    """``path`` (relative to ``root`` unless absolute) resolved, refused unless inside ``root``."""
+    root = Path(root).resolve()
+    resolved = (root / path).resolve()
+    if not resolved.is_relative_to(root):
+        raise SceneError(f'refused: "{shown or path}" is outside the scene folder "{root}" '
+                         "(the explorer reads no file outside it)", field)
+    return resolved
+
+
+def parse_message(text):
+    """One WebSocket text message -> a dict with an "op"; a clear SceneError otherwise."""
+    if not isinstance(text, str):
+        raise SceneError("expected a text message holding a JSON object", "message")
+    if len(text) > MAX_MESSAGE:
+        raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE})", "message")
+    try:
+        message = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise SceneError(f"malformed JSON: {error}", "message") from None
+    if not isinstance(message, dict) or not isinstance(message.get("op"), str):
+        raise SceneError('expected a JSON object with an "op", as {"op": "set", "field": ..., "value": ...}',
+                         "message")
+    return message
+
+
+def _required(message, key, kind):
+    if key not in message:
+        raise SceneError("missing", key)
+    if not isinstance(message[key], kind) or (kind is int and isinstance(message[key], bool)):
+        raise SceneError(f"expected {'a whole number' if kind is int else 'a string'}, got {message[key]!r}", key)
+    return message[key]
+
+
+def _choice(value, field, options):
+    if value not in options:
+        raise SceneError(f"expected one of {' | '.join(options)}, got {value!r}", field)
+    return value
+
+
+def _check_cap(kind, key, value, field):
+    cap = CAPS_BY_KIND.get((kind, key), CAPS.get(key))
+    if cap is not None and isinstance(value, (int, float)) and not isinstance(value, bool) and value > cap:
+        raise SceneError(f"the explorer allows at most {cap}, got {value:g} (more would take too long to render)",
+                         field)
+
+
+def _rebuilt(part, key, value, where):
+    """``part`` with field ``key`` set to ``value``, through its constructor (its checks)."""
+    _known_keys({key: value}, [f.name for f in _fields(type(part))], where)
+    _check_cap(type(part), key, value, f"{where}.{key}")
+    try:
+        return dataclasses.replace(part, **{key: value})
+    except SceneError as error:
+        raise error.within(where) from None
+    except TypeError as error:
+        raise SceneError(str(error), f"{where}.{key}") from None
+
+
+def _light_of_kind(light, kind, where):
+    """``light`` as another kind, keeping what the kinds share and placing what they do not."""
+    if not isinstance(kind, str) or kind not in LIGHT_TYPES:
+        raise SceneError(f"unknown type {kind!r} (expected one of {' | '.join(LIGHT_TYPES)})", f"{where}.type")
+    values = {f.name: getattr(light, f.name) for f in _fields(type(light))}
+    position = values.get("position", values.get("start"))
+    if position is None:
+        position = -4.0 * np.asarray(values["direction"])
+    direction = values.get("direction")
+    if direction is None:
+        direction = unit(-np.asarray(position)) if np.any(position) else np.array([0.0, 0.0, -1.0])
+    values.update(position=position, direction=direction, radius=values.get("radius", 0.3),
+                  start=np.asarray(position) - [0.5, 0, 0], end=np.asarray(position) + [0.5, 0, 0])
+    cls = LIGHT_TYPES[kind]
+    try:
+        return cls(**{f.name: values[f.name] for f in _fields(cls) if f.name in values})
+    except SceneError as error:
+        raise error.within(where) from None
+
+
+def _patched_materials(packed, scene, name, old, new):
+    """``packed`` with material ``name``'s row changed from ``old`` to ``new``, or None (pack
+    again) when its row cannot be told apart from another one with the same values."""
+    if not any(obj.material == name for obj in scene.objects):
+        return packed
+    rows = np.flatnonzero(np.all(packed.materials == old.packed(), axis=1))
+    if len(rows) != 1:
+        return None
+    table = packed.materials.copy()
+    table[rows[0]] = new.packed()
+    return packed._replace(materials=table)
+
+
+# --- the controls ----------------------------------------------------------------------------
+
+# How the page shows a field: its label in the lecture's notation, a hint, and its widget.
+# Widgets: number (min, max, step), int (min, max), choice (options), colour (Od, Os in [0, 1]),
+# intensity (an RGB light, >= 0: a level and a colour), vector (x, y, z), triple (named numbers).
+FIELD_LOOK = {
+    "ka": ("ka", "ambient reflection coefficient", "number", 0, 1, 0.01),
+    "kd": ("kd", "diffuse reflection coefficient", "number", 0, 1, 0.01),
+    "ks": ("ks", "specular reflection coefficient", "number", 0, 1, 0.01),
+    "ki": ("ki", "intrinsic (emitted) intensity", "number", 0, 1, 0.01),
+    "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "number", 0, 200, 1),
+    "kr": ("kr", "mirror reflection (ray tracer)", "number", 0, 1, 0.01),
+    "kt": ("kt", "transmission (ray tracer)", "number", 0, 1, 0.01),
+    "ior": ("ior", "index of refraction (ray tracer)", "number", 1, 3, 0.01),
+    "color": ("Od", "diffuse colour of the object", "colour"),
+    "specular_color": ("Os", "specular colour of the object", "colour"),
+    "specular": ("highlight", "(R.V)^n, the lecture's, or Blinn's (N.H)^n", "choice", SPECULAR_MODELS),
+    "intensity": ("IL", "intensity and colour of the light", "intensity", 0, 2, 0.01),
+    "position": ("position", "where the light is", "vector", -10, 10, 0.1),
+    "direction": ("direction", "the direction the light travels", "vector", -1, 1, 0.01),
+    "attenuation": ("c1 c2 c3", "fatt = min(1, 1 / (c1 + c2 d + c3 d^2))", "triple", 0, 2, 0.01),
+    "cutoff": ("cutoff", "half-angle of the spot's cone, degrees", "number", 0.5, 90, 0.5),
+    "exponent": ("p", "spot exponent: spot = (-L.D)^p inside the cone", "number", 0, 128, 1),
+    "radius": ("radius", "", "number", 0.01, 3, 0.01),
+    "samples": ("samples", "point lights the source is made of", "int", 1, CAPS["samples"]),
+    "start": ("start", "", "vector", -10, 10, 0.1),
+    "end": ("end", "", "vector", -10, 10, 0.1),
+    "shading": ("shading", "where the model is evaluated: per triangle, per vertex, per pixel", "choice",
+                SHADING_MODES),
+    "width": ("width", "pixels", "int", 16, CAPS["width"]),
+    "height": ("height", "pixels", "int", 16, CAPS["height"]),
+    "background": ("background", "", "colour"),
+    "gamma": ("encoding", "linear is the lecture's: pixel = I * 255", "choice", GAMMAS),
+    "fov": ("fov", "vertical field of view, degrees", "number", 1, 120, 0.5),
+    "projection": ("projection", "", "choice", ("perspective", "orthographic")),
+    "look_at": ("look at", "", "vector", -10, 10, 0.1),
+    "up": ("up", "", "vector", -1, 1, 0.01),
+    "subdivisions": ("tessellation", "subdivisions of the primitive into triangles", "int", 0, CAPS["subdivisions"]),
+    "segments": ("segments", "tessellation around the axis", "int", 3, 512),
+    "tube_segments": ("tube segments", "tessellation around the tube", "int", 3, 256),
+    "center": ("center", "", "vector", -5, 5, 0.05),
+    "size": ("size", "", "vector", 0.05, 20, 0.05),
+    "point": ("point", "a point of the plane", "vector", -5, 5, 0.05),
+    "normal": ("normal", "", "vector", -1, 1, 0.01),
+    "translate": ("translate", "", "vector", -5, 5, 0.05),
+    "rotate": ("rotate", "degrees about x, y, z", "vector", -180, 180, 1),
+    "scale": ("scale", "", "vector", 0.05, 4, 0.05),
+    "max_depth": ("depth", "reflection and refraction bounces (ray tracer)", "int", 0, CAPS["max_depth"]),
+    "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, 16),
+    "renderer": ("renderer", "raster: scan-line; raytrace: shadows and inter-reflection", "choice",
+                 getattr(scene_module, "RENDERERS", ("raster",))),
+    "shadows": ("shadows", "shadow rays", "choice", (None, True, False),
+                ("the renderer's default", "on", "off")),
+    "seed": ("seed", "of the jittered samples", "int", 0, 1000),
+}
+# The word shown beside a lecture symbol.
+SHORT = {"ka": "ambient", "kd": "diffuse", "ks": "specular", "ki": "intrinsic", "n": "exponent", "kr": "mirror",
+         "kt": "transmission", "ior": "refraction", "color": "diffuse colour", "specular_color": "specular colour",
+         "intensity": "light", "attenuation": "attenuation", "exponent": "spot exponent", "ambient.intensity": "ambient"}
+HIDDEN = {"near", "far", "ortho_height", "mesh"}
+RAY_TRACER_ONLY = {"Material.kr", "Material.kt", "Material.ior", "RenderSettings.max_depth",
+                   "RenderSettings.samples", "RenderSettings.seed"}
+# Controls in the lecture's order: the coefficients before the colours, the shading before the
+# image size, an object's material and tessellation before its placement.
+FIRST = ("ka", "kd", "ks", "n", "color", "specular_color", "specular", "position", "direction", "intensity",
+         "shading", "renderer", "shadows", "material", "subdivisions", "segments", "tube_segments")
+
+
+def controls(state):
+    """The page's controls, grouped: [{"title", "controls": [{"field", "label", "hint",
+    "widget", "value", ...}]}], built from the scene's own fields so every parameter has one."""
+    scene = state.scene
+    traced = _packing(scene)[1]
+    groups = [{"title": "Shading and image", "controls": _part_controls(scene.render, "render", traced)},
+              {"title": "Ambient light", "controls": [
+                  _control("ambient.intensity", "intensity", scene.ambient, label="Ia",
+                           hint="intensity of the environment light")]}]
+    kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
+    for j, light in enumerate(scene.lights):
+        kind = _control(f"lights[{j}].type", "type", kinds[type(light)], label="kind", options=tuple(LIGHT_TYPES))
+        groups.append({"title": f"Light {j}", "light": j,
+                       "controls": [kind] + _part_controls(light, f"lights[{j}]", traced)})
+    for name, material in scene.materials.items():
+        users = [f"{type(o).__name__.lower()} {i}" for i, o in enumerate(scene.objects) if o.material == name]
+        groups.append({"title": f"Material \u201c{name}\u201d" + (f" ({', '.join(users)})" if users else ""),
+                       "controls": _part_controls(material, f"materials.{name}", traced)})
+    for i, obj in enumerate(scene.objects):
+        rows = _part_controls(obj, f"objects[{i}]", traced, options={"material": tuple(scene.materials)})
+        groups.append({"title": f"Object {i}: {type(obj).__name__.lower()}", "closed": True, "controls": rows})
+    groups.append({"title": "Camera", "closed": True, "controls": _part_controls(scene.camera, "camera", traced)})
+    return groups
+
+
+def _part_controls(part, where, traced, options=None):
+    rows = []
+    for f in sorted(_fields(type(part)), key=lambda f: FIRST.index(f.name) if f.name in FIRST else len(FIRST)):
+        if f.name in HIDDEN or (f"{type(part).__name__}.{f.name}" in RAY_TRACER_ONLY and not traced):
+            continue
+        value = getattr(part, f.name)
+        choices = (options or {}).get(f.name)
+        if f.name == "material" and value is None:
+            continue
+        rows.append(_control(f"{where}.{f.name}", f.name, value, options=choices, part_kind=type(part).__name__))
+    return rows
+
+
+def _control(field, name, value, label=None, hint=None, options=None, part_kind=""):
+    look = FIELD_LOOK.get(f"{part_kind}.{name}", FIELD_LOOK.get(name))
+    if look and not options:
+        label, hint = label or look[0], hint or look[1]
+        widget, extra = look[2], look[3:]
+    else:
+        label, hint, extra = label or name.replace("_", " "), hint or "", ()
+        widget = "choice" if options else _widget_of(value)
+    control = {"field": field, "label": label, "short": SHORT.get(field, SHORT.get(name, "")) if look else "",
+               "hint": hint, "widget": widget, "value": jsonable(value)}
+    if widget in ("number", "intensity", "vector", "triple"):
+        control.update(zip(("min", "max", "step"), extra))
+    elif widget == "int":
+        control.update(zip(("min", "max"), extra))
+    elif widget == "choice":
+        control["options"] = list(options or extra[0])
+        if not options and len(extra) > 1:
+            control["labels"] = list(extra[1])
+    if widget == "triple":
+        control["names"] = ["c1", "c2", "c3"]
+    return control
+
+
+def _widget_of(value):
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, (int, np.integer)):
+        return "int"
+    if isinstance(value, (float, np.floating)):
+        return "number"
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        return "vector"
+    return "text"
+
+
+def jsonable(value):
+    """``value`` with numpy arrays and numbers as lists and floats, ready for JSON; a number
+    that is not finite (a directional light's distance) becomes the string "inf" or "nan"."""
+    if isinstance(value, dict):
+        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [jsonable(v) for v in list(value)]
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else ("nan" if value != value else "inf" if value > 0 else "-inf")
+    if isinstance(value, Path):
+        return str(value)
+    return value

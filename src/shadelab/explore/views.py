@@ -1,0 +1,71 @@
+"""What the page shows, as pictures: the final image or one term of the model, the three shading
+modes side by side with the difference of two of them, each encoded as a PNG.
+
+The final image is ``render(scene)`` itself, and a term is the ``render(scene, aovs=True)`` term
+drawn as ``shadelab render --aov`` draws it, so what the page shows is what the command line
+writes, pixel for pixel.
+"""
+
+import inspect
+import io
+from typing import NamedTuple
+
+import numpy as np
+
+from ..cli import aov_picture
+from ..image import to_pil
+from ..render import render
+from ..scene import SHADING_MODES
+from .state import PER_LIGHT, SPLIT_BY_LIGHT
+
+CLIPPED = np.array([1.0, 0.0, 1.0])    # magenta marks a pixel with a channel above 1
+PNG_LEVEL = 1                          # zlib level: the pixels are the same at any level; 1 is fast
+# a long render draws no progress bar on the server's terminal
+QUIET = {"progress": False} if "progress" in inspect.signature(render).parameters else {}
+
+
+class Frame(NamedTuple):
+    """One picture for the page: ``slot`` is "main", a shading mode or "difference"."""
+
+    slot: str
+    png: bytes
+    width: int
+    height: int
+
+
+def frames(scene, packed, display, preview=False):
+    """The Frames of what ``display`` shows; ``preview`` halves the resolution."""
+    settings = scene.render
+    width, height = settings.width, settings.height
+    if preview:
+        width, height = max(1, width // 2), max(1, height // 2)
+    modes = SHADING_MODES if display.compare else (None,)
+    pictures = {mode or "main": picture(scene, packed, display, mode, width, height) for mode in modes}
+    if display.compare:
+        a, b = (np.clip(np.asarray(pictures[mode][0], dtype=np.float64), 0, 1) for mode in display.pair)
+        pictures["difference"] = (np.abs(a - b) * display.gain, "linear")
+    return [Frame(slot, png(values, gamma), width, height) for slot, (values, gamma) in pictures.items()]
+
+
+def picture(scene, packed, display, shading, width, height):
+    """(values (H, W, 3) float, gamma) of ``display.view`` rendered with ``shading``."""
+    view = display.view
+    options = dict(packed=packed, shading=shading, width=width, height=height, **QUIET)
+    if view == "image":
+        return render(scene, **options), scene.render.gamma
+    image, aovs = render(scene, aovs=True, **options)
+    if view == "clipped":
+        return np.where(aovs["clipped"][..., None] > 0, CLIPPED, np.clip(image, 0, 1)), scene.render.gamma
+    name = view
+    if view in PER_LIGHT or (view in SPLIT_BY_LIGHT and display.light is not None):
+        name = f"{view}_{display.light or 0}"
+    if name not in aovs:        # a term of a light the scene does not have: nothing
+        return np.zeros((height, width, 3)), "linear"
+    return aov_picture(aovs[name], view), "linear"
+
+
+def png(values, gamma="linear"):
+    """(H, W, 3) float intensities -> PNG bytes, encoded as ``save_image`` encodes them."""
+    buffer = io.BytesIO()
+    to_pil(values, gamma).save(buffer, format="PNG", compress_level=PNG_LEVEL)
+    return buffer.getvalue()

@@ -1,0 +1,488 @@
+"""The explorer without a browser: the edit protocol, its caps and path confinement, one state
+per page, the pictures it shows, the probe, and the WebSocket server."""
+
+import dataclasses
+import io
+import json
+import struct
+
+import numpy as np
+import pytest
+from PIL import Image as PILImage
+
+import shadelab
+from shadelab.cli import aov_picture, main
+from shadelab.explore import views
+from shadelab.explore.probe import probe
+from shadelab.explore.state import (Display, ExplorerState, controls, default_scene, named_materials,
+                                    parse_message)
+from shadelab.image import encode
+
+
+def small_default():
+    scene = default_scene()
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=160, height=75))
+
+
+@pytest.fixture
+def state(tmp_path):
+    return ExplorerState(small_default(), tmp_path)
+
+
+def decoded(png):
+    return np.asarray(PILImage.open(io.BytesIO(png)).convert("RGB"))
+
+
+def same_arrays(a, b):
+    return all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+# --- the default scene -------------------------------------------------------------------
+
+def test_default_scene_is_slide_14_first_row():
+    scene = default_scene()
+    assert [(m.ka, m.ks, m.n) for m in scene.materials.values()] == [(0.4, 0.8, 20), (0.4, 0.8, 5), (0.4, 0.8, 40)]
+    assert np.all(scene.ambient == 0.5)
+    (light,) = scene.lights
+    assert np.all(light.position == 2) and np.all(light.intensity == 0.8)
+    assert len(scene.objects) == 3
+
+
+def test_inline_materials_get_names_the_page_can_address():
+    material = shadelab.Material(ks=0.5)
+    scene = shadelab.Scene(objects=[shadelab.Sphere(material=material), shadelab.Sphere(material=material)])
+    named = named_materials(scene)
+    assert named.materials == {"object0": material}
+    assert [o.material for o in named.objects] == ["object0", "object0"]
+    assert same_arrays(named.pack(), scene.pack())
+
+
+# --- edits ---------------------------------------------------------------------------------
+
+def test_material_edit_patches_the_packed_arrays(state):
+    state.packed_arrays()
+    state.set("materials.center.ks", 0.3)
+    assert state.scene.materials["center"].ks == 0.3
+    assert state.packed is not None, "a material edit must not re-pack"
+    assert same_arrays(state.packed, state.scene.pack())
+
+
+def test_light_and_ambient_edits_patch_the_packed_arrays(state):
+    state.packed_arrays()
+    state.set("lights[0].position", [-1, 3, 2])
+    state.set("lights[0].attenuation", [1, 0.2, 0])
+    state.set("ambient.intensity", [0.2, 0.3, 0.4])
+    assert state.packed is not None
+    assert same_arrays(state.packed, state.scene.pack())
+
+
+def test_geometry_edit_packs_again(state):
+    state.packed_arrays()
+    state.set("objects[1].subdivisions", 2)
+    assert state.packed is None
+    assert len(state.packed_arrays().triangles) == 2 * 20 * 4 ** 5 + 20 * 4 ** 2
+
+
+def test_identical_materials_are_packed_again_rather_than_patched_wrongly(tmp_path):
+    twin = dict(ka=0.3, kd=0.5, ks=0.4, n=10)
+    scene = shadelab.Scene(materials={"a": shadelab.Material(**twin), "b": shadelab.Material(**twin)},
+                           objects=[shadelab.Sphere(material="a"), shadelab.Sphere(center=[2, 0, 0], material="b")])
+    state = ExplorerState(scene, tmp_path)
+    state.packed_arrays()
+    state.set("materials.b.kd", 0.9)
+    assert same_arrays(state.packed_arrays(), state.scene.pack())
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("materials.left.ks", 2, "materials.left.ks: must be between 0 and 1, got 2"),
+    ("materials.left.ks", "high", "materials.left.ks: expected a number"),
+    ("materials.left.shininess", 3, "materials.left.shininess: unknown key"),
+    ("materials.nowhere.ks", 0.1, 'no material named "nowhere"'),
+    ("lights[0].attenuation", [0, 0, 0], "lights[0].attenuation: expected [c1, c2, c3]"),
+    ("lights[3].intensity", 1, "lights: no such index 3"),
+    ("render.shading", "smooth", "render.shading: expected one of"),
+    ("objects[0].material", "gold", 'objects[0].material: unknown material "gold"'),
+    ("ambient.intensity", -1, "ambient.intensity: each channel must be at least 0"),
+    ("camera.look_at", [0, 0, 6], "camera.look_at: must differ from camera.position"),
+    ("lights[0].type", "laser", "lights[0].type: unknown type 'laser'"),
+    ("colour", 1, "colour: unknown field"),
+])
+def test_a_bad_value_is_refused_naming_the_field_and_changes_nothing(state, field, value, message):
+    before, version = state.scene, state.version
+    with pytest.raises(shadelab.SceneError) as error:
+        state.set(field, value)
+    assert message in str(error.value)
+    assert state.scene is before and state.version == version
+
+
+@pytest.mark.parametrize("field, value", [
+    ("render.width", 4096), ("render.height", 100000), ("objects[0].subdivisions", 8),
+    ("render.samples", 65), ("render.max_depth", 9),
+])
+def test_requests_are_capped(state, field, value):
+    with pytest.raises(shadelab.SceneError, match="the explorer allows at most"):
+        state.set(field, value)
+
+
+def test_an_area_light_s_samples_are_capped(state):
+    state.set("lights[0].type", "sphere")
+    with pytest.raises(shadelab.SceneError, match=r"lights\[0\].samples: the explorer allows at most 64"):
+        state.set("lights[0].samples", 1000)
+    state.set("lights[0].samples", 8)
+    assert len(state.packed_arrays().lights) == 8
+
+
+def test_changing_a_light_s_kind_keeps_what_the_kinds_share(state):
+    assert state.set("lights[0].type", "spot") is True, "the page must rebuild the light's controls"
+    light = state.scene.lights[0]
+    assert isinstance(light, shadelab.SpotLight)
+    assert np.all(light.position == 2) and np.all(light.intensity == 0.8)
+    assert np.allclose(light.direction, -np.ones(3) / np.sqrt(3)), "a new spot points at the origin"
+    state.set("lights[0].type", "directional")
+    assert np.allclose(state.scene.lights[0].direction, -np.ones(3) / np.sqrt(3))
+
+
+def test_adding_and_removing_lights(state):
+    state.handle({"op": "add_light"})
+    assert len(state.scene.lights) == 2 and state.packed_arrays().n_lights == 2
+    state.set_display(view="diffuse", light=1)
+    state.handle({"op": "remove_light", "index": 1})
+    assert len(state.scene.lights) == 1 and state.display.light is None
+    assert same_arrays(state.packed_arrays(), state.scene.pack())
+
+
+def test_display_settings_are_checked(state):
+    state.set_display(view="specular", light=0, compare=True, pair=["flat", "phong"], gain=8)
+    assert state.display == Display(view="specular", light=0, compare=True, pair=("flat", "phong"), gain=8)
+    for change, message in ((dict(view="glossy"), "view: expected one of"), (dict(light=4), "light: no such index"),
+                            (dict(pair=["flat"]), "pair: expected two"), (dict(gain=3), "gain: expected one of")):
+        with pytest.raises(shadelab.SceneError, match=message):
+            state.set_display(**change)
+
+
+def test_every_parameter_of_the_model_has_a_control(state):
+    fields = {c["field"]: c for group in controls(state) for c in group["controls"]}
+    for name in ("ka", "kd", "ks", "n", "color", "specular_color", "specular"):
+        assert f"materials.left.{name}" in fields
+    for name in ("type", "intensity", "position", "attenuation"):
+        assert f"lights[0].{name}" in fields
+    assert {"ambient.intensity", "render.shading", "objects[0].subdivisions"} <= set(fields)
+    assert fields["materials.left.ks"]["label"] == "ks" and fields["ambient.intensity"]["label"] == "Ia"
+    assert fields["lights[0].attenuation"]["label"] == "c1 c2 c3"
+    state.set("lights[0].type", "spot")
+    fields = {c["field"] for group in controls(state) for c in group["controls"]}
+    assert {"lights[0].cutoff", "lights[0].exponent", "lights[0].direction"} <= fields
+    json.dumps(controls(state))
+
+
+# --- messages and files ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("text, message", [
+    ("{not json", "message: malformed JSON"), ("[1, 2]", 'expected a JSON object with an "op"'),
+    ('{"field": "x"}', 'with an "op"'), (b"\x89PNG", "expected a text message"),
+    ("{" + " " * 70000 + "}", "too long"),
+])
+def test_malformed_messages_are_refused(text, message):
+    with pytest.raises(shadelab.SceneError, match=message):
+        parse_message(text)
+
+
+def test_unknown_operations_are_refused(state):
+    with pytest.raises(shadelab.SceneError, match="op: unknown operation 'explode'"):
+        state.handle({"op": "explode"})
+    with pytest.raises(shadelab.SceneError, match="field: missing"):
+        state.handle({"op": "set", "value": 1})
+
+
+def test_files_outside_the_scene_folder_are_refused(tmp_path):
+    folder = tmp_path / "scenes"
+    folder.mkdir()
+    (tmp_path / "secret.toml").write_text("[render]\nwidth = 10\n")
+    state = ExplorerState(small_default(), folder)
+    for path in ("../secret.toml", str(tmp_path / "secret.toml"), "/etc/hostname"):
+        with pytest.raises(shadelab.SceneError, match="refused: .* is outside the scene folder"):
+            state.handle({"op": "open", "path": path})
+    (folder / "escape.toml").write_text('[[objects]]\ntype = "mesh"\npath = "../bunny.obj"\n')
+    with pytest.raises(shadelab.SceneError, match=r'objects\[0\].path: refused: "../bunny.obj" is outside'):
+        state.handle({"op": "open", "path": "escape.toml"})
+
+
+def test_a_mesh_path_outside_the_folder_is_refused(examples_dir, tmp_path):
+    state = ExplorerState.from_file(examples_dir / "knot_mesh.toml")
+    index = next(i for i, o in enumerate(state.scene.objects) if isinstance(o, shadelab.MeshObject))
+    with pytest.raises(shadelab.SceneError, match=rf"objects\[{index}\].path: refused"):
+        state.set(f"objects[{index}].path", "../../secret.obj")
+
+
+def test_opening_a_scene_file_inside_the_folder(tmp_path):
+    (tmp_path / "one.toml").write_text("[render]\nwidth = 32\nheight = 16\n[ambient]\nintensity = 0.3\n")
+    state = ExplorerState(small_default(), tmp_path)
+    assert state.scene_files() == ["one.toml"]
+    state.handle({"op": "open", "path": "one.toml"})
+    assert state.scene.render.width == 32 and np.all(state.scene.ambient == 0.3)
+    state.set("ambient.intensity", 0.9)
+    state.handle({"op": "reset"})
+    assert np.all(state.scene.ambient == 0.3)
+
+
+def test_each_page_has_its_own_state(tmp_path):
+    template = ExplorerState(small_default(), tmp_path)
+    template.packed_arrays()
+    tab_a = ExplorerState(template.initial, template.root, template.packed)
+    tab_b = ExplorerState(template.initial, template.root, template.packed)
+    tab_a.set("materials.left.ks", 0.1)
+    tab_a.set("lights[0].position", [0, 5, 0])
+    tab_a.set_display(view="diffuse")
+    assert tab_b.scene.materials["left"].ks == 0.8 and np.all(tab_b.scene.lights[0].position == 2)
+    assert tab_b.display.view == "image"
+    assert same_arrays(tab_b.packed_arrays(), tab_b.scene.pack())
+
+
+# --- what the page shows -----------------------------------------------------------------------
+
+def test_the_image_frame_is_what_render_gives(state):
+    state.set("materials.left.ks", 0.35)
+    (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
+    assert frame.slot == "main" and (frame.width, frame.height) == (160, 75)
+    assert np.array_equal(decoded(frame.png), encode(shadelab.render(state.scene)))
+
+
+def test_a_term_frame_is_what_render_aovs_gives(state):
+    _, aovs = shadelab.render(state.scene, aovs=True)
+    for view, name in (("diffuse", "diffuse"), ("specular", "specular"), ("normal", "normal"),
+                       ("n_dot_l", "n_dot_l_0"), ("fatt", "fatt_0")):
+        state.set_display(view=view)
+        (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
+        assert np.array_equal(decoded(frame.png), encode(aov_picture(aovs[name], view))), view
+
+
+def test_the_clipped_view_marks_pixels_above_1(state):
+    state.set("lights[0].intensity", 3.0)
+    state.set_display(view="clipped")
+    (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
+    image = np.asarray(shadelab.render(state.scene))
+    marked = np.all(decoded(frame.png) == [255, 0, 255], axis=2)
+    assert marked.any() and np.array_equal(marked, np.any(image > 1, axis=2))
+
+
+def test_compare_shows_three_modes_and_their_difference(state):
+    state.set_display(compare=True, pair=["flat", "phong"], gain=1)
+    frames = {f.slot: decoded(f.png) for f in views.frames(state.scene, state.packed_arrays(), state.display)}
+    assert list(frames) == ["flat", "gouraud", "phong", "difference"]
+    for mode in ("flat", "gouraud", "phong"):
+        assert np.array_equal(frames[mode], encode(shadelab.render(state.scene, shading=mode)))
+    flat, phong = (np.clip(shadelab.render(state.scene, shading=m), 0, 1).astype(np.float64) for m in ("flat", "phong"))
+    assert np.array_equal(frames["difference"], encode(np.abs(flat - phong)))
+    assert frames["difference"].any()
+
+
+def test_a_preview_frame_has_half_the_resolution(state):
+    (frame,) = views.frames(state.scene, state.packed_arrays(), state.display, preview=True)
+    assert decoded(frame.png).shape == (37, 80, 3)
+
+
+# --- the probe ---------------------------------------------------------------------------------
+
+def sphere_pixel(scene, index=0):
+    """A pixel near the highlight of sphere ``index``."""
+    centre = np.array(scene.objects[index].center) + [0.15, 0.2, 0.45]
+    pixels, _ = scene.camera.project(centre[None], scene.render.width, scene.render.height)
+    return int(pixels[0, 0]), int(pixels[0, 1])
+
+
+@pytest.mark.parametrize("mode", ["phong", "gouraud", "flat"])
+def test_the_probe_s_terms_sum_to_the_pixel(state, mode):
+    state.set("render.shading", mode)
+    scene, packed = state.scene, state.packed_arrays()
+    x, y = sphere_pixel(scene)
+    result = probe(scene, packed, x, y)
+    json.dumps(result)
+    image = np.asarray(shadelab.render(scene))
+    assert result["hit"] and result["shading"] == mode
+    terms = np.sum([t["value"] for t in result["terms"]], axis=0)
+    assert np.allclose(terms, image[y, x], atol=1e-5) and np.allclose(result["sum"], terms)
+    assert result["encoded"] == encode(image)[y, x].tolist()
+    assert {t["aov"] for t in result["terms"]} == {"intrinsic", "ambient", "diffuse_0", "specular_0"}
+    (light,) = result["lights"]
+    assert 0 < light["n_dot_l"] <= 1 and light["fatt"] == 1 and light["spot"] == 1
+    assert result["material"]["name"] == "left" and result["material"]["ks"] == 0.8
+    samples = result["samples"]
+    assert len(samples) == (3 if mode == "gouraud" else 1)
+    assert np.isclose(sum(s["weight"] for s in samples), 1)
+    interpolated = np.sum([s["weight"] * np.array(s["I"]) for s in samples], axis=0)
+    assert np.allclose(interpolated, image[y, x], atol=1e-5), "the evaluation points make the pixel"
+    for s in samples:
+        (geometry,) = s["lights"]
+        L, N, R = (np.array(v) for v in (geometry["L"], s["N"], geometry["R"]))
+        assert np.isclose(np.linalg.norm(L), 1) and np.isclose(np.linalg.norm(N), 1)
+        assert np.allclose(R, 2 * (N @ L) * N - L)
+        assert np.allclose(np.array(s["point"]) + geometry["d"] * L, [2, 2, 2])
+
+
+def test_the_probe_of_the_background_and_of_a_pixel_outside(state):
+    result = probe(state.scene, state.packed_arrays(), 0, 0)
+    assert result["hit"] is False and result["background"] == [0, 0, 0]
+    with pytest.raises(shadelab.SceneError, match="x: expected a pixel between 0 and 159"):
+        probe(state.scene, state.packed_arrays(), 160, 3)
+
+
+def test_the_probe_with_a_directional_light_is_json(state):
+    state.set("lights[0].type", "directional")
+    x, y = sphere_pixel(state.scene)
+    result = probe(state.scene, state.packed_arrays(), x, y)
+    assert result["samples"][0]["lights"][0]["d"] == "inf"
+    json.dumps(result)
+
+
+# --- the scene file ------------------------------------------------------------------------------
+
+def test_the_downloaded_scene_renders_the_same_image(state, tmp_path):
+    state.set("materials.right.n", 60)
+    state.set("lights[0].type", "spot")
+    state.set("lights[0].cutoff", 25)
+    state.set("render.shading", "gouraud")
+    (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
+    path = tmp_path / "downloaded.toml"
+    path.write_text(shadelab.dump_scene(state.scene))
+    assert main(["render", str(path), "-q"]) == 0
+    assert np.array_equal(decoded(path.with_suffix(".png").read_bytes()), decoded(frame.png))
+
+
+# --- the server ------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    from shadelab.explore.server import Background, prepared
+
+    running = Background(prepared(small_default(), root=tmp_path_factory.mktemp("root")))
+    yield running.url.replace("http://", "ws://") + "ws"
+    running.stop()
+
+
+class Page:
+    """A WebSocket client speaking the page's protocol."""
+
+    def __init__(self, url, **options):
+        from websockets.sync.client import connect
+
+        self.connection = connect(url, max_size=None, **options)
+        self.seq = 0
+        self.frames, self.replies = [], []
+
+    def __enter__(self):
+        self.socket = self.connection.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.connection.__exit__(*exc)
+
+    def send(self, **message):
+        self.seq += 1
+        self.socket.send(json.dumps({**message, "seq": self.seq}))
+        return self.seq
+
+    def receive(self, until):
+        """Messages until ``until(kind, value)`` is true for one; returns that one."""
+        while True:
+            message = self.socket.recv(timeout=30)
+            if isinstance(message, bytes):
+                length = struct.unpack(">I", message[:4])[0]
+                header = json.loads(message[4:4 + length])
+                value = (header, decoded(message[4 + length:]))
+                self.frames.append(value)
+                kind = "frame"
+            else:
+                value = json.loads(message)
+                self.replies.append(value)
+                kind = value["type"]
+            if until(kind, value):
+                return value
+
+    def frame(self, seq, slot="main"):
+        return self.receive(lambda kind, v: kind == "frame" and v[0]["slot"] == slot and v[0]["seq"] >= seq
+                            and not v[0]["preview"])
+
+    def reply(self, kind):
+        return self.receive(lambda k, v: k == kind)
+
+
+def with_ks(ks):
+    scene = small_default()
+    scene.materials["left"] = dataclasses.replace(scene.materials["left"], ks=ks)
+    return scene
+
+
+def test_the_server_survives_malformed_messages(server):
+    with Page(server) as page:
+        page.reply("scene")
+        page.frame(0)
+        page.socket.send("this is not JSON")
+        assert "message: malformed JSON" in page.reply("error")["message"]
+        page.socket.send(b"\x00\x01")
+        assert "expected a text message" in page.reply("error")["message"]
+        page.send(op="set", field="materials.left.ks", value=7)
+        error = page.reply("error")
+        assert error["message"] == "materials.left.ks: must be between 0 and 1, got 7"
+        assert error["field"] == "materials.left.ks" and error["value"] == 0.8, "the page puts the control back"
+        header, pixels = page.frame(page.send(op="set", field="materials.left.ks", value=0.25))
+        assert np.array_equal(pixels, encode(shadelab.render(with_ks(0.25))))
+
+
+def test_only_the_latest_request_is_rendered(server):
+    with Page(server) as page:
+        page.frame(0)
+        values = np.linspace(0.0, 1.0, 40)
+        for ks in values:
+            page.send(op="set", field="materials.left.ks", value=float(ks), preview=True)
+        header, pixels = page.frame(page.send(op="set", field="materials.left.ks", value=0.5))
+        rendered = [h for h, _ in page.frames if h["seq"] is not None and h["seq"] > 0]
+        assert len(rendered) < len(values) / 2, "superseded requests must be dropped, not queued"
+        assert np.array_equal(pixels, encode(shadelab.render(with_ks(0.5))))
+
+
+def test_pages_have_their_own_state(server):
+    with Page(server) as first, Page(server) as second:
+        first.frame(first.send(op="set", field="materials.left.ks", value=0.05))
+        second.send(op="scene_toml")
+        assert "ks = 0.05" not in second.reply("toml")["text"]
+        first.send(op="scene_toml")
+        assert "ks = 0.05" in first.reply("toml")["text"]
+
+
+def test_the_server_refuses_paths_outside_the_folder_and_goes_on(server):
+    with Page(server) as page:
+        page.send(op="open", path="../../etc/passwd")
+        assert "refused" in page.reply("error")["message"]
+        page.send(op="probe", x=40, y=30)
+        assert page.reply("probe")["hit"]
+
+
+def test_the_server_refuses_other_sites(server):
+    from websockets.exceptions import InvalidStatus
+
+    with pytest.raises(InvalidStatus), Page(server, origin="http://elsewhere.example"):
+        pass
+
+
+def test_the_command_line_warns_off_loopback_and_stops_on_ctrl_c(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(shadelab.dump_scene(small_default()))
+    process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "explore", str(scene), "--host", "0.0.0.0",
+                                "--no-browser"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = ""
+        while "explorer:" not in line:
+            line = process.stdout.readline()
+            assert line, process.stderr.read()
+        assert line.startswith("shadelab explorer: http://0.0.0.0:")
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=20)
+    finally:
+        process.kill()
+    assert process.returncode == 0, err
+    assert "warning: serving on 0.0.0.0" in err and "Traceback" not in err
+    assert "explorer stopped" in out
