@@ -352,6 +352,8 @@ def test_the_downloaded_scene_renders_the_same_image(state, tmp_path):
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
+    pytest.importorskip("uvicorn", reason="the explorer's server needs the explore extra (pip install .[explore])")
+    pytest.importorskip("websockets")
     from shadelab.explore.server import Background, prepared
 
     running = Background(prepared(small_default(), root=tmp_path_factory.mktemp("root")))
@@ -465,6 +467,7 @@ def test_the_server_refuses_other_sites(server):
 
 
 def test_the_command_line_warns_off_loopback_and_stops_on_ctrl_c(tmp_path):
+    pytest.importorskip("uvicorn", reason="the explorer's server needs the explore extra (pip install .[explore])")
     import signal
     import subprocess
     import sys
