@@ -26,6 +26,11 @@ def main(argv=None):
     render.add_argument("--shading", choices=("flat", "gouraud", "phong"), help="override [render] shading")
     render.add_argument("--width", type=int, help="override [render] width")
     render.add_argument("--height", type=int, help="override [render] height")
+    render.add_argument("--renderer", choices=("raster", "raytrace"), help="override [render] renderer")
+    render.add_argument("--samples", type=int, help="override [render] samples (rays per pixel, ray tracer)")
+    render.add_argument("--max-depth", type=int, help="override [render] max_depth (bounces, ray tracer)")
+    render.add_argument("--shadows", action=argparse.BooleanOptionalAction, default=None,
+                        help="cast shadows or not (default: [render] shadows, else on when ray tracing)")
     render.add_argument("--aov", default="", help=AOV_HELP)
     render.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     render.set_defaults(run=_render)
@@ -49,8 +54,10 @@ def main(argv=None):
 
 
 def _render(args):
+    from .errors import integer
     from .image import save_image
     from .render import render
+    from .scene import MAX_DEPTH, MAX_SAMPLES
     from .scenefile import load_scene
 
     scene = load_scene(args.scene)
@@ -58,8 +65,12 @@ def _render(args):
     for name, value in (("--width", args.width), ("--height", args.height)):
         if value is not None and not 1 <= value <= 16384:
             raise SceneError(f"must be between 1 and 16384, got {value}", name)
+    for name, value, high in (("--samples", args.samples, MAX_SAMPLES), ("--max-depth", args.max_depth, MAX_DEPTH)):
+        if value is not None:
+            integer(value, name, 1 if name == "--samples" else 0, high)
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
-    options = dict(shading=args.shading, width=args.width, height=args.height)
+    options = dict(shading=args.shading, width=args.width, height=args.height, renderer=args.renderer,
+                   samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, progress=not args.quiet)
     if not names:
         save_image(render(scene, **options), output)
         written = [output]

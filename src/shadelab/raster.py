@@ -69,8 +69,8 @@ def gouraud(buffer, packed, camera, background, split=False, factors=False, vis=
 
     ``vis`` (3 V, K): visibility per corner of the visible triangles (see ``sample_points``)."""
     visible, index = kernels.visible_triangles(buffer.ids, len(packed.triangles))
-    corners = np.repeat(visible, 3), np.tile([0.0, 1.0, 0.0], len(visible)), np.tile([0.0, 0.0, 1.0], len(visible))
-    values, shape = _model_values(*corners, True, packed, camera, split, factors, vis)
+    values, shape = _model_values(*sample_points(buffer, packed, "gouraud", visible), packed, camera, split,
+                                  factors, vis)
     out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
     kernels.interpolate_corners(buffer.ids, buffer.b1, buffer.b2, index, values, _empty_value(background, split), out)
     return _unflatten(out, shape)
@@ -81,14 +81,30 @@ def flat(buffer, packed, camera, background, split=False, factors=False, vis=Non
 
     ``vis`` (V, K): visibility per centroid of the visible triangles (see ``sample_points``)."""
     visible, index = kernels.visible_triangles(buffer.ids, len(packed.triangles))
-    third = np.full(len(visible), 1.0 / 3.0)
-    values, shape = _model_values(visible, third, third, False, packed, camera, split, factors, vis)
+    values, shape = _model_values(*sample_points(buffer, packed, "flat", visible), packed, camera, split,
+                                  factors, vis)
     out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
     kernels.gather_faces(buffer.ids, index, values, _empty_value(background, split), out)
     return _unflatten(out, shape)
 
 
 SHADERS = {"flat": flat, "gouraud": gouraud, "phong": phong}
+
+
+def sample_points(buffer, packed, mode, visible=None):
+    """Where shading ``mode`` evaluates the model, as hits (ids, b1, b2) and whether it uses the
+    interpolated normals, in the order its ``vis`` takes: every pixel for phong (id -1 where
+    empty), the corners of the visible triangles for gouraud, their centroids for flat.
+    ``visible``: the visible triangles, if already known."""
+    if mode == "phong":
+        return buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), True
+    if visible is None:
+        visible = kernels.visible_triangles(buffer.ids, len(packed.triangles))[0]
+    if mode == "gouraud":
+        count = len(visible)
+        return np.repeat(visible, 3), np.tile([0.0, 1.0, 0.0], count), np.tile([0.0, 0.0, 1.0], count), True
+    third = np.full(len(visible), 1.0 / 3.0)
+    return visible, third, third, False
 
 
 def _empty_value(background, split):

@@ -2,15 +2,18 @@
 
 import numpy as np
 
+from .errors import integer
 from .image import Image
-from .raster import SHADERS, rasterize
+from .raster import SHADERS, rasterize, sample_points
+from .scene import MAX_DEPTH, MAX_SAMPLES
 from .shading import AMBIENT, INTRINSIC, diffuse_slot
 from .surface import surface_arrays
 
 FACTOR_NAMES = ("n_dot_l", "r_dot_v", "fatt", "spot")
 
 
-def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None):
+def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
+           samples=None, max_depth=None, shadows=None, progress=True):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -19,16 +22,35 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     ``r_dot_v_j``, ``fatt_j``, ``spot_j``; ``normal`` (unit, world space), ``depth`` (eye-space
     distance along the view axis, inf where nothing is hit), ``coverage`` (1 where a surface
     is) and ``clipped`` (1 where some channel of the image exceeds 1). Their sum
-    intrinsic + ambient + diffuse + specular is the image wherever a surface is.
-    ``shading``, ``width`` and ``height`` override the scene's render settings; ``packed``
-    reuses the arrays of an earlier ``scene.pack()``.
+    intrinsic + ambient + diffuse + specular is the image wherever a surface is. The ray
+    tracer's terms are those of the surfaces the primary rays hit (shadows included), and
+    two more complete its sum: ``reflected`` and ``transmitted``, what arrived along the
+    mirror and the refracted rays; with several samples per pixel each AOV is their mean.
+
+    ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth`` and
+    ``shadows`` override the scene's render settings; ``packed`` reuses the arrays of an
+    earlier ``scene.pack()`` (``scene.pack(exact=True)`` for the ray tracer, which then
+    intersects spheres and planes exactly). ``progress`` False keeps a long render from
+    drawing its progress bar on the terminal.
     """
     settings = scene.render
     mode = shading or settings.shading
     width, height = width or settings.width, height or settings.height
-    packed = packed if packed is not None else scene.pack()
+    renderer = renderer or settings.renderer
+    shadows = settings.casts_shadows(renderer) if shadows is None else shadows
+    if renderer == "raytrace":
+        return _ray_traced(scene, aovs, width, height, packed, shadows, progress,
+                           settings.samples if samples is None else samples,
+                           settings.max_depth if max_depth is None else max_depth)
+    packed = packed if packed is not None else scene.pack(settings.seed)
     buffer = rasterize(packed, scene.camera, width, height)
-    terms, factors = SHADERS[mode](buffer, packed, scene.camera, settings.background, split=aovs, factors=aovs)
+    vis = None
+    if shadows and len(packed.lights):
+        from .trace import visibility_at
+
+        vis = visibility_at(packed, scene.camera, *sample_points(buffer, packed, mode), quiet=not progress)
+    terms, factors = SHADERS[mode](buffer, packed, scene.camera, settings.background, split=aovs, factors=aovs,
+                                   vis=vis)
     if aovs:
         image = Image(terms.sum(axis=1).reshape(height, width, 3), settings.gamma)
         image[buffer.ids < 0] = settings.background
@@ -36,14 +58,37 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
         image = Image(terms.reshape(height, width, 3), settings.gamma)
     if not aovs:
         return image
-    return image, _aovs(image, terms, factors, buffer, packed, scene, mode, (height, width))
+    covered = buffer.ids.ravel() >= 0
+    points, normals, _ = surface_arrays(buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), packed,
+                                        scene.camera, smooth=mode != "flat")
+    depth = np.where(covered, (points - scene.camera.position) @ scene.camera.basis()[2], np.inf)
+    return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, (height, width))
 
 
-def _aovs(image, terms, factors, buffer, packed, scene, mode, shape):
-    covered = buffer.ids >= 0
+def _ray_traced(scene, aovs, width, height, packed, shadows, progress, samples, max_depth):
+    from .trace import trace_image
+
+    settings = scene.render
+    samples = integer(samples, "samples", 1, MAX_SAMPLES)
+    max_depth = integer(max_depth, "max_depth", 0, MAX_DEPTH)
+    traced = trace_image(scene, width, height, packed=packed, samples=samples, max_depth=max_depth,
+                         shadows=shadows, seed=settings.seed, aovs=aovs, quiet=not progress)
+    image = Image(traced.color.reshape(height, width, 3), settings.gamma)
+    if not aovs:
+        return image
+    shape = (height, width)
+    out = _aovs(image, traced.terms, traced.factors, traced.factors.shape[1], traced.normal, traced.depth,
+                traced.coverage, shape)
+    out["reflected"] = traced.secondary[:, 0].reshape(shape + (3,)).astype(np.float32)
+    out["transmitted"] = traced.secondary[:, 1].reshape(shape + (3,)).astype(np.float32)
+    return image, out
+
+
+def _aovs(image, terms, factors, n_lights, normals, depth, coverage, shape):
+    """The AOV dict (see ``render``) from per-pixel (H*W, ...) terms, factors and geometry."""
     grid = terms.reshape(shape + terms.shape[1:])
     out = {"intrinsic": grid[:, :, INTRINSIC], "ambient": grid[:, :, AMBIENT]}
-    lights = range(packed.n_lights)
+    lights = range(n_lights)
     out["diffuse"] = sum((grid[:, :, diffuse_slot(j)] for j in lights), np.zeros(shape + (3,)))
     out["specular"] = sum((grid[:, :, diffuse_slot(j) + 1] for j in lights), np.zeros(shape + (3,)))
     for j in lights:
@@ -51,12 +96,8 @@ def _aovs(image, terms, factors, buffer, packed, scene, mode, shape):
         out[f"specular_{j}"] = grid[:, :, diffuse_slot(j) + 1]
         for f, name in enumerate(FACTOR_NAMES):
             out[f"{name}_{j}"] = factors[:, j, f].reshape(shape)
-    ids = buffer.ids.ravel()
-    points, normals, _ = surface_arrays(ids, buffer.b1.ravel(), buffer.b2.ravel(), packed, scene.camera,
-                                        smooth=mode != "flat")
     out["normal"] = normals.reshape(shape + (3,))
-    depth = (points - scene.camera.position) @ scene.camera.basis()[2]
-    out["depth"] = np.where(covered, depth.reshape(shape), np.inf)
-    out["coverage"] = covered.astype(np.float32)
+    out["depth"] = depth.reshape(shape)
+    out["coverage"] = np.asarray(coverage, dtype=np.float32).reshape(shape)
     out["clipped"] = np.any(np.asarray(image) > 1.0, axis=2).astype(np.float32)
     return {name: np.asarray(value, dtype=np.float32) for name, value in out.items()}

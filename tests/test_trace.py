@@ -1,0 +1,375 @@
+"""The ray tracer: exact intersections, offsets, mirrors, refraction, sampling, and its agreement
+with the rasterizer."""
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose, assert_array_equal
+
+import shadelab
+from shadelab import trace_kernels as tk
+from shadelab.cli import main
+from shadelab.progress import progress_bar
+from shadelab.trace import Geometry, Rays, _secondary_rays, camera_frame
+
+
+def trace_scene(objects, lights=(), ambient=0.2, width=64, height=48, camera=None, materials=None, **render):
+    return shadelab.Scene(render=shadelab.RenderSettings(width=width, height=height, renderer="raytrace", **render),
+                          camera=camera or shadelab.Camera(position=[0, 1, 6], look_at=[0, 0, 0], fov=35),
+                          ambient=ambient, lights=list(lights), materials=materials or {}, objects=list(objects))
+
+
+def rays(origins, directions):
+    origins = np.atleast_2d(np.asarray(origins, dtype=np.float64))
+    directions = shadelab.vec.unit(np.atleast_2d(np.asarray(directions, dtype=np.float64)))
+    count = len(origins)
+    return Rays(origins, directions, np.ones(count), np.arange(count), np.zeros(count, np.int8))
+
+
+def hit_surface(geometry, ray_batch):
+    hit = geometry.closest_hit(ray_batch.origins, ray_batch.dirs)
+    return hit, geometry.surfaces(ray_batch, hit)
+
+
+# --- primary rays -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("camera", [
+    shadelab.Camera(position=[1, 2, 5], look_at=[0, 0.5, 0], fov=40),
+    shadelab.Camera(position=[0, 0, 5], projection="orthographic", ortho_height=3),
+])
+def test_primary_rays_are_the_cameras_rays(camera):
+    width, height = 24, 16
+    jitter = np.random.default_rng(1).random((height, width, 2))
+    for offsets in (None, jitter):
+        expected_o, expected_d = camera.rays(width, height, offsets)
+        origins, dirs = np.empty((width * height, 3)), np.empty((width * height, 3))
+        flat = np.zeros((0, 2)) if offsets is None else offsets.reshape(-1, 2)
+        tk.primary_rays(0, width, height, flat, camera_frame(camera, width, height), camera.orthographic, origins, dirs)
+        assert_allclose(origins, expected_o.reshape(-1, 3), atol=1e-12)
+        assert_allclose(dirs, expected_d.reshape(-1, 3), atol=1e-12)
+
+
+# --- intersections ----------------------------------------------------------------------------
+
+def test_spheres_and_planes_are_intersected_exactly():
+    scene = trace_scene([shadelab.Sphere(center=[0, 1, 0], radius=0.5), shadelab.Plane(size=[4, 2])])
+    packed = scene.pack(exact=True)
+    assert len(packed.triangles) == 0 and len(packed.spheres) == 1 and len(packed.planes) == 1
+    geometry = Geometry(packed)
+    batch = rays([[0, 5, 0], [0.3, 5, 0], [1.9, 5, 0.9], [2.1, 5, 0], [0, 5, 1.1]], [[0, -1, 0]] * 5)
+    hit, surface = hit_surface(geometry, batch)
+    # the sphere: t = 5 - 1.5 on the axis and 5 - 1 - sqrt(0.25 - 0.09) beside it; then the 4 x 2 rectangle
+    assert_allclose(hit.t[:3], [3.5, 4 - math.sqrt(0.16), 5.0], rtol=1e-14)
+    assert_array_equal(hit.prim, [0, 0, 1, -1, -1])
+    assert_allclose(surface.normals[1], [0.3, math.sqrt(0.16), 0] / np.float64(0.5), rtol=1e-12)
+    assert_allclose(surface.normals[2], [0, 1, 0])
+
+
+def test_embree_u_v_are_the_barycentrics_b1_b2():
+    triangle = np.array([[0.0, 0, 0], [2, 0, 0], [0, 1, 0]])
+    scene = trace_scene([shadelab.MeshObject.from_arrays(triangle, [[0, 1, 2]], closed=False)])
+    geometry = Geometry(scene.pack(exact=True))
+    b1, b2 = 0.25, 0.6
+    target = (1 - b1 - b2) * triangle[0] + b1 * triangle[1] + b2 * triangle[2]
+    hit, surface = hit_surface(geometry, rays(target + [0, 0, 3], [0, 0, -1]))
+    assert hit.prim[0] == 0
+    assert_allclose([hit.b1[0], hit.b2[0]], [b1, b2], atol=1e-6)
+    assert_allclose(surface.points[0], target, atol=1e-6)
+
+
+def _self_intersection_scene(shift, radius):
+    """A sphere, a tessellated ellipsoid and a tilted plane, apart from one another."""
+    ellipsoid = shadelab.Sphere(center=[0, 0, 0], radius=radius, scale=[1.0, 0.6, 1.3],
+                                translate=shift + [3 * radius, 0, 0], subdivisions=3)
+    return trace_scene([shadelab.Sphere(center=shift, radius=radius), ellipsoid,
+                        shadelab.Plane(point=shift + [0, -2 * radius, 0], normal=[0.2, 1, 0.1], size=12 * radius)])
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.05, 3.0), st.sampled_from([0.0, 10.0, 300.0]))
+def test_rays_leaving_a_surface_never_hit_it_again(seed, radius, distance):
+    """From hit points on an exact sphere, a tessellated (convex) ellipsoid and a plane, rays in
+    random directions: none hits its own surface at t ~ 0. Rays going out of a convex object
+    never meet it again; rays going into it meet its far side a whole chord away."""
+    rng = np.random.default_rng(seed)
+    shift = rng.normal(size=3) * distance
+    geometry = Geometry(_self_intersection_scene(shift, radius).pack(exact=True))
+    count = 4000
+    targets = shift + radius * (rng.normal(size=(count, 3)) * [2.5, 1.5, 2.5] + [1.5, 0, 0])
+    sources = targets + rng.normal(size=(count, 3)) * 6 * radius
+    first = rays(sources, targets - sources)
+    hit, surface = hit_surface(geometry, first)
+    on = hit.prim >= 0
+    hit_prim, points, geometric = hit.prim[on], surface.points[on], surface.geometric[on]
+    directions = shadelab.vec.unit(rng.normal(size=(len(points), 3)))
+    origins = np.array([tk.offset_origin(tuple(p), tuple(g), tuple(d)) for p, g, d in zip(points, geometric, directions)])
+    again = geometry.closest_hit(origins, directions)
+    n_triangles = len(geometry.packed.triangles)
+    is_sphere = hit_prim == n_triangles
+    is_plane = hit_prim > n_triangles
+    is_mesh = hit_prim < n_triangles
+    outward = np.einsum("ij,ij->i", directions, geometric) > 0
+    # the plane, and the outside of every convex object, are never hit again
+    assert not np.any(again.prim[is_plane] == hit_prim[is_plane])
+    assert not np.any((again.prim == hit_prim)[is_sphere & outward])
+    on_mesh = (again.prim >= 0) & (again.prim < n_triangles)
+    assert not np.any(on_mesh[is_mesh & outward])
+    assert not np.any((again.prim == hit_prim)[is_mesh])
+    # going into the sphere, the next hit is its far side, about the chord 2 r cos away
+    inward = is_sphere & ~outward
+    chord = -2 * radius * np.einsum("ij,ij->i", directions[inward], geometric[inward])
+    assert np.all(again.prim[inward] == n_triangles)
+    centre_to_origin = origins[inward] - shift
+    b = np.einsum("ij,ij->i", centre_to_origin, directions[inward])
+    far_root = -b + np.sqrt(b * b - np.einsum("ij,ij->i", centre_to_origin, centre_to_origin) + radius ** 2)
+    assert_allclose(again.t[inward], far_root, rtol=1e-9)
+    assert np.all(again.t[inward] > 0.5 * chord)
+
+
+# --- inter-reflection -------------------------------------------------------------------------
+
+def _mirrors(max_depth, kr):
+    mirror = shadelab.Material(color=1, ka=0.1, kd=0, ks=0, kr=kr)
+    return trace_scene([shadelab.Plane(point=[0, 0, -1], normal=[0, 0, 1], size=10, material=mirror),
+                        shadelab.Plane(point=[0, 0, 1], normal=[0, 0, -1], size=10, material=mirror)],
+                       ambient=1.0, width=8, height=8, max_depth=max_depth,
+                       camera=shadelab.Camera(position=[0, 0, 0], look_at=[0, 0, -1], projection="orthographic"))
+
+
+@pytest.mark.parametrize("kr", [0.8, 0.5])
+def test_between_two_mirrors_the_brightness_is_the_series_of_kr(kr):
+    """The camera between two parallel mirrors sees Ia ka (1 + kr + kr^2 + ... + kr^max_depth)."""
+    for max_depth in range(7):
+        image = shadelab.render(_mirrors(max_depth, kr))
+        assert_allclose(image, 0.1 * sum(kr ** k for k in range(max_depth + 1)), rtol=1e-6)
+
+
+def test_a_reflected_ray_leaving_the_scene_returns_the_background():
+    mirror = shadelab.Material(color=1, ka=0.0, kd=0, ks=0, kr=0.5)
+    scene = trace_scene([shadelab.Plane(point=[0, 0, -1], normal=[0, 0, 1], size=10, material=mirror)],
+                        width=4, height=4, background=[0.2, 0.4, 0.6],
+                        camera=shadelab.Camera(position=[0, 0, 0], look_at=[0, 0, -1], projection="orthographic"))
+    assert_allclose(shadelab.render(scene), np.broadcast_to([0.1, 0.2, 0.3], (4, 4, 3)), rtol=1e-6)
+    assert_allclose(shadelab.render(scene, max_depth=0), 0.0)
+
+
+# --- refraction -------------------------------------------------------------------------------
+
+def _follow(geometry, origin, direction, bounces):
+    """The path of one ray along its transmitted (or reflected) children: [(point, direction)]."""
+    batch, path = rays(origin, direction), []
+    for _ in range(bounces):
+        hit, surface = hit_surface(geometry, batch)
+        if hit.prim[0] < 0:
+            break
+        batch = _secondary_rays(surface, batch, geometry.packed.materials)
+        path.append((surface.points[0], batch.dirs[0], batch.weights[0]))
+    return path
+
+
+@pytest.mark.parametrize("degrees", [0.0, 20.0, 45.0, 70.0])
+def test_a_ray_through_a_glass_slab_comes_out_parallel_and_shifted_by_snell(degrees):
+    glass = shadelab.Material(ka=0, kd=0, ks=0, kt=1.0, ior=1.5)
+    slab = shadelab.Box(center=[0, 0, 0], size=[40, 0.5, 40], material=glass)
+    geometry = Geometry(trace_scene([slab]).pack(exact=True))
+    theta = math.radians(degrees)
+    incoming = np.array([math.sin(theta), -math.cos(theta), 0.0])
+    (top, inside, _), (bottom, outgoing, _) = _follow(geometry, [0, 2, 0], incoming, 2)
+    theta_t = math.asin(math.sin(theta) / 1.5)
+    assert_allclose(inside, [math.sin(theta_t), -math.cos(theta_t), 0], atol=1e-9)
+    assert_allclose(outgoing, incoming, atol=1e-9)
+    # the exit point lies thickness * tan(theta_t) beyond the entry point (to within the ray offset)
+    assert_allclose(bottom - top, [0.5 * math.tan(theta_t), -0.5, 0], atol=10 * tk.RAY_OFFSET)
+
+
+def test_total_internal_reflection_beyond_the_critical_angle():
+    critical = math.asin(1 / 1.5)
+    N = (0.0, 1.0, 0.0)
+    for angle, reflected in ((critical - 0.01, False), (critical + 0.01, True), (math.radians(80), True)):
+        V = (math.sin(angle), math.cos(angle), 0.0)       # inside the glass, towards where the ray came from
+        T, ok = tk.refract(V, N, 1.5)
+        assert ok is not reflected
+        if reflected:
+            assert_allclose(T, (-V[0], V[1], 0.0), atol=1e-12)
+        else:
+            assert_allclose(T[0], -1.5 * math.sin(angle), rtol=1e-9)    # Snell: sin_t = eta sin_i
+            assert T[1] < 0
+
+
+def test_inside_glass_a_ray_past_the_critical_angle_is_all_reflected():
+    glass = shadelab.Material(ka=0, kd=0, ks=0, kr=0.1, kt=0.9, ior=1.5)
+    geometry = Geometry(trace_scene([shadelab.Box(size=[4, 1, 4], material=glass)]).pack(exact=True))
+    angle = math.radians(60)
+    path = _follow(geometry, [0, 0, 0], [math.sin(angle), math.cos(angle), 0], 1)
+    point, direction, weight = path[0]
+    assert_allclose(point[1], 0.5, atol=1e-9)
+    assert_allclose(direction, [math.sin(angle), -math.cos(angle), 0], atol=1e-9)
+    assert_allclose(weight, 1.0)    # kr + kt, all of it along the mirror direction
+
+
+# --- sampling, seeds, and the rasterizer ------------------------------------------------------
+
+def _lecture_floor(**render):
+    materials = {"m": shadelab.Material(color=[0.9, 0.5, 0.3], ka=0.3, kd=0.6, ks=0.5, n=30, kr=0.3)}
+    return trace_scene([shadelab.Sphere(center=[x, 0, 0], radius=0.5, material="m") for x in (-1.2, 0, 1.2)]
+                       + [shadelab.Plane(point=[0, -0.5, 0], size=10)],
+                       lights=[shadelab.SphereLight(position=[2, 2, 2], radius=0.4, intensity=0.8, samples=8)],
+                       materials=materials, **render)
+
+
+def test_same_seed_same_image_bit_for_bit():
+    first = shadelab.render(_lecture_floor(samples=4, seed=7))
+    again = shadelab.render(_lecture_floor(samples=4, seed=7))
+    other = shadelab.render(_lecture_floor(samples=4, seed=8))
+    assert first.tobytes() == again.tobytes()
+    assert not np.array_equal(first, other)
+
+
+def test_one_sample_goes_through_the_pixel_centre_and_more_average_jittered_strata():
+    one = shadelab.render(_lecture_floor(samples=1))
+    many = shadelab.render(_lecture_floor(samples=16))
+    assert_allclose(one[40, 10:50], many[40, 10:50], atol=0.03)     # the floor far from edges: smooth
+    assert np.abs(one - many).max() > 0.05                            # edges are antialiased
+
+
+def _agreement_scene(renderer, objects):
+    return shadelab.Scene(
+        render=shadelab.RenderSettings(width=120, height=90, renderer=renderer, shadows=False),
+        camera=shadelab.Camera(position=[1.5, 2, 5], look_at=[0, 0, 0], fov=40), ambient=0.3,
+        lights=[shadelab.PointLight(position=[2, 3, 3], intensity=0.7),
+                shadelab.DirectionalLight(direction=[-1, -1, -0.5], intensity=0.4),
+                shadelab.SpotLight(position=[-2, 3, 2], direction=[2, -3, -2], cutoff=40, intensity=0.5)],
+        materials={"a": shadelab.Material(color=[0.9, 0.6, 0.3], ka=0.3, kd=0.6, ks=0.6, n=25),
+                   "b": shadelab.Material(color=[0.3, 0.6, 0.9], ka=0.3, kd=0.5, ks=0.4, n=10, specular="blinn")},
+        objects=objects)
+
+
+def _interior(coverage):
+    """Pixels whose 3 x 3 neighbourhood is all covered."""
+    inside = coverage.astype(bool)
+    interior = inside.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            interior &= np.roll(np.roll(inside, dy, 0), dx, 1)
+    return interior
+
+
+@pytest.mark.parametrize("objects, tolerance", [
+    # meshes: the very same triangles in both renderers
+    (lambda: [shadelab.Torus(major_radius=1.0, minor_radius=0.35, material="a", segments=48, tube_segments=24),
+              shadelab.Box(center=[0, -0.6, 0], size=[3.5, 0.2, 3.5], material="b")], 1e-4),
+    # exact spheres and planes in the ray tracer, their tessellations in the rasterizer
+    (lambda: [shadelab.Sphere(center=[0, 0.2, 0], radius=0.8, material="a", subdivisions=6),
+              shadelab.Plane(point=[0, -0.6, 0], size=6, material="b")], 0.02),
+])
+def test_ray_tracer_matches_the_rasterizers_phong_image_without_shadows_or_mirrors(objects, tolerance):
+    raster, raster_aovs = shadelab.render(_agreement_scene("raster", objects()), aovs=True)
+    traced, traced_aovs = shadelab.render(_agreement_scene("raytrace", objects()), aovs=True)
+    interior = _interior(raster_aovs["coverage"]) & _interior(traced_aovs["coverage"])
+    assert interior.mean() > 0.25
+    assert_allclose(traced[interior], raster[interior], atol=tolerance)
+
+
+def test_ray_traced_aovs_sum_to_the_image():
+    scene = _lecture_floor(samples=2)
+    image, aovs = shadelab.render(scene, aovs=True)
+    total = aovs["intrinsic"] + aovs["ambient"] + aovs["diffuse"] + aovs["specular"] + aovs["reflected"] + aovs["transmitted"]
+    covered = aovs["coverage"] == 1
+    assert_allclose(total[covered], image[covered], atol=1e-5)
+    assert aovs["reflected"].max() > 0.05 and aovs["transmitted"].max() == 0
+    assert np.all(np.isinf(aovs["depth"][aovs["coverage"] == 0]))
+    assert_allclose(np.linalg.norm(aovs["normal"][covered], axis=-1), 1, atol=1e-5)
+
+
+# --- the command line -------------------------------------------------------------------------
+
+SCENE = """
+[render]
+width = 32
+height = 24
+renderer = "raytrace"
+[[lights]]
+type = "point"
+position = [2, 2, 2]
+[[objects]]
+type = "sphere"
+radius = 0.8
+"""
+
+
+def test_cli_renders_with_the_ray_tracer_and_its_options(capsys, tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text(SCENE.replace('renderer = "raytrace"', ""))
+    for options in ([], ["--renderer", "raytrace", "--samples", "4", "--max-depth", "0", "--no-shadows"],
+                    ["--shadows"]):
+        assert main(["render", str(path), "-o", str(tmp_path / "out.png"), *options]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--samples", "0"], "--samples: must be between 1 and 1024, got 0"),
+    (["--samples", "-5"], "--samples: must be between 1 and 1024, got -5"),
+    (["--max-depth", "65"], "--max-depth: must be between 0 and 64, got 65"),
+])
+def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message):
+    path = tmp_path / "scene.toml"
+    path.write_text(SCENE)
+    assert main(["render", str(path), "-o", str(tmp_path / "out.png"), *options]) == 2
+    assert capsys.readouterr().err == f"shadelab: {message}\n"
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path):
+    path = tmp_path / "slow.toml"
+    path.write_text(SCENE.replace("width = 32\nheight = 24", "width = 1920\nheight = 1080\nsamples = 64")
+                    .replace('type = "point"', 'type = "sphere"\nradius = 0.5\nsamples = 256'))
+    output = tmp_path / "slow.png"
+    process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "render", str(path), "-o", str(output)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    assert process.poll() is None, process.communicate()
+    process.send_signal(signal.SIGINT)
+    start = time.monotonic()
+    _, err = process.communicate(timeout=30)
+    assert time.monotonic() - start < 5.0
+    assert process.returncode == 130 and err == "shadelab: interrupted\n"
+    assert os.listdir(tmp_path) == ["slow.toml"]
+
+
+class _Terminal:
+    def __init__(self, tty):
+        self.tty, self.text = tty, []
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, text):
+        self.text.append(text)
+
+    def flush(self):
+        pass
+
+
+@pytest.mark.parametrize("tty, quiet, shown", [(True, False, True), (True, True, False), (False, False, False)])
+def test_progress_shows_only_on_a_terminal_and_not_when_quiet(tty, quiet, shown):
+    stream = _Terminal(tty)
+    with progress_bar(100, "ray tracing", quiet=quiet, stream=stream, delay=0) as bar:
+        bar.update(50)
+        bar.update(50)
+    assert ("ray tracing" in "".join(stream.text)) is shown
+
+
+def test_progress_waits_a_second_before_drawing():
+    stream = _Terminal(True)
+    with progress_bar(10, "ray tracing", stream=stream) as bar:
+        bar.update(10)
+    assert "ray tracing" not in "".join(stream.text)
