@@ -1,4 +1,5 @@
-"""The command line: ``shadelab render``, ``shadelab figures``. A thin layer over the API.
+"""The command line: ``shadelab render``, ``shadelab figures``, ``shadelab explore``. A thin
+layer over the API.
 
 Bad input never ends in a traceback: the one-line SceneError goes to stderr and the exit
 status is 2.
@@ -40,6 +41,14 @@ def main(argv=None):
     figures.add_argument("--only", default="", help="comma-separated figure names (default: all)")
     figures.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     figures.set_defaults(run=_figures)
+
+    explore = commands.add_parser("explore", help="change every parameter of the model live, in a web browser")
+    explore.add_argument("scene", nargs="?", help="the scene file (TOML; default: the lecture's slide-14 spheres)")
+    explore.add_argument("--host", default="127.0.0.1", help="the address to listen on (default: 127.0.0.1, "
+                         "this machine only)")
+    explore.add_argument("--port", type=int, default=0, help="the port (default: a free one)")
+    explore.add_argument("--no-browser", action="store_true", help="print the address, do not open a browser")
+    explore.set_defaults(run=_explore)
 
     args = parser.parse_args(argv)
     try:
@@ -119,6 +128,14 @@ def _figures(args):
     for path in write_figures(Path(args.output), only or None):
         if not args.quiet:
             print(path)
+
+
+def _explore(args):
+    from .explore.server import serve
+
+    if not 0 <= args.port <= 65535:
+        raise SceneError(f"must be between 0 and 65535, got {args.port}", "--port")
+    serve(args.scene, host=args.host, port=args.port, open_browser=not args.no_browser)
 
 
 if __name__ == "__main__":
