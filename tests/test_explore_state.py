@@ -281,11 +281,24 @@ def test_a_preview_frame_has_half_the_resolution(state):
     assert decoded(frame.png).shape == (37, 80, 3)
 
 
+def test_the_ray_tracer_s_frames_are_what_render_gives(state):
+    assert state.set("render.renderer", "raytrace") is True, "its own controls appear"
+    assert len(state.packed_arrays().spheres) == 3, "the ray tracer's spheres are exact"
+    state.set("materials.center.kr", 0.5)
+    assert state.packed is not None and same_arrays(state.packed, state.scene.pack(exact=True))
+    (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
+    assert np.array_equal(decoded(frame.png), encode(shadelab.render(state.scene)))
+    fields = {c["field"] for group in controls(state) for c in group["controls"]}
+    assert {"materials.left.kr", "render.max_depth", "render.samples"} <= fields
+    state.set("render.renderer", "raster")
+    assert "materials.left.kr" not in {c["field"] for group in controls(state) for c in group["controls"]}
+
+
 # --- the probe ---------------------------------------------------------------------------------
 
-def sphere_pixel(scene, index=0):
-    """A pixel near the highlight of sphere ``index``."""
-    centre = np.array(scene.objects[index].center) + [0.15, 0.2, 0.45]
+def sphere_pixel(scene, index=0, offset=(0.15, 0.2, 0.45)):
+    """A pixel near the highlight of sphere ``index`` (a point at ``offset`` from its centre)."""
+    centre = np.array(scene.objects[index].center) + offset
     pixels, _ = scene.camera.project(centre[None], scene.render.width, scene.render.height)
     return int(pixels[0, 0]), int(pixels[0, 1])
 
@@ -319,6 +332,20 @@ def test_the_probe_s_terms_sum_to_the_pixel(state, mode):
         assert np.allclose(np.array(s["point"]) + geometry["d"] * L, [2, 2, 2])
 
 
+def test_the_ray_traced_probe_sums_its_reflected_light_too(state):
+    state.set("render.renderer", "raytrace")
+    state.set("materials.left.kr", 0.6)
+    state.set("lights[0].position", [-2, 2, 2])
+    scene, packed = state.scene, state.packed_arrays()
+    x, y = sphere_pixel(scene, offset=(0.42, 0.0, 0.27))       # its right side, which mirrors the centre sphere
+    result = probe(scene, packed, x, y)
+    assert {t["aov"] for t in result["terms"]} >= {"reflected", "transmitted"}
+    reflected = next(t["value"] for t in result["terms"] if t["aov"] == "reflected")
+    assert np.any(np.array(reflected) > 0)
+    terms = np.sum([t["value"] for t in result["terms"]], axis=0)
+    assert np.allclose(terms, np.asarray(shadelab.render(scene))[y, x], atol=1e-5)
+
+
 def test_the_probe_of_the_background_and_of_a_pixel_outside(state):
     result = probe(state.scene, state.packed_arrays(), 0, 0)
     assert result["hit"] is False and result["background"] == [0, 0, 0]
@@ -346,6 +373,23 @@ def test_the_downloaded_scene_renders_the_same_image(state, tmp_path):
     path.write_text(shadelab.dump_scene(state.scene))
     assert main(["render", str(path), "-q"]) == 0
     assert np.array_equal(decoded(path.with_suffix(".png").read_bytes()), decoded(frame.png))
+
+
+# --- the notebook ---------------------------------------------------------------------------------
+
+def test_the_notebook_widgets_drive_the_same_state(tmp_path):
+    pytest.importorskip("ipywidgets")
+    explorer = shadelab.explore(small_default(), tmp_path)
+    explorer.fields["materials.left.ks"].value = 0.3
+    assert explorer.state.scene.materials["left"].ks == 0.3
+    (image,) = explorer.images.children
+    assert np.array_equal(decoded(image.children[1].value), encode(shadelab.render(with_ks(0.3))))
+    explorer.fields["lights[0].attenuation"].children[1].value = 0.0
+    assert "lights[0].attenuation: expected [c1, c2, c3]" in explorer.message.value
+    explorer.fields["lights[0].type"].value = "spot"
+    assert "lights[0].cutoff" in explorer.fields, "a new kind of light brings its own controls"
+    explorer.compare.value = True
+    assert len(explorer.images.children) == 4
 
 
 # --- the server ------------------------------------------------------------------------------------

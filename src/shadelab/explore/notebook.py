@@ -19,7 +19,8 @@ from .state import VIEWS, ExplorerState, controls, default_scene
 
 
 class Explorer(widgets.HBox):
-    """The widget ``shadelab.explore`` returns; ``state`` is its ExplorerState."""
+    """The widget ``shadelab.explore`` returns; ``state`` is its ExplorerState and ``fields``
+    maps each field (``materials.left.ks``) to its widget."""
 
     def __init__(self, scene=None, root="."):
         self.state = ExplorerState(scene if scene is not None else default_scene(), root)
@@ -54,10 +55,12 @@ class Explorer(widgets.HBox):
         self.redraw()
 
     def _build(self):
-        rows = []
+        rows, self.fields = [], {}
         for group in controls(self.state):
             rows.append(widgets.HTML(f"<b>{group['title']}</b>"))
-            rows += [self._widget(control) for control in group["controls"]]
+            for control in group["controls"]:
+                self.fields[control["field"]] = self._widget(control)
+                rows.append(self.fields[control["field"]])
         self.controls.children = rows
 
     def _widget(self, control):

@@ -19,7 +19,6 @@ from ..render import render
 from ..shading import shade
 from ..surface import surface_arrays
 from .state import jsonable, pack
-from .views import QUIET
 
 
 def probe(scene, packed, x, y, shading=None):
@@ -29,11 +28,11 @@ def probe(scene, packed, x, y, shading=None):
     for name, value, size in (("x", x, settings.width), ("y", y, settings.height)):
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < size:
             raise SceneError(f"expected a pixel between 0 and {size - 1}, got {value!r}", name)
-    image = render(scene, packed=packed, shading=mode, **QUIET)
+    image = render(scene, packed=packed, shading=mode, progress=False)
     pixel = np.asarray(image[y, x], dtype=np.float64)
     result = {"x": x, "y": y, "shading": mode, "pixel": pixel, "clipped": bool(np.any(pixel > 1)),
               "encoded": encode(pixel[None, None], settings.gamma)[0, 0], "Ia": packed.ambient}
-    geometry = pack(scene, exact=False) if len(getattr(packed, "spheres", ())) or len(getattr(packed, "planes", ())) \
+    geometry = pack(scene, exact=False) if len(packed.spheres) or len(packed.planes) \
         else packed     # the ray tracer's exact spheres and planes: find the point on their tessellation
     buffer = rasterize(geometry, scene.camera, settings.width, settings.height)
     t = int(buffer.ids[y, x])
@@ -41,7 +40,7 @@ def probe(scene, packed, x, y, shading=None):
     if t < 0:
         result["background"] = settings.background
         return jsonable(result)
-    _, aovs = render(scene, aovs=True, packed=packed, shading=mode, **QUIET)
+    _, aovs = render(scene, aovs=True, packed=packed, shading=mode, progress=False)
     kinds = {cls: kind for kind, cls in lt.LIGHT_TYPES.items()}
     terms = [("ki Od", "intrinsic", None), ("Ia ka Od", "ambient", None)]
     for j in range(packed.n_lights):

@@ -15,6 +15,7 @@ follows as soon as the control is let go.
 
 import asyncio
 import contextlib
+import dataclasses
 import ipaddress
 import json
 import socket
@@ -38,10 +39,10 @@ from ..errors import SceneError
 from ..scenefile import dump_scene
 from . import views
 from .probe import probe
-from .state import MAX_MESSAGE, Display, ExplorerState, controls, jsonable, parse_message
+from .state import MAX_MESSAGE, Display, ExplorerState, controls, jsonable, pack, parse_message
 
 STATIC = Path(__file__).parent / "static"
-PREVIEW_ABOVE_S = 0.04
+PREVIEW_ABOVE_S = 1 / 60    # a full frame slower than a hand's 60 events a second: drag at half resolution
 HEADERS = {"Content-Security-Policy": "default-src 'self'; img-src 'self' blob: data:; connect-src 'self'",
            "Cache-Control": "no-store"}
 RENDER_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="shadelab-render")
@@ -247,6 +248,8 @@ def warm_up(state):
         views.frames(scene, packed, Display(compare=compare), preview=compare)
     views.frames(scene, packed, Display(view="diffuse"))
     probe(scene, packed, scene.render.width // 2, scene.render.height // 2)
+    traced = dataclasses.replace(scene, render=dataclasses.replace(scene.render, renderer="raytrace", width=16, height=8))
+    views.frames(traced, pack(traced), Display())
 
 
 def serve(scene_path=None, host="127.0.0.1", port=0, open_browser=True, out=sys.stdout):

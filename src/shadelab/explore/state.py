@@ -27,19 +27,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import scene as scene_module
 from ..errors import SceneError
 from ..lights import LIGHT_TYPES, PointLight
 from ..material import SPECULAR_MODELS, Material
 from ..objects import MeshObject, Plane
-from ..scene import GAMMAS, SHADING_MODES, Scene
+from ..scene import GAMMAS, RENDERERS, SHADING_MODES, PackedScene, RenderSettings, Scene
 from ..scenefile import _fields, _known_keys, load_scene, parse_scene
 from ..vec import unit
 
 # What a request may ask for: more would stall the page (and every other tab of the server).
 CAPS = {"width": 2048, "height": 2048, "samples": 64, "max_depth": 8, "depth": 8,
         "subdivisions": 7, "segments": 2048, "tube_segments": 1024}
-CAPS_BY_KIND = {(Plane, "subdivisions"): 512}
+CAPS_BY_KIND = {(Plane, "subdivisions"): 512, (RenderSettings, "samples"): 16}
 
 VIEWS = ("image", "ambient", "diffuse", "specular", "normal", "n_dot_l", "r_dot_v", "fatt", "spot",
          "clipped", "depth")
@@ -69,7 +68,7 @@ class Snapshot(NamedTuple):
     """An immutable view of a state at one moment, for a render in another thread."""
 
     scene: Scene
-    packed: scene_module.PackedScene | None
+    packed: PackedScene | None
     display: Display
     version: int
 
@@ -263,8 +262,7 @@ def pack(scene, exact=None):
 
 
 def _packing(scene):
-    settings = scene.render
-    return getattr(settings, "seed", 0), getattr(settings, "renderer", "raster") == "raytrace"
+    return scene.render.seed, scene.render.renderer == "raytrace"
 
 
 def default_scene():
@@ -432,9 +430,8 @@ FIELD_LOOK = {
     "rotate": ("rotate", "degrees about x, y, z", "vector", -180, 180, 1),
     "scale": ("scale", "", "vector", 0.05, 4, 0.05),
     "max_depth": ("depth", "reflection and refraction bounces (ray tracer)", "int", 0, CAPS["max_depth"]),
-    "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, 16),
-    "renderer": ("renderer", "raster: scan-line; raytrace: shadows and inter-reflection", "choice",
-                 getattr(scene_module, "RENDERERS", ("raster",))),
+    "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, CAPS_BY_KIND[RenderSettings, "samples"]),
+    "renderer": ("renderer", "raster: scan-line; raytrace: shadows and inter-reflection", "choice", RENDERERS),
     "shadows": ("shadows", "shadow rays", "choice", (None, True, False),
                 ("the renderer's default", "on", "off")),
     "seed": ("seed", "of the jittered samples", "int", 0, 1000),

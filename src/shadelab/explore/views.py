@@ -6,7 +6,6 @@ drawn as ``shadelab render --aov`` draws it, so what the page shows is what the 
 writes, pixel for pixel.
 """
 
-import inspect
 import io
 from typing import NamedTuple
 
@@ -20,8 +19,6 @@ from .state import PER_LIGHT, SPLIT_BY_LIGHT
 
 CLIPPED = np.array([1.0, 0.0, 1.0])    # magenta marks a pixel with a channel above 1
 PNG_LEVEL = 1                          # zlib level: the pixels are the same at any level; 1 is fast
-# a long render draws no progress bar on the server's terminal
-QUIET = {"progress": False} if "progress" in inspect.signature(render).parameters else {}
 
 
 class Frame(NamedTuple):
@@ -50,7 +47,7 @@ def frames(scene, packed, display, preview=False):
 def picture(scene, packed, display, shading, width, height):
     """(values (H, W, 3) float, gamma) of ``display.view`` rendered with ``shading``."""
     view = display.view
-    options = dict(packed=packed, shading=shading, width=width, height=height, **QUIET)
+    options = dict(packed=packed, shading=shading, width=width, height=height, progress=False)
     if view == "image":
         return render(scene, **options), scene.render.gamma
     image, aovs = render(scene, aovs=True, **options)

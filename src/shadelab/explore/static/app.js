@@ -45,6 +45,7 @@ function onMessage(message) {
 }
 
 function onFrame(buffer) {
+  const received = performance.now();
   const length = new DataView(buffer).getUint32(0);
   const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, length)));
   const blob = new Blob([new Uint8Array(buffer, 4 + length)], {type: "image/png"});
@@ -59,11 +60,12 @@ function onFrame(buffer) {
   image.height = header.full[1];
   image.style.maxWidth = `${2 * header.full[0]}px`;
   image.decode().then(() => requestAnimationFrame(() => {
-    const shown = {seq: header.seq, slot: header.slot, preview: header.preview, ms: header.ms, url,
+    const shown = {seq: header.seq, slot: header.slot, preview: header.preview, ms: header.ms, url, received,
                    at: performance.now(), width: header.width, height: header.height};
     explorer.shown.push(shown);
     if (explorer.shown.length > 1000) explorer.shown.splice(0, 500);
     explorer.last[header.slot] = shown;
+    window.dispatchEvent(new CustomEvent("explorer:shown", {detail: shown}));
     if (previous) URL.revokeObjectURL(previous);
     const error = explorer.errors[explorer.errors.length - 1];
     if (error && header.seq > error.seq) $("error").hidden = true;
