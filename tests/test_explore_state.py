@@ -503,6 +503,25 @@ def test_the_server_refuses_paths_outside_the_folder_and_goes_on(server):
         assert page.reply("probe")["hit"]
 
 
+def test_a_geometry_edit_is_packed_again_outside_the_event_loop(server):
+    with Page(server) as page:
+        page.frame(0)
+        header, pixels = page.frame(page.send(op="set", field="objects[0].subdivisions", value=1))
+        scene = small_default()
+        scene.objects[0] = dataclasses.replace(scene.objects[0], subdivisions=1)
+        assert np.array_equal(pixels, encode(shadelab.render(scene)))
+
+
+def test_a_page_that_leaves_mid_render_leaves_the_server_serving(server, capfd):
+    with Page(server) as page:
+        page.send(op="set", field="render.width", value=1200)
+        page.send(op="probe", x=3, y=3)
+    with Page(server) as page:
+        header, pixels = page.frame(0)
+        assert pixels.shape == (75, 160, 3)
+    assert "Traceback" not in capfd.readouterr().err
+
+
 def test_the_server_refuses_other_sites(server):
     from websockets.exceptions import InvalidStatus
 

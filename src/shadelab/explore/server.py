@@ -48,6 +48,10 @@ HEADERS = {"Content-Security-Policy": "default-src 'self'; img-src 'self' blob: 
 RENDER_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="shadelab-render")
 
 
+class PageGone(Exception):
+    """The page closed its WebSocket: its loops end."""
+
+
 class Page:
     """One WebSocket: its state, its pending render request and the loop that serves it."""
 
@@ -72,7 +76,7 @@ class Page:
                 if message["type"] == "websocket.disconnect":
                     break
                 await self.on_message(message.get("text"), message.get("bytes"))
-        except WebSocketDisconnect:
+        except (WebSocketDisconnect, PageGone):
             pass
         finally:
             renderer.cancel()
@@ -98,6 +102,8 @@ class Page:
             self.request(preview=message.get("preview") is True)
         except SceneError as error:
             await self.send_error(error, seq, message)
+        except PageGone:
+            raise
         except Exception as error:          # a bug must not end the page's connection
             traceback.print_exc()
             await self.send_error(SceneError(f"internal error: {error}"), seq, None)
@@ -107,7 +113,7 @@ class Page:
         scene = self.state.scene
         self.packing = True
         try:
-            packed = await in_pool(scene.pack)
+            packed = await in_pool(pack, scene)
         finally:
             self.packing = False
         if self.state.scene is scene:
@@ -115,19 +121,25 @@ class Page:
 
     async def answer(self, message):
         """The replies that need a render of their own: a probe, the scene file, the PNG."""
+        with contextlib.suppress(PageGone):
+            await self._answer(message)
+
+    async def _answer(self, message):
         seq, op, snap = message.get("seq"), message["op"], self.state.snapshot()
         try:
             if op == "scene_toml":
                 await self.send_json({"type": "toml", "seq": seq, "text": dump_scene(snap.scene)})
             elif op == "probe":
-                result = await in_pool(probe, snap.scene, snap.packed or snap.scene.pack(), message.get("x"),
-                                       message.get("y"), message.get("shading"))
+                result = await in_pool(lambda: probe(snap.scene, packed_of(snap), message.get("x"), message.get("y"),
+                                                     message.get("shading")))
                 await self.send_json({"type": "probe", "seq": seq, **result})
             else:
-                frames = await in_pool(views.frames, snap.scene, snap.packed or snap.scene.pack(), Display())
+                frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), Display()))
                 await self.send_frame(frames[0]._replace(slot="download"), seq, False, 0.0, snap.scene)
         except SceneError as error:
             await self.send_error(error, seq, message)
+        except PageGone:
+            raise
         except Exception as error:
             traceback.print_exc()
             await self.send_error(SceneError(f"internal error: {error}"), seq, message)
@@ -138,6 +150,10 @@ class Page:
         self.wake.set()
 
     async def render_loop(self):
+        with contextlib.suppress(PageGone):
+            await self._render_loop()
+
+    async def _render_loop(self):
         while True:
             await self.wake.wait()
             self.wake.clear()
@@ -151,11 +167,12 @@ class Page:
                 continue
             start = time.perf_counter()
             try:
-                frames = await in_pool(views.frames, snap.scene, snap.packed or snap.scene.pack(), snap.display,
-                                       preview)
+                frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), snap.display, preview))
             except SceneError as error:
                 await self.send_error(error, seq, None)
                 continue
+            except PageGone:
+                raise
             except Exception as error:
                 traceback.print_exc()
                 await self.send_error(SceneError(f"internal error while rendering: {error}"), seq, None)
@@ -190,12 +207,18 @@ class Page:
         full = [scene.render.width, scene.render.height]
         header = json.dumps({"seq": seq, "slot": frame.slot, "width": frame.width, "height": frame.height,
                              "full": full, "preview": preview, "ms": round(seconds * 1000, 1)}).encode()
-        async with self.sending:
-            await self.websocket.send_bytes(struct.pack(">I", len(header)) + header + frame.png)
+        await self.send({"type": "websocket.send", "bytes": struct.pack(">I", len(header)) + header + frame.png})
 
     async def send_json(self, value):
+        await self.send({"type": "websocket.send", "text": json.dumps(jsonable(value))})
+
+    async def send(self, message):
+        """Send one message; a page that has gone away ends this page's loops quietly."""
         async with self.sending:
-            await self.websocket.send_text(json.dumps(jsonable(value)))
+            try:
+                await self.websocket.send(message)
+            except (OSError, RuntimeError, WebSocketDisconnect):
+                raise PageGone from None
 
 
 def current_value(state, field):
@@ -208,7 +231,13 @@ def current_value(state, field):
 
 
 async def in_pool(function, *args):
+    """``function(*args)`` in the render thread."""
     return await asyncio.get_running_loop().run_in_executor(RENDER_POOL, function, *args)
+
+
+def packed_of(snap):
+    """A snapshot's packed arrays, packing its scene (in the render thread) if they are stale."""
+    return snap.packed if snap.packed is not None else pack(snap.scene)
 
 
 def create_app(state_factory, on_ready=None):

@@ -99,7 +99,8 @@ function save(blob, name) {
 // Lecture symbols with subscripts: ka -> k<sub>a</sub>, IL -> I<sub>L</sub>, c1 -> c<sub>1</sub>.
 function notation(text) {
   const escaped = text.replace(/[&<>]/g, (c) => ({"&": "&amp;", "<": "&lt;", ">": "&gt;"}[c]));
-  return escaped.replace(/\b([kIOc])([adsiLrt123])\b/g, "$1<sub>$2</sub>").replace(/\bfatt\b/g, "f<sub>att</sub>");
+  return escaped.replace(/\b([kIOc])([adsiLrt123])\b/g, "$1<sub>$2</sub>").replace(/\bfatt\b/g, "f<sub>att</sub>")
+    .replace(/\b([NRLVH])\.([NRLVH])\b/g, "$1\u00b7$2").replace(/\^n\b/g, "<sup>n</sup>");
 }
 
 const format = (v) => (typeof v === "number" ? String(+v.toFixed(4)) : String(v));
