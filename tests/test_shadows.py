@@ -89,10 +89,11 @@ def test_shadows_off_lights_every_point():
 
 def test_a_mesh_occluder_casts_its_shadow_through_embree():
     box = shadelab.Box(center=[0, CENTRE_H, 0], size=[1.0, 0.2, 1.0])
-    scene = floor_scene([box], [shadelab.PointLight(position=[0, LIGHT_H, 0])])
+    scene = floor_scene([box], [shadelab.PointLight(position=[0, LIGHT_H, 0]),
+                                shadelab.DirectionalLight(direction=[0, -1, 0])])
     half = 0.5 * LIGHT_H / (LIGHT_H - CENTRE_H - 0.1)     # the box's lower face, projected from the light
-    vis = floor_visibility(scene, [0.0, 0.98 * half, 1.02 * half])[:, 0]
-    assert_allclose(vis, [0, 0, 1])
+    vis = floor_visibility(scene, [0.0, 0.49, 0.51, 0.98 * half, 1.02 * half])
+    assert_allclose(vis, [[0, 0], [0, 0], [0, 1], [0, 1], [1, 1]])
 
 
 # --- transparent objects ----------------------------------------------------------------------

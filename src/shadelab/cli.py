@@ -62,6 +62,24 @@ def main(argv=None):
     return 0
 
 
+def _keep_freed_memory():
+    """Let glibc keep the memory a render frees instead of handing it back to the kernel.
+
+    The ray tracer allocates and frees the arrays of each tile and bounce; by default glibc
+    unmaps or trims each freed block and the next tile faults the same pages in again, some
+    10^5 page faults (a quarter of a 1920x1080 render on a 2-core machine). A command that
+    exits after one render loses nothing by keeping them. Elsewhere than glibc: nothing."""
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    libc.mallopt(m_mmap_threshold, 32 << 20)
+    libc.mallopt(m_trim_threshold, 1 << 30)
+
+
 def _render(args):
     from .errors import integer
     from .image import save_image
@@ -69,6 +87,7 @@ def _render(args):
     from .scene import MAX_DEPTH, MAX_SAMPLES
     from .scenefile import load_scene
 
+    _keep_freed_memory()
     scene = load_scene(args.scene)
     output = Path(args.output) if args.output else Path(args.scene).with_suffix(".png")
     for name, value in (("--width", args.width), ("--height", args.height)):
@@ -119,15 +138,19 @@ def _beside(output, name):
 
 
 def _figures(args):
+    from contextlib import nullcontext
+
     from .figures import FIGURES, write_figures
+    from .progress import silenced
 
     only = [n.strip() for n in args.only.split(",") if n.strip()]
     unknown = [n for n in only if n not in FIGURES]
     if unknown:
         raise SceneError(f"unknown figure {unknown[0]!r} (known: {', '.join(FIGURES)})", "--only")
-    for path in write_figures(Path(args.output), only or None):
-        if not args.quiet:
-            print(path)
+    with silenced() if args.quiet else nullcontext():
+        for path in write_figures(Path(args.output), only or None):
+            if not args.quiet:
+                print(path)
 
 
 def _explore(args):

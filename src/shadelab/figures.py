@@ -225,11 +225,11 @@ def mirror():
                   [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: reflection and shadows")])
 
 
-def _checker_floor(tiles=12):
+def _checker_floor(tiles=8, size=1.5):
     light, dark = (Material(color=c, ka=0.4, kd=0.6, ks=0) for c in ([0.9, 0.9, 0.85], [0.2, 0.25, 0.35]))
-    offset = tiles / 2 - 0.5
-    return [Plane(point=[i - offset, FLOOR_Y, j - offset], size=1, material=light if (i + j) % 2 else dark)
-            for i in range(tiles) for j in range(tiles)]
+    offset = (tiles - 1) / 2
+    return [Plane(point=[(i - offset) * size, FLOOR_Y, (j - offset) * size], size=size,
+                  material=light if (i + j) % 2 else dark) for i in range(tiles) for j in range(tiles)]
 
 
 def glass():

@@ -1,0 +1,91 @@
+"""Ray-tracing benchmark: whole ``shadelab render`` processes at 1920x1080, one sample per pixel.
+
+The three scenes of the issue, each an example file: three spheres on a plane with a point
+light, hard shadows and reflections to depth 5 (``raytrace_spheres``); the same under a
+16-sample spherical light (``raytrace_area_light``); a 200,000-triangle mesh on a plane with
+shadows (``raytrace_mesh``). Each is timed as a whole process (start-up, scene load, render,
+PNG) with the ray tracer, and with the rasterizer with and without shadows beside it, as the
+median of RUNS runs after one warm-up run (which also fills Numba's cache). A last table gives
+Embree's closest-hit rate through embreex on the mesh scene's primary rays, in one and in two
+threads.
+
+    python bench/bench_trace.py            # the tables
+    python bench/bench_trace.py --runs 3   # fewer runs
+"""
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+SCENES = (("raytrace_spheres", "3 spheres + plane, point light, shadows, reflections depth 5", 1.0),
+          ("raytrace_area_light", "the same, 16-sample spherical light", 2.5),
+          ("raytrace_mesh", "200,000-triangle mesh + plane, point light, shadows", 1.5))
+RENDERERS = (("raytrace", ["--renderer", "raytrace"]),
+             ("raster", ["--renderer", "raster", "--no-shadows"]),
+             ("raster + shadows", ["--renderer", "raster", "--shadows"]))
+
+
+def whole_process(scene, options, runs):
+    """Median seconds of ``shadelab render scene options`` as a fresh process, after a warm-up."""
+    with tempfile.TemporaryDirectory() as folder:
+        command = [sys.executable, "-m", "shadelab.cli", "render", str(scene), "-o", f"{folder}/out.png", "-q",
+                   *options]
+        subprocess.run(command, check=True)
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            subprocess.run(command, check=True)
+            times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def embree_rates(runs):
+    """Closest-hit rays per second per thread on the mesh scene's primary rays: {threads: rate}."""
+    import numpy as np
+
+    import shadelab
+    from shadelab import trace
+
+    scene = shadelab.load_scene(EXAMPLES / "raytrace_mesh.toml")
+    settings = scene.render
+    geometry = trace.Geometry(scene.pack(exact=True))
+    count = settings.width * settings.height
+    origins, dirs = np.empty((count, 3)), np.empty((count, 3))
+    frame = trace.camera_frame(scene.camera, settings.width, settings.height)
+    trace.tk.primary_rays(0, settings.width, settings.height, np.zeros((0, 2)), frame, False, origins, dirs)
+    origins, dirs = origins.astype(np.float32), dirs.astype(np.float32)
+    rates = {}
+    for threads in (1, 2):
+        trace.THREADS = threads
+        geometry._query(origins, dirs, None, "INTERSECT", output=True)
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            geometry._query(origins, dirs, None, "INTERSECT", output=True)
+            times.append(time.perf_counter() - start)
+        rates[threads] = count / statistics.median(times) / threads
+    return rates
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="timed runs per case (default 5)")
+    args = parser.parse_args()
+    print(f"1920x1080, 1 sample per pixel, whole `shadelab render` process, median of {args.runs} runs "
+          "after a warm-up (seconds)")
+    print(f"{'scene':<62} {'target':>6} " + " ".join(f"{name:>16}" for name, _ in RENDERERS))
+    for name, text, target in SCENES:
+        seconds = [whole_process(EXAMPLES / f"{name}.toml", options, args.runs) for _, options in RENDERERS]
+        print(f"{text:<62} {target:>6.1f} " + " ".join(f"{s:>16.2f}" for s in seconds), flush=True)
+    rates = embree_rates(args.runs)
+    print(f"\nEmbree closest hit, 2,073,600 primary rays on the 200,000-triangle mesh scene (Mrays/s per thread): "
+          + ", ".join(f"{threads} thread{'s' if threads > 1 else ''}: {rate / 1e6:.1f}" for threads, rate in rates.items()))
+
+
+if __name__ == "__main__":
+    main()
