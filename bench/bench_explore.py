@@ -129,8 +129,8 @@ def main():
             rows.append((name, "drag at 60 Hz: change -> image", drag["latencies"],
                          f"{drag['frames']} images for {drag['sent']} changes, {drag['previews']} at half resolution"))
     print(f"\nexplorer latency, {SIZE} x {SIZE}, Phong shading, Chromium headless (milliseconds)\n")
-    print(f"| scene | measure | median | 90th percentile | n | note |")
-    print(f"|---|---|---:|---:|---:|---|")
+    print("| scene | measure | median | 90th percentile | n | note |")
+    print("|---|---|---:|---:|---:|---|")
     for name, what, times, note in rows:
         ordered = sorted(times)
         p90 = ordered[min(len(ordered) - 1, int(0.9 * len(ordered)))]

@@ -227,10 +227,6 @@ class ExplorerState:
                 return dataclasses.replace(obj, path=str(file), mesh=None)
             except SceneError as error:
                 raise error.within(where) from None
-        if key == "material" and isinstance(value, str) and value not in self.scene.materials:
-            known = ", ".join(f'"{m}"' for m in self.scene.materials) or "none are defined"
-            raise SceneError(f'unknown material "{value}" (known: {known})', f"{where}.material")
-        _check_cap(type(obj), key, value, f"{where}.{key}")
         return _rebuilt(obj, key, value, where)
 
     def _index(self, index, parts, name):
@@ -246,8 +242,8 @@ class ExplorerState:
             if "objects" in changes or ("render" in changes and _packing(scene) != _packing(self.scene)):
                 packed = None
             elif "lights" in changes or "ambient" in changes:
-                lit = Scene(ambient=scene.ambient, lights=scene.lights).pack(_packing(scene)[0])
-                packed = packed._replace(lights=lit.lights, n_lights=lit.n_lights, ambient=lit.ambient)
+                packed = packed._replace(lights=scene.light_rows(_packing(scene)[0]), n_lights=len(scene.lights),
+                                         ambient=scene.ambient)
             elif patch_material is not None:
                 packed = _patched_materials(packed, scene, *patch_material)
         self.scene, self.packed = scene, packed
