@@ -12,7 +12,7 @@ import numpy as np
 
 from .camera import Camera
 from .image import contact_sheet, save_image
-from .lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
+from .lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight, incident
 from .material import Material
 from .objects import Plane, Sphere
 from .render import render
@@ -130,14 +130,20 @@ def section95_shading():
 
 def attenuation():
     material = Material(ka=0.1, kd=0.8, ks=0.4, n=30)
-    panels = []
-    for c in ((1, 0, 0), (1, 0.25, 0), (1, 0.5, 0), (1, 0, 0.1), (1, 0, 0.3)):
-        light = PointLight(position=[2, 2, 3], intensity=1.0, attenuation=c)
-        d = np.linalg.norm([2, 2, 3 - 0.6])
-        fatt = min(1.0, 1 / (c[0] + c[1] * d + c[2] * d * d))
-        panels.append(_single([Sphere(radius=0.8, material=material)], [light],
-                              f"c1, c2, c3 = {c[0]}, {c[1]}, {c[2]}\nfatt = {fatt:.2f} at d = {d:.2f}", Ia=0.2))
-    return Figure("Distance attenuation: fatt = min(1, 1 / (c1 + c2 d + c3 d^2)), light at (2, 2, 3)", [panels])
+    direction = np.array([2.0, 2.0, 3.0]) / np.linalg.norm([2.0, 2.0, 3.0])
+    rows = []
+    for cs, distances in ((((1, 0, 0), (1, 0.25, 0), (1, 0.5, 0), (1, 0, 0.1), (1, 0, 0.3)), (4.0,) * 5),
+                          (((1, 0, 0.1),) * 5, (1.5, 2.5, 4.0, 6.0, 9.0))):
+        row = []
+        for c, distance in zip(cs, distances):
+            light = PointLight(position=distance * direction, intensity=1.0, attenuation=c)
+            nearest = 0.8 * direction                   # the sphere point facing the light
+            _, d, fatt, _ = incident(light.rows()[0], tuple(nearest))
+            row.append(_single([Sphere(radius=0.8, material=material)], [light],
+                               f"c1, c2, c3 = {c[0]}, {c[1]}, {c[2]}\nfatt = {fatt:.2f} at d = {d:.2f}", Ia=0.2))
+        rows.append(row)
+    return Figure("Distance attenuation: fatt = min(1, 1 / (c1 + c2 d + c3 d^2)); first row varies c2 and c3, "
+                  "second row the light's distance d (to the nearest point of the sphere)", rows)
 
 
 def spot():

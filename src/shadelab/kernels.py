@@ -272,11 +272,38 @@ def shade_samples(tri_ids, b1, b2, smooth, triangles, vertex_normals, face_norma
                     vis[k] if vis.shape[0] > 0 else all_visible, out, k, factors)
 
 
+@njit(cache=True)
+def shared_vertices(visible, vertex_ids):
+    """Each vertex used by the visible triangles, once: returns corner_rows (V, 3), the row of
+    each visible triangle's corners among them, and the vertices as hits (ids, b1, b2) (U,),
+    each on the first visible triangle that uses it."""
+    count = 0
+    if vertex_ids.shape[0] > 0:
+        count = vertex_ids.max() + 1
+    row_of = np.full(count, -1, np.int64)
+    corner_rows = np.empty((visible.shape[0], 3), np.int64)
+    ids = np.empty(3 * visible.shape[0], np.int64)
+    b1, b2 = np.zeros(3 * visible.shape[0]), np.zeros(3 * visible.shape[0])
+    used = 0
+    for v in range(visible.shape[0]):
+        t = visible[v]
+        for corner in range(3):
+            vertex = vertex_ids[t, corner]
+            if row_of[vertex] < 0:
+                row_of[vertex] = used
+                ids[used] = t
+                b1[used] = 1.0 if corner == 1 else 0.0
+                b2[used] = 1.0 if corner == 2 else 0.0
+                used += 1
+            corner_rows[v, corner] = row_of[vertex]
+    return corner_rows, ids[:used], b1[:used], b2[:used]
+
+
 @njit(cache=True, parallel=True)
-def interpolate_corners(ids, b1, b2, corner_index, corner_values, background, out):
-    """Gouraud: out[pixel] = b0 C0 + b1 C1 + b2 C2, with the values of triangle t's corners at
-    rows 3 corner_index[t] + (0, 1, 2) of corner_values (3 V, C). Empty pixels get
-    ``background`` in their first channels (zeros for none)."""
+def interpolate_corners(ids, b1, b2, visible_index, corner_rows, values, background, out):
+    """Gouraud: out[pixel] = b0 C0 + b1 C1 + b2 C2, the corner values C of triangle t being the
+    rows corner_rows[visible_index[t]] of values (U, C). Empty pixels get ``background`` in
+    their first channels (zeros for none)."""
     width = ids.shape[1]
     for r in prange(ids.shape[0]):
         for x in range(width):
@@ -287,10 +314,9 @@ def interpolate_corners(ids, b1, b2, corner_index, corner_values, background, ou
                 continue
             w1, w2 = b1[r, x], b2[r, x]
             w0 = 1.0 - w1 - w2
-            base = 3 * corner_index[t]
-            for c in range(corner_values.shape[1]):
-                out[k, c] = (w0 * corner_values[base, c] + w1 * corner_values[base + 1, c]
-                             + w2 * corner_values[base + 2, c])
+            rows = corner_rows[visible_index[t]]
+            for c in range(values.shape[1]):
+                out[k, c] = w0 * values[rows[0], c] + w1 * values[rows[1], c] + w2 * values[rows[2], c]
 
 
 @njit(cache=True, parallel=True)

@@ -64,15 +64,18 @@ def phong(buffer, packed, camera, background, split=False, factors=False, vis=No
 
 
 def gouraud(buffer, packed, camera, background, split=False, factors=False, vis=None):
-    """The model evaluated at each visible triangle's corners with the vertex normals, the
-    resulting intensities interpolated (perspective-correct) across the triangle.
+    """The model evaluated once at each vertex of the visible triangles with its vertex normal
+    (lecture 9.5), the resulting intensities interpolated (perspective-correct) across each
+    triangle. On a two-sided surface a vertex takes its side from the first visible triangle
+    that uses it.
 
-    ``vis`` (3 V, K): visibility per corner of the visible triangles (see ``sample_points``)."""
+    ``vis`` (U, K): visibility per shaded vertex (see ``sample_points``)."""
     visible, index = kernels.visible_triangles(buffer.ids, len(packed.triangles))
-    values, shape = _model_values(*sample_points(buffer, packed, "gouraud", visible), packed, camera, split,
-                                  factors, vis)
+    corner_rows, ids, b1, b2 = kernels.shared_vertices(visible, packed.vertex_ids)
+    values, shape = _model_values(ids, b1, b2, True, packed, camera, split, factors, vis)
     out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
-    kernels.interpolate_corners(buffer.ids, buffer.b1, buffer.b2, index, values, _empty_value(background, split), out)
+    kernels.interpolate_corners(buffer.ids, buffer.b1, buffer.b2, index, corner_rows, values,
+                                _empty_value(background, split), out)
     return _unflatten(out, shape)
 
 
@@ -94,15 +97,14 @@ SHADERS = {"flat": flat, "gouraud": gouraud, "phong": phong}
 def sample_points(buffer, packed, mode, visible=None):
     """Where shading ``mode`` evaluates the model, as hits (ids, b1, b2) and whether it uses the
     interpolated normals, in the order its ``vis`` takes: every pixel for phong (id -1 where
-    empty), the corners of the visible triangles for gouraud, their centroids for flat.
+    empty), the vertices of the visible triangles for gouraud, their centroids for flat.
     ``visible``: the visible triangles, if already known."""
     if mode == "phong":
         return buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), True
     if visible is None:
         visible = kernels.visible_triangles(buffer.ids, len(packed.triangles))[0]
     if mode == "gouraud":
-        count = len(visible)
-        return np.repeat(visible, 3), np.tile([0.0, 1.0, 0.0], count), np.tile([0.0, 0.0, 1.0], count), True
+        return (*kernels.shared_vertices(visible, packed.vertex_ids)[1:], True)
     third = np.full(len(visible), 1.0 / 3.0)
     return visible, third, third, False
 
@@ -132,5 +134,5 @@ def _model_values(ids, b1, b2, smooth, packed, camera, split, factors, vis):
 def _unflatten(values, shape):
     n_terms, n_lights = shape
     terms = values[:, :n_terms * 3].reshape(-1, n_terms, 3)
-    fac = values[:, n_terms * 3:].reshape(-1, n_lights, FACTORS) if n_lights is not None else None
+    fac = values[:, n_terms * 3:].reshape(len(values), n_lights, FACTORS) if n_lights is not None else None
     return terms, fac

@@ -94,6 +94,8 @@ class PackedScene(NamedTuple):
     two_sided : (T,) bool, open surfaces (N turned towards the viewer, never culled).
     lights : (K, LIGHT_COLUMNS) packed light rows; ``n_lights`` = J scene lights.
     ambient : (3,) Ia.
+    vertex_ids : (T, 3) int64, each corner's vertex in its mesh, numbered across the scene, so
+    corners that share a vertex (and its normal) share a number.
     spheres : (S, SPHERE_COLUMNS) centre and radius, world space; planes : (Q, PLANE_COLUMNS)
     rectangles (a corner, the unit normal, and the two dual axes that give a point's (a, b) in
     [0, 1]^2 over the rectangle); sphere_material_ids (S,), plane_material_ids (Q,). Only
@@ -114,6 +116,7 @@ class PackedScene(NamedTuple):
     planes: np.ndarray = np.zeros((0, 12))
     sphere_material_ids: np.ndarray = np.zeros(0, np.int64)
     plane_material_ids: np.ndarray = np.zeros(0, np.int64)
+    vertex_ids: np.ndarray = np.zeros((0, 3), np.int64)
 
 
 @dataclass(kw_only=True)
@@ -148,7 +151,7 @@ class Scene:
         """Flatten into a PackedScene; area lights are sampled with ``seed``. With ``exact``,
         spheres (of uniform scale) and planes go to the exact tables, not tessellated."""
         table, index_of = [Material().packed()], {}
-        triangles, normals, ids, two_sided = [], [], [], []
+        triangles, normals, ids, two_sided, vertex_ids, vertex_count = [], [], [], [], [], 0
         shapes = {Sphere: ([], []), Plane: ([], [])}
         for obj in self.objects:
             if isinstance(obj.material, str):
@@ -171,6 +174,8 @@ class Scene:
             normals.append(mesh.normals[mesh.faces])
             ids.append(face_ids)
             two_sided.append(np.full(len(mesh.faces), not mesh.closed))
+            vertex_ids.append(mesh.faces + vertex_count)
+            vertex_count += len(mesh.vertices)
         triangles = np.concatenate(triangles) if triangles else np.zeros((0, 3, 3))
         (spheres, sphere_ids), (planes, plane_ids) = shapes[Sphere], shapes[Plane]
         return PackedScene(
@@ -187,6 +192,7 @@ class Scene:
             planes=np.array(planes, dtype=np.float64).reshape(-1, PLANE_COLUMNS),
             sphere_material_ids=np.array(sphere_ids, dtype=np.int64),
             plane_material_ids=np.array(plane_ids, dtype=np.int64),
+            vertex_ids=np.concatenate(vertex_ids).astype(np.int64) if vertex_ids else np.zeros((0, 3), np.int64),
         )
 
     def light_rows(self, seed=0):
