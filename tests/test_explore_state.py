@@ -344,6 +344,22 @@ def test_the_ray_traced_probe_sums_its_reflected_light_too(state):
     assert np.any(np.array(reflected) > 0)
     terms = np.sum([t["value"] for t in result["terms"]], axis=0)
     assert np.allclose(terms, np.asarray(shadelab.render(scene))[y, x], atol=1e-5)
+    local = np.sum([t["value"] for t in result["terms"] if t["aov"] not in ("reflected", "transmitted")], axis=0)
+    assert result["renderer"] == "raytrace" and result["samples"][0]["where"] == "the primary ray's hit"
+    assert np.allclose(result["samples"][0]["I"], local, atol=1e-3), "the hit on the tessellation is close"
+
+
+def test_the_probe_of_a_raster_render_with_shadows(tmp_path):
+    scene = small_default()
+    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, shadows=True),
+                                lights=[shadelab.PointLight(position=[-3, 0.3, 0.6], intensity=0.8)])
+    state = ExplorerState(scene, tmp_path)
+    x, y = sphere_pixel(scene, index=1, offset=(-0.45, 0.0, 0.2))     # the centre sphere, in the left one's shadow
+    result = probe(state.scene, state.packed_arrays(), x, y)
+    pixel = np.asarray(shadelab.render(state.scene))[y, x]
+    diffuse = next(t["value"] for t in result["terms"] if t["aov"] == "diffuse_0")
+    assert np.allclose(diffuse, 0) and result["lights"][0]["n_dot_l"] > 0.5, "lit side, but shadowed"
+    assert np.allclose(result["samples"][0]["I"], pixel, atol=1e-5)
 
 
 def test_the_probe_of_the_background_and_of_a_pixel_outside(state):

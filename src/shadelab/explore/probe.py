@@ -5,7 +5,8 @@ they sum to the pixel's intensity. The geometry comes from the hit record: the p
 from ``surface_arrays``, L and d from ``lights.incident_arrays``, for each point where the
 shading mode evaluates the model (the pixel for Phong, the triangle's centroid for flat, its
 three corners for Gouraud, whose intensities the pixel interpolates with weights b0, b1, b2;
-each corner's terms come from ``shading.shade``).
+each corner's terms come from ``shading.shade``, with the renderer's shadow rays when it casts
+them). Under the ray tracer the point is found on the tessellated surface the rasterizer sees.
 """
 
 import numpy as np
@@ -18,6 +19,7 @@ from ..raster import rasterize
 from ..render import render
 from ..shading import shade
 from ..surface import surface_arrays
+from ..trace import visibility_at
 from .state import jsonable, pack
 
 
@@ -55,12 +57,18 @@ def probe(scene, packed, x, y, shading=None):
     result["material"] = {"name": _material_name(scene, row), "Od": row[mt.OD:mt.OD + 3], "Os": row[mt.OS:mt.OS + 3],
                           "ki": row[mt.KI], "ka": row[mt.KA], "kd": row[mt.KD], "ks": row[mt.KS], "n": row[mt.N_EXP],
                           "specular": mt.SPECULAR_MODELS[int(row[mt.MODEL])]}
-    result["samples"] = _samples(geometry, scene.camera, mode, t, float(buffer.b1[y, x]), float(buffer.b2[y, x]))
+    traced = settings.renderer == "raytrace"
+    result["renderer"] = settings.renderer
+    result["samples"] = _samples(geometry, scene.camera, "phong" if traced else mode, t, float(buffer.b1[y, x]),
+                                 float(buffer.b2[y, x]), settings.casts_shadows())
+    if traced:
+        result["samples"][0]["where"] = "the primary ray's hit"
     return jsonable(result)
 
 
-def _samples(packed, camera, mode, t, b1, b2):
-    """Where ``mode`` evaluated the model for a pixel of triangle t at barycentrics (b1, b2)."""
+def _samples(packed, camera, mode, t, b1, b2, shadows):
+    """Where ``mode`` evaluated the model for a pixel of triangle t at barycentrics (b1, b2),
+    with the renderer's shadow rays when it casts them."""
     if mode == "phong":
         where, weights, bary = ["the pixel"], [1.0], [(b1, b2)]
     elif mode == "flat":
@@ -69,9 +77,11 @@ def _samples(packed, camera, mode, t, b1, b2):
         where, weights, bary = ["corner 0", "corner 1", "corner 2"], [1.0 - b1 - b2, b1, b2], [(0, 0), (1, 0), (0, 1)]
     ids = np.full(len(bary), t)
     sb1, sb2 = (np.array(column, dtype=np.float64) for column in zip(*bary))
-    points, normals, views = surface_arrays(ids, sb1, sb2, packed, camera, smooth=mode != "flat")
+    smooth = mode != "flat"
+    points, normals, views = surface_arrays(ids, sb1, sb2, packed, camera, smooth=smooth)
+    vis = visibility_at(packed, camera, ids, sb1, sb2, smooth, quiet=True) if shadows and len(packed.lights) else None
     terms, _ = shade(points, normals, views, packed.material_ids[ids], packed.materials, packed.ambient,
-                     packed.lights, packed.n_lights, split=True)
+                     packed.lights, packed.n_lights, vis=vis, split=True)
     L, d, _, _ = lt.incident_arrays(packed.lights, points)
     owners = packed.lights[:, lt.OWNER].astype(int)
     samples = []

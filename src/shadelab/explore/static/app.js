@@ -271,7 +271,8 @@ function showProbe(p) {
   const panel = $("probe");
   explorer.probe = p;
   panel.hidden = false;
-  panel.replaceChildren(element("h2", {textContent: `Pixel (${p.x}, ${p.y}), ${MODE_NAMES[p.shading]} shading`}));
+  const how = p.renderer === "raytrace" ? "ray traced" : `${MODE_NAMES[p.shading]} shading`;
+  panel.replaceChildren(element("h2", {textContent: `Pixel (${p.x}, ${p.y}), ${how}`}));
   if (!p.hit) {
     panel.append(element("p", {textContent: `No surface here: the background, [${rgb(p.background)}].`}));
     return;
@@ -321,11 +322,12 @@ function showProbe(p) {
         element("td"), element("td"), element("td"), element("td"), element("td", {textContent: `[${rgb(s.I)}]`})));
     }
   }
-  const where = {phong: "Phong: the model is evaluated at this pixel, with the interpolated normal.",
+  const where = {raytrace: "Ray traced: the model is evaluated where the pixel's primary ray hits, with shadow rays; kr I(R) and kt I(T) add what the mirror and refracted rays bring.",
+                 phong: "Phong: the model is evaluated at this pixel, with the interpolated normal.",
                  flat: "Flat: the model is evaluated once, at the triangle's centroid with its face normal.",
                  gouraud: "Gouraud: the model is evaluated at the triangle's corners; the pixel is weight \u00d7 I summed over them."};
   panel.append(element("h3", {textContent: "Where the model was evaluated"}),
-               element("p", {className: "note", textContent: where[p.shading] + " Directions point away from the surface: L towards the light, V towards the eye, R = 2 (N\u00b7L) N \u2212 L."}),
+               element("p", {className: "note", textContent: where[p.renderer === "raytrace" ? "raytrace" : p.shading] + " Directions point away from the surface: L towards the light, V towards the eye, R = 2 (N\u00b7L) N \u2212 L."}),
                geometry);
 }
 
