@@ -74,15 +74,18 @@ def test_spheres_and_planes_are_intersected_exactly():
 
 
 def test_embree_u_v_are_the_barycentrics_b1_b2():
-    triangle = np.array([[0.0, 0, 0], [2, 0, 0], [0, 1, 0]])
-    scene = trace_scene([shadelab.MeshObject.from_arrays(triangle, [[0, 1, 2]], closed=False)])
-    geometry = Geometry(scene.pack(exact=True))
+    vertices = np.array([[0.0, 0, 0], [2, 0, 0], [0, 1, 0], [2, 1, 0.5]])
+    scene = trace_scene([shadelab.MeshObject.from_arrays(vertices, [[0, 1, 2], [1, 3, 2]], closed=False)])
+    packed = scene.pack(exact=True)
     b1, b2 = 0.25, 0.6
-    target = (1 - b1 - b2) * triangle[0] + b1 * triangle[1] + b2 * triangle[2]
-    hit, surface = hit_surface(geometry, rays(target + [0, 0, 3], [0, 0, -1]))
-    assert hit.prim[0] == 0
-    assert_allclose([hit.b1[0], hit.b2[0]], [b1, b2], atol=1e-6)
-    assert_allclose(surface.points[0], target, atol=1e-6)
+    # Embree given shared vertices (the scene's vertex ids), and given three corners a triangle
+    for geometry in (Geometry(packed), Geometry(packed._replace(vertex_ids=np.zeros((0, 3), np.int64)))):
+        for t, corners in enumerate(packed.triangles):
+            target = (1 - b1 - b2) * corners[0] + b1 * corners[1] + b2 * corners[2]
+            hit, surface = hit_surface(geometry, rays(target + [0, 0, 3], [0, 0, -1]))
+            assert hit.prim[0] == t
+            assert_allclose([hit.b1[0], hit.b2[0]], [b1, b2], atol=1e-6)
+            assert_allclose(surface.points[0], target, atol=1e-6)
 
 
 def _self_intersection_scene(shift, radius):

@@ -13,7 +13,8 @@ from .errors import SceneError
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
-            "(J = light index), normal, depth, coverage, clipped, or all")
+            "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray tracer), "
+            "or all")
 
 
 def main(argv=None):

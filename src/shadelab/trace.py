@@ -106,7 +106,12 @@ class Geometry:
         self.sphere_kt = kt[packed.sphere_material_ids]
         self.plane_kt = kt[packed.plane_material_ids]
         self.facing = np.ones(self.n_triangles, bool)
-        self.embree = _embree_scene(packed.triangles) if self.n_triangles else None
+        self.embree = _embree_scene(packed) if self.n_triangles else None
+        if self.n_triangles:
+            corners = packed.triangles.reshape(-1, 3)
+            low, high = corners.min(axis=0), corners.max(axis=0)
+            margin = tk.RAY_OFFSET * (1.0 + np.abs(corners).max())
+            self.bounds = low - margin, high + margin
 
     def closest_hit(self, origins, dirs):
         """Rays (P, 3) -> their Hit: Embree's nearest triangle, then any nearer exact shape."""
@@ -114,10 +119,10 @@ class Geometry:
         t, prim = np.full(count, np.inf), np.full(count, -1, np.int64)
         b1, b2 = np.zeros(count), np.zeros(count)
         if self.embree is not None:
-            found = self._query(origins, dirs, None, "INTERSECT", output=True)
-            hit = found["geomID"] >= 0
-            t[hit], prim[hit] = found["tfar"][hit], found["primID"][hit]
-            b1[hit], b2[hit] = found["u"][hit], found["v"][hit]   # Embree's (u, v) are b1, b2
+            index = self._near_triangles(origins, dirs)
+            found = self._query(origins[index], dirs[index], None, "INTERSECT", output=True)
+            tk.take_mesh_hits(index, found["geomID"], found["primID"], found["u"], found["v"], found["tfar"],
+                              t, prim, b1, b2)
         packed = self.packed
         tk.intersect_shapes(origins, dirs, packed.spheres, packed.planes, self.n_triangles, t, prim)
         return Hit(t, prim, b1, b2)
@@ -152,8 +157,16 @@ class Geometry:
             origins, dirs = np.empty((index.size, 3), np.float32), np.empty((index.size, 3), np.float32)
             t_max = np.empty(index.size, np.float32)
             tk.shadow_rays(index, points, geometric, lights[i], origins, dirs, t_max)
-            vis[index, i] *= self.transmittance(origins, dirs, t_max)
+            near = self._near_triangles(origins, dirs, t_max)
+            if near.size:
+                vis[index[near], i] *= self.transmittance(origins[near], dirs[near], t_max[near])
         return vis
+
+    def _near_triangles(self, origins, dirs, t_max=np.zeros(0)):
+        """The indices of the rays that pass through the bounding box of the triangles."""
+        meets = np.empty(len(origins), bool)
+        tk.meet_box(origins, dirs, t_max, *self.bounds, meets)
+        return np.flatnonzero(meets)
 
     def transmittance(self, origins, dirs, t_max):
         """(n,): the product of kt over the triangles each ray crosses before t_max (float32
@@ -344,14 +357,24 @@ def visibility_at(packed, camera, ids, b1, b2, smooth, quiet=False):
     return vis
 
 
-def _embree_scene(triangles):
+def _embree_scene(packed):
+    """An Embree scene of packed's triangles (float32), triangle t its primitive t. With the
+    scene's vertex numbering the corners that share a vertex are given once, which halves
+    the time embreex takes to copy them in."""
     try:
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
     except ImportError as error:   # pragma: no cover - embreex is a dependency
         raise ImportError("ray tracing meshes needs the embreex package (pip install embreex)") from error
     scene = rtcore_scene.EmbreeScene()
-    TriangleMesh(scene, np.ascontiguousarray(triangles, dtype=np.float32))
+    triangles = packed.triangles
+    vertex_ids = getattr(packed, "vertex_ids", None)
+    if vertex_ids is not None and vertex_ids.shape == (len(triangles), 3):
+        vertices = np.zeros((int(vertex_ids.max()) + 1, 3), np.float32)
+        vertices[vertex_ids.ravel()] = triangles.reshape(-1, 3)
+        TriangleMesh(scene, vertices, np.ascontiguousarray(vertex_ids, dtype=np.int32))
+    else:
+        TriangleMesh(scene, np.ascontiguousarray(triangles, dtype=np.float32))
     return scene
 
 

@@ -117,6 +117,34 @@ def intersect_shapes(origins, dirs, spheres, planes, first_id, t, prim):
 
 
 @njit(cache=True, parallel=True)
+def meet_box(origins, dirs, t_max, low, high, meets):
+    """meets (P,) bool: whether each ray, over 0 < t < t_max (t_max empty: no end), passes
+    through the box [low, high] (the slab test); a ray that misses the box of all triangles
+    need not be asked of Embree."""
+    for k in prange(origins.shape[0]):
+        near, far = 0.0, t_max[k] if t_max.shape[0] > 0 else math.inf
+        for c in range(3):
+            if dirs[k, c] == 0.0:
+                if origins[k, c] < low[c] or origins[k, c] > high[c]:
+                    far = -1.0
+                continue
+            ta = (low[c] - origins[k, c]) / dirs[k, c]
+            tb = (high[c] - origins[k, c]) / dirs[k, c]
+            near, far = max(near, min(ta, tb)), min(far, max(ta, tb))
+        meets[k] = near <= far
+
+
+@njit(cache=True, parallel=True)
+def take_mesh_hits(index, geom, mesh_prim, u, v, t_far, t, prim, b1, b2):
+    """Write Embree's hits of the rays ``index`` (geom >= 0) into the hit record (t, prim, b1, b2):
+    Embree's (u, v) are the barycentrics b1, b2 of the triangle's corners 1 and 2."""
+    for j in prange(index.shape[0]):
+        if geom[j] >= 0:
+            k = index[j]
+            t[k], prim[k], b1[k], b2[k] = t_far[j], mesh_prim[j], u[j], v[j]
+
+
+@njit(cache=True, parallel=True)
 def hit_surfaces(origins, dirs, t, prim, b1, b2, triangles, vertex_normals, face_normals, two_sided,
                  facing, triangle_materials, spheres, sphere_materials, planes, plane_materials,
                  points, normals, views, geometric, open_surface, material_ids):
