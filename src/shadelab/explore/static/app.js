@@ -234,6 +234,7 @@ function buildControls(message) {
   $("view").value = message.display.view;
   $("compare").checked = message.display.compare;
   showCompare(message.display.compare);
+  showLightChoice();
   const files = $("scene-file");
   files.replaceChildren(element("option", {value: "", textContent: "(as opened)"}),
                         ...message.files.map((f) => element("option", {value: f, textContent: f})));
@@ -249,9 +250,20 @@ function showCompare(on) {
   $("difference-caption").textContent = `|${MODE_NAMES[a]} \u2212 ${MODE_NAMES[b]}| \u00d7 ${$("gain").value}`;
 }
 
+// Views of one light's factor (N.L, R.V, fatt, spot) or of all lights' or one light's term.
+const PER_LIGHT = ["n_dot_l", "r_dot_v", "fatt", "spot"];
+const BY_LIGHT = ["diffuse", "specular", ...PER_LIGHT];
+
 function display(change) {
   send({op: "display", ...change});
   showCompare($("compare").checked);
+  showLightChoice();
+}
+
+function showLightChoice() {
+  const view = $("view").value;
+  $("light").disabled = !BY_LIGHT.includes(view);
+  $("light").options[0].textContent = PER_LIGHT.includes(view) ? "light 0" : "all lights";
 }
 
 function probeAt(event) {
