@@ -29,6 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from urllib.parse import urlsplit
 
+import numba
 from starlette.applications import Starlette
 from starlette.responses import FileResponse
 from starlette.routing import Mount, Route, WebSocketRoute
@@ -167,7 +168,7 @@ class Page:
                 continue
             start = time.perf_counter()
             try:
-                frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), snap.display, preview))
+                frames = await in_pool(lambda: render_frames(snap, preview))
             except SceneError as error:
                 await self.send_error(error, seq, None)
                 continue
@@ -233,6 +234,13 @@ def current_value(state, field):
 async def in_pool(function, *args):
     """``function(*args)`` in the render thread."""
     return await asyncio.get_running_loop().run_in_executor(RENDER_POOL, function, *args)
+
+
+def render_frames(snap, preview):
+    """The frames of a snapshot, in the render thread. A preview renders on one core and leaves
+    the other to the browser, which decodes and paints a frame for every move of the hand."""
+    numba.set_num_threads(1 if preview else numba.config.NUMBA_NUM_THREADS)
+    return views.frames(snap.scene, packed_of(snap), snap.display, preview)
 
 
 def packed_of(snap):
