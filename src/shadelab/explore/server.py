@@ -9,8 +9,8 @@ Every page (tab) has its own ExplorerState. Rendering runs outside the event loo
 thread that all pages share (the compiled kernels already use every core). Each page has one
 pending slot: a render request overwrites the one before it that has not started, so only the
 latest state is rendered and a drag never builds a queue. While the hand moves, frames are
-rendered at half resolution if a full one takes longer than ``PREVIEW_ABOVE_S``; the full frame
-follows as soon as the control is let go.
+rendered at half resolution, on one core, if a full one takes longer than ``PREVIEW_ABOVE_S``;
+the full frame follows as soon as the control is let go.
 """
 
 import asyncio
