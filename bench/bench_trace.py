@@ -31,7 +31,8 @@ RENDERERS = (("raytrace", ["--renderer", "raytrace"]),
 
 
 def whole_process(scene, options, runs):
-    """Median seconds of ``shadelab render scene options`` as a fresh process, after a warm-up."""
+    """(median, fastest) seconds of ``shadelab render scene options`` as a fresh process, after
+    a warm-up; on a shared machine the fastest run is the one least disturbed by other work."""
     with tempfile.TemporaryDirectory() as folder:
         command = [sys.executable, "-m", "shadelab.cli", "render", str(scene), "-o", f"{folder}/out.png", "-q",
                    *options]
@@ -41,7 +42,7 @@ def whole_process(scene, options, runs):
             start = time.perf_counter()
             subprocess.run(command, check=True)
             times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    return statistics.median(times), min(times)
 
 
 def embree_rates(runs):
@@ -76,12 +77,12 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="timed runs per case (default 5)")
     args = parser.parse_args()
-    print(f"1920x1080, 1 sample per pixel, whole `shadelab render` process, median of {args.runs} runs "
-          "after a warm-up (seconds)")
-    print(f"{'scene':<62} {'target':>6} " + " ".join(f"{name:>16}" for name, _ in RENDERERS))
+    print(f"1920x1080, 1 sample per pixel, whole `shadelab render` process, seconds: median (fastest) of "
+          f"{args.runs} runs after a warm-up")
+    print(f"{'scene':<62} {'target':>6} " + " ".join(f"{name:>18}" for name, _ in RENDERERS))
     for name, text, target in SCENES:
         seconds = [whole_process(EXAMPLES / f"{name}.toml", options, args.runs) for _, options in RENDERERS]
-        print(f"{text:<62} {target:>6.1f} " + " ".join(f"{s:>16.2f}" for s in seconds), flush=True)
+        print(f"{text:<62} {target:>6.1f} " + " ".join(f"{f'{m:.2f} ({b:.2f})':>18}" for m, b in seconds), flush=True)
     rates = embree_rates(args.runs)
     print(f"\nEmbree closest hit, 2,073,600 primary rays on the 200,000-triangle mesh scene (Mrays/s per thread): "
           + ", ".join(f"{threads} thread{'s' if threads > 1 else ''}: {rate / 1e6:.1f}" for threads, rate in rates.items()))
