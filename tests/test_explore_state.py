@@ -568,3 +568,14 @@ def test_the_command_line_warns_off_loopback_and_stops_on_ctrl_c(tmp_path):
     assert process.returncode == 0, err
     assert "warning: serving on 0.0.0.0" in err and "Traceback" not in err
     assert "explorer stopped" in out
+
+
+def test_without_the_explore_extra_the_command_says_what_to_install(monkeypatch, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "starlette", None)
+    for name in [n for n in sys.modules if n.startswith("starlette.") or n == "shadelab.explore.server"]:
+        monkeypatch.delitem(sys.modules, name)
+    assert main(["explore", "--no-browser"]) == 2
+    assert 'explore: needs the web server packages (starlette is missing): pip install "shadelab[explore]"' \
+        in capsys.readouterr().err

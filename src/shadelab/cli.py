@@ -155,7 +155,12 @@ def _figures(args):
 
 
 def _explore(args):
-    from .explore.server import serve
+    try:
+        from .explore.server import serve
+    except ImportError as error:
+        missing = (error.name or "a package").split(".")[0]
+        raise SceneError(f'needs the web server packages ({missing} is missing): pip install "shadelab[explore]"',
+                         "explore") from None
 
     if not 0 <= args.port <= 65535:
         raise SceneError(f"must be between 0 and 65535, got {args.port}", "--port")

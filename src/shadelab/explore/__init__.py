@@ -19,8 +19,12 @@ def explore(scene=None, root="."):
     its image, inline in a Jupyter notebook (needs ipywidgets); ``root`` is the only folder the
     controls may open files in. Returns the widget; its ``.state.scene`` is the scene as the
     controls left it."""
-    from .notebook import Explorer
-
+    try:
+        from .notebook import Explorer
+    except ImportError as error:
+        missing = (error.name or "a package").split(".")[0]
+        raise ImportError(f'shadelab.explore needs ipywidgets ({missing} is missing): pip install "shadelab[explore]"') \
+            from error
     return Explorer(scene, root)
 
 
