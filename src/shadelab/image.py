@@ -32,11 +32,14 @@ class Image(np.ndarray):
 
 
 def encode(image, gamma="linear"):
-    """(H, W, 3) float intensities -> (H, W, 3) uint8 pixel values."""
-    values = np.clip(np.nan_to_num(np.asarray(image, dtype=np.float64), nan=0.0), 0.0, 1.0)
+    """(H, W, 3) float intensities -> (H, W, 3) uint8 pixel values (NaN counts as 0)."""
+    values = np.nan_to_num(np.asarray(image, dtype=np.float32), nan=0.0, posinf=1.0, neginf=0.0)
+    np.clip(values, 0.0, 1.0, out=values)
     if gamma == "srgb":
         values = np.where(values <= 0.0031308, 12.92 * values, 1.055 * values ** (1 / 2.4) - 0.055)
-    return np.floor(values * 255 + 0.5).astype(np.uint8)
+    values *= 255
+    values += 0.5
+    return values.astype(np.uint8)
 
 
 def to_pil(image, gamma="linear"):
