@@ -39,6 +39,32 @@ class Mesh:
         return Mesh(vertices, faces, normals, self.closed, self.face_groups, self.materials)
 
 
+def icosphere(subdivisions):
+    """The unit sphere as an icosahedron refined ``subdivisions`` times: each triangle split in
+    four at its edge midpoints, pushed out onto the sphere. Returns vertices (V, 3), faces
+    (20 * 4^k, 3), counter-clockwise seen from outside.
+
+    (Written here rather than taken from trimesh so that a scene of spheres needs no trimesh
+    import, which costs a command-line run about 0.3 s.)
+    """
+    phi = (1 + 5 ** 0.5) / 2
+    vertices = unit(np.array([[-1, phi, 0], [1, phi, 0], [-1, -phi, 0], [1, -phi, 0], [0, -1, phi], [0, 1, phi],
+                              [0, -1, -phi], [0, 1, -phi], [phi, 0, -1], [phi, 0, 1], [-phi, 0, -1], [-phi, 0, 1]],
+                             dtype=np.float64))
+    faces = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+                      [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+                      [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    for _ in range(subdivisions):
+        edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+        unique, midpoint = np.unique(edges, axis=0, return_inverse=True)
+        midpoint = midpoint.reshape(3, -1) + len(vertices)          # per face: midpoints of 01, 12, 20
+        vertices = np.concatenate([vertices, unit(vertices[unique[:, 0]] + vertices[unique[:, 1]])])
+        a, b, c = faces.T
+        ab, bc, ca = midpoint
+        faces = np.concatenate([np.c_[a, ab, ca], np.c_[ab, b, bc], np.c_[ca, bc, c], np.c_[ab, bc, ca]])
+    return vertices, faces
+
+
 def face_normals(triangles):
     """(T, 3, 3) triangle corners -> (T, 3) unit face normals; degenerate triangles get zero."""
     return unit(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]))

@@ -11,7 +11,7 @@ import numpy as np
 
 from .errors import SceneError, integer, number, vector3
 from .material import Material
-from .mesh import Mesh, load_mesh, vertex_normals
+from .mesh import Mesh, icosphere, load_mesh, vertex_normals
 from .vec import unit
 
 
@@ -76,11 +76,8 @@ class Sphere(SceneObject):
         self.subdivisions = integer(self.subdivisions, "subdivisions", 0, 8)
 
     def tessellate(self):
-        import trimesh
-
-        unit_sphere = trimesh.creation.icosphere(subdivisions=self.subdivisions, radius=1.0)
-        normals = unit(unit_sphere.vertices)
-        return Mesh(self.center + self.radius * normals, np.asarray(unit_sphere.faces), normals)
+        normals, faces = icosphere(self.subdivisions)
+        return Mesh(self.center + self.radius * normals, faces, normals)
 
 
 @dataclass(kw_only=True)
