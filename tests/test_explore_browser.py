@@ -12,7 +12,8 @@ import pytest
 from PIL import Image as PILImage
 
 import shadelab
-from shadelab.cli import aov_picture, main
+from shadelab.cli import main
+from shadelab.image import aov_picture
 from shadelab.explore.state import default_scene
 from shadelab.image import encode
 

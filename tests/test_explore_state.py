@@ -11,7 +11,8 @@ import pytest
 from PIL import Image as PILImage
 
 import shadelab
-from shadelab.cli import aov_picture, main
+from shadelab.cli import main
+from shadelab.image import aov_picture
 from shadelab.explore import views
 from shadelab.explore.probe import probe
 from shadelab.explore.state import (Display, ExplorerState, controls, default_scene, named_materials,

@@ -83,7 +83,7 @@ def _keep_freed_memory():
 
 def _render(args):
     from .errors import integer
-    from .image import save_image
+    from .image import aov_picture, save_image
     from .render import render
     from .scene import MAX_DEPTH, MAX_SAMPLES
     from .scenefile import load_scene
@@ -115,23 +115,6 @@ def _render(args):
     if not args.quiet:
         for path in written:
             print(path)
-
-
-def aov_picture(values, name):
-    """An AOV as a picture: terms as they are, normals as (N + 1) / 2, depth from near (white) to
-    far (black), masks and factors as grey levels."""
-    import numpy as np
-
-    if name == "normal":
-        return np.where(np.any(values != 0, axis=-1, keepdims=True), (values + 1) / 2, 0)
-    if name == "depth":
-        hit = np.isfinite(values)
-        if not hit.any():
-            return np.zeros(values.shape + (3,))
-        near, far = values[hit].min(), values[hit].max()
-        scaled = np.where(hit, 1 - 0.8 * (values - near) / max(far - near, 1e-12), 0)
-        return np.repeat(scaled[..., None], 3, axis=2)
-    return values if values.ndim == 3 else np.repeat(values[..., None], 3, axis=2)
 
 
 def _beside(output, name):

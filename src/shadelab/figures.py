@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import Camera
-from .image import contact_sheet, save_image
+from .image import aov_picture, contact_sheet, save_image
 from .lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight, incident
 from .material import Material
 from .objects import Plane, Sphere
@@ -34,8 +34,7 @@ class Panel:
         if self.term is None:
             return render(self.scene, shading=self.shading)
         _, terms = render(self.scene, shading=self.shading, aovs=True)
-        picture = terms[self.term]
-        return picture if picture.ndim == 3 else np.repeat(picture[..., None], 3, axis=2)
+        return aov_picture(terms[self.term], self.term)
 
 
 @dataclass

@@ -42,6 +42,21 @@ def encode(image, gamma="linear"):
     return values.astype(np.uint8)
 
 
+def aov_picture(values, name):
+    """An AOV as a picture: terms as they are, normals as (N + 1) / 2, depth from near (white) to
+    far (black), masks and factors as grey levels."""
+    if name == "normal":
+        return np.where(np.any(values != 0, axis=-1, keepdims=True), (values + 1) / 2, 0)
+    if name == "depth":
+        hit = np.isfinite(values)
+        if not hit.any():
+            return np.zeros(values.shape + (3,))
+        near, far = values[hit].min(), values[hit].max()
+        scaled = np.where(hit, 1 - 0.8 * (values - near) / max(far - near, 1e-12), 0)
+        return np.repeat(scaled[..., None], 3, axis=2)
+    return values if values.ndim == 3 else np.repeat(values[..., None], 3, axis=2)
+
+
 def to_pil(image, gamma="linear"):
     from PIL import Image as PILImage
 

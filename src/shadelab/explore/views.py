@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..cli import aov_picture
+from ..image import aov_picture
 from ..image import to_pil
 from ..render import render
 from ..scene import SHADING_MODES
