@@ -86,18 +86,19 @@ def _ray_traced(scene, aovs, width, height, packed, shadows, progress, samples, 
 
 def _aovs(image, terms, factors, n_lights, normals, depth, coverage, shape):
     """The AOV dict (see ``render``) from per-pixel (H*W, ...) terms, factors and geometry."""
-    grid = terms.reshape(shape + terms.shape[1:])
-    out = {"intrinsic": grid[:, :, INTRINSIC], "ambient": grid[:, :, AMBIENT]}
-    lights = range(n_lights)
-    out["diffuse"] = sum((grid[:, :, diffuse_slot(j)] for j in lights), np.zeros(shape + (3,)))
-    out["specular"] = sum((grid[:, :, diffuse_slot(j) + 1] for j in lights), np.zeros(shape + (3,)))
-    for j in lights:
-        out[f"diffuse_{j}"] = grid[:, :, diffuse_slot(j)]
-        out[f"specular_{j}"] = grid[:, :, diffuse_slot(j) + 1]
+    # one transposing copy each, so that every term and factor is a contiguous float32 image
+    grid = np.ascontiguousarray(terms.transpose(1, 0, 2), dtype=np.float32).reshape((-1,) + shape + (3,))
+    factor_grid = np.ascontiguousarray(factors.transpose(1, 2, 0), dtype=np.float32).reshape(
+        (n_lights, len(FACTOR_NAMES)) + shape)
+    out = {"intrinsic": grid[INTRINSIC], "ambient": grid[AMBIENT],
+           "diffuse": grid[diffuse_slot(0)::2].sum(axis=0), "specular": grid[diffuse_slot(0) + 1::2].sum(axis=0)}
+    for j in range(n_lights):
+        out[f"diffuse_{j}"] = grid[diffuse_slot(j)]
+        out[f"specular_{j}"] = grid[diffuse_slot(j) + 1]
         for f, name in enumerate(FACTOR_NAMES):
-            out[f"{name}_{j}"] = factors[:, j, f].reshape(shape)
+            out[f"{name}_{j}"] = factor_grid[j, f]
     out["normal"] = normals.reshape(shape + (3,))
     out["depth"] = depth.reshape(shape)
     out["coverage"] = np.asarray(coverage, dtype=np.float32).reshape(shape)
-    out["clipped"] = np.any(np.asarray(image) > 1.0, axis=2).astype(np.float32)
+    out["clipped"] = np.any(np.asarray(image) > 1.0, axis=2)
     return {name: np.asarray(value, dtype=np.float32) for name, value in out.items()}
