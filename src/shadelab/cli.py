@@ -63,15 +63,20 @@ def main(argv=None):
     return 0
 
 
-def _keep_freed_memory():
-    """Let glibc keep the memory a render frees instead of handing it back to the kernel.
+def _tune_process():
+    """Settings for a process that renders one image and exits (before any kernel runs).
 
-    The ray tracer allocates and frees the arrays of each tile and bounce; by default glibc
-    unmaps or trims each freed block and the next tile faults the same pages in again, some
-    10^5 page faults (a quarter of a 1920x1080 render on a 2-core machine). A command that
-    exits after one render loses nothing by keeping them. Elsewhere than glibc: nothing."""
+    glibc keeps the memory a render frees instead of handing it back to the kernel: the ray
+    tracer allocates and frees the arrays of each tile and bounce, and by default each freed
+    block is unmapped or trimmed and the next tile faults the same pages in again, some 10^5
+    page faults (a quarter of a 1920x1080 render on a 2-core machine). And Numba's OpenMP
+    workers sleep between parallel loops instead of spinning (unless OMP_WAIT_POLICY says
+    otherwise): spinning takes a core from the Embree threads and the Python code between
+    the loops, a third more CPU time for the same image."""
     import ctypes
+    import os
 
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
@@ -88,7 +93,7 @@ def _render(args):
     from .scene import MAX_DEPTH, MAX_SAMPLES
     from .scenefile import load_scene
 
-    _keep_freed_memory()
+    _tune_process()
     scene = load_scene(args.scene)
     output = Path(args.output) if args.output else Path(args.scene).with_suffix(".png")
     for name, value in (("--width", args.width), ("--height", args.height)):
@@ -127,6 +132,7 @@ def _figures(args):
     from .figures import FIGURES, write_figures
     from .progress import silenced
 
+    _tune_process()
     only = [n.strip() for n in args.only.split(",") if n.strip()]
     unknown = [n for n in only if n not in FIGURES]
     if unknown:
