@@ -84,7 +84,7 @@ def main():
         seconds = [whole_process(EXAMPLES / f"{name}.toml", options, args.runs) for _, options in RENDERERS]
         print(f"{text:<62} {target:>6.1f} " + " ".join(f"{f'{m:.2f} ({b:.2f})':>18}" for m, b in seconds), flush=True)
     rates = embree_rates(args.runs)
-    print(f"\nEmbree closest hit, 2,073,600 primary rays on the 200,000-triangle mesh scene (Mrays/s per thread): "
+    print("\nEmbree closest hit, 2,073,600 primary rays on the 200,000-triangle mesh scene (Mrays/s per thread): "
           + ", ".join(f"{threads} thread{'s' if threads > 1 else ''}: {rate / 1e6:.1f}" for threads, rate in rates.items()))
 
 

@@ -13,7 +13,6 @@ surface, V towards where the ray came from, so a ray arriving along d has V = -d
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from . import lights as lt
