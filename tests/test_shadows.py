@@ -8,6 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import shadelab
+from shadelab import trace_kernels as tk
 from shadelab.trace import Geometry
 from test_cli import test_bad_scene_exits_2_with_one_line_and_keeps_the_old_output as check_bad_scene
 
@@ -125,6 +126,29 @@ def test_the_penumbra_widens_with_the_lights_radius():
     assert 0 < widths[0] < widths[1] < widths[2]
     # by similar triangles the penumbra grows about linearly with the light's size
     assert_allclose(np.diff(widths) / widths[0], [1, 2], rtol=0.35)
+
+
+def test_passing_over_the_shapes_that_cannot_shadow_a_point_changes_nothing():
+    """Shadow rays skip the spheres and planes that lie outside the hull of a point and an area
+    light's samples; the visibility is the same as testing every shape on every ray."""
+    rng = np.random.default_rng(3)
+    spheres = [shadelab.Sphere(center=c, radius=r, material=shadelab.Material(kt=kt))
+               for c, r, kt in zip(rng.uniform(-2, 2, (6, 3)) + [0, 2, 0], rng.uniform(0.2, 0.6, 6), [0, 0, 0.5, 0, 0.8, 0])]
+    walls = [shadelab.Plane(point=[0, 0, -3], normal=[0, 0.2, 1], size=6),
+             shadelab.Plane(point=[3, 1, 0], normal=[-1, 0, 0.3], size=[2, 4])]
+    lights = [shadelab.SphereLight(position=[1, 5, 1], radius=0.8, samples=24),
+              shadelab.LineLight(start=[-3, 4, 0], end=[2, 4.5, -1], samples=12),
+              shadelab.PointLight(position=[0, 3, 3]), shadelab.DirectionalLight(direction=[0.3, -1, 0.2])]
+    packed = floor_scene(spheres + walls, lights).pack(exact=True)
+    geometry = Geometry(packed)
+    points = np.c_[rng.uniform(-5, 5, 4000), np.zeros(4000), rng.uniform(-5, 5, 4000)]
+    normals = np.tile(UP, (len(points), 1))
+    culled = geometry.visibility(points, normals, normals, packed.lights)
+    every = np.empty_like(culled)
+    tk.shadow_shapes(points, normals, normals, packed.lights, np.full((len(packed.lights), 4), -1.0),
+                     packed.spheres, geometry.sphere_kt, packed.planes, geometry.plane_kt, every)
+    assert 0.05 < np.mean(culled == 0) < 0.95
+    assert np.array_equal(culled, every)
 
 
 def test_a_sphere_light_of_radius_zero_is_the_point_light_exactly():

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import trace_kernels as tk
-from .lights import LIGHT_COLUMNS
+from .lights import DIRECTIONAL, KIND, LIGHT_COLUMNS, OWNER, POS
 from .material import KT
 from .progress import progress_bar
 from .shading import FACTORS, shade, term_count
@@ -146,7 +146,7 @@ class Geometry:
         packed = self.packed
         lights = np.ascontiguousarray(lights, dtype=np.float64).reshape(-1, LIGHT_COLUMNS)
         vis = np.empty((len(points), len(lights)))
-        tk.shadow_shapes(points, normals, geometric, lights, packed.spheres, self.sphere_kt,
+        tk.shadow_shapes(points, normals, geometric, lights, _sample_balls(lights), packed.spheres, self.sphere_kt,
                          packed.planes, self.plane_kt, vis)
         if self.embree is None:
             return vis
@@ -318,6 +318,23 @@ class _Accumulators:
         depth = np.divide(self.depth, self.hits, out=np.full_like(self.depth, np.inf), where=self.hits > 0)
         return Traced(color, self.terms / samples, self.secondary / samples, self.factors / samples,
                       normal, depth, self.hits / samples)
+
+
+def _sample_balls(lights):
+    """(K, 4): per light row, the smallest ball about the mean of its light's sample positions
+    that holds them all (centre, radius); radius -1 for a light of one row or a directional
+    one, whose shadow rays are tested against every shape."""
+    balls = np.full((len(lights), 4), -1.0)
+    owners = lights[:, OWNER]
+    for owner in np.unique(owners):
+        rows = np.flatnonzero(owners == owner)
+        if len(rows) < 2 or np.any(lights[rows, KIND] == DIRECTIONAL):
+            continue
+        positions = lights[rows, POS:POS + 3]
+        centre = positions.mean(axis=0)
+        balls[rows, :3] = centre
+        balls[rows, 3] = np.sqrt(((positions - centre) ** 2).sum(axis=1).max())
+    return balls
 
 
 def camera_frame(camera, width, height):

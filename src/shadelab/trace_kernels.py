@@ -219,11 +219,49 @@ def refract(V, N, eta):
 
 
 @njit(cache=True, inline="always")
-def _transmittance_shapes(o, d, t_max, spheres, sphere_kt, planes, plane_kt):
-    """The product of kt over every crossing of an exact surface along o + t d, 0 < t < t_max
-    (0 as soon as an opaque one is crossed)."""
+def _tested(mask, i):
+    """Whether shape i is in a bit mask from _may_block (shapes past the 63rd always are)."""
+    return i >= 63 or (mask >> i) & 1 == 1
+
+
+@njit(cache=True, inline="always")
+def _may_block(p, ball, spheres, planes):
+    """Bit masks of the spheres and the planes that may lie between p and some point of the
+    ball (centre, radius) holding an area light's samples; all bits where radius < 0.
+
+    A sphere further than r + radius from the segment from p to the centre misses every
+    segment from p into the ball; a plane with p and the whole ball on one side is crossed by
+    none of them."""
+    if ball[3] < 0.0:
+        return -1, -1
+    spheres_mask, planes_mask = 0, 0
+    ax, ay, az = ball[0] - p[0], ball[1] - p[1], ball[2] - p[2]
+    length2 = ax * ax + ay * ay + az * az
+    for s in range(min(spheres.shape[0], 63)):
+        cx, cy, cz = spheres[s, CENTER] - p[0], spheres[s, CENTER + 1] - p[1], spheres[s, CENTER + 2] - p[2]
+        t = min(1.0, max(0.0, (cx * ax + cy * ay + cz * az) / length2)) if length2 > 0.0 else 0.0
+        dx, dy, dz = cx - t * ax, cy - t * ay, cz - t * az
+        reach = spheres[s, RADIUS] + ball[3]
+        if dx * dx + dy * dy + dz * dz <= reach * reach:
+            spheres_mask |= 1 << s
+    for q in range(min(planes.shape[0], 63)):
+        n = (planes[q, NORMAL], planes[q, NORMAL + 1], planes[q, NORMAL + 2])
+        side_p = (p[0] - planes[q, CORNER]) * n[0] + (p[1] - planes[q, CORNER + 1]) * n[1] + (p[2] - planes[q, CORNER + 2]) * n[2]
+        side_c = ((ball[0] - planes[q, CORNER]) * n[0] + (ball[1] - planes[q, CORNER + 1]) * n[1]
+                  + (ball[2] - planes[q, CORNER + 2]) * n[2])
+        if side_p * side_c < 0.0 or abs(side_c) <= ball[3]:
+            planes_mask |= 1 << q
+    return spheres_mask, planes_mask
+
+
+@njit(cache=True, inline="always")
+def _transmittance_shapes(o, d, t_max, spheres, sphere_kt, planes, plane_kt, spheres_mask, planes_mask):
+    """The product of kt over every crossing of an exact surface (of those in the masks) along
+    o + t d, 0 < t < t_max (0 as soon as an opaque one is crossed)."""
     factor = 1.0
     for s in range(spheres.shape[0]):
+        if not _tested(spheres_mask, s):
+            continue
         t0, t1 = sphere_roots(o, d, spheres[s])
         if 0.0 < t0 < t_max:
             factor *= sphere_kt[s]
@@ -232,7 +270,7 @@ def _transmittance_shapes(o, d, t_max, spheres, sphere_kt, planes, plane_kt):
         if factor == 0.0:
             return 0.0
     for q in range(planes.shape[0]):
-        if plane_t(o, d, planes[q]) < t_max:
+        if _tested(planes_mask, q) and plane_t(o, d, planes[q]) < t_max:
             factor *= plane_kt[q]
             if factor == 0.0:
                 return 0.0
@@ -240,22 +278,29 @@ def _transmittance_shapes(o, d, t_max, spheres, sphere_kt, planes, plane_kt):
 
 
 @njit(cache=True, parallel=True)
-def shadow_shapes(points, normals, geometric, lights, spheres, sphere_kt, planes, plane_kt, vis):
+def shadow_shapes(points, normals, geometric, lights, balls, spheres, sphere_kt, planes, plane_kt, vis):
     """vis (P, K): per point and light row, the light let through by the exact shapes on the
     shadow ray towards the row's position (along -direction for a directional light).
 
     A row the surface faces away from (N.L <= 0) or outside its spot cone sends no light, so it
-    needs no shadow ray: its vis is 0."""
+    needs no shadow ray: its vis is 0. balls (K, 4): the ball holding the samples of each row's
+    light (radius -1 for none), so that the shapes that cannot shadow a point from any of an
+    area light's samples are passed over for all of them."""
     for k in prange(points.shape[0]):
         p = (points[k, 0], points[k, 1], points[k, 2])
         N = (normals[k, 0], normals[k, 1], normals[k, 2])
         G = (geometric[k, 0], geometric[k, 1], geometric[k, 2])
+        owner, spheres_mask, planes_mask = -1.0, -1, -1
         for i in range(lights.shape[0]):
             L, d, fatt, spot = lt.incident(lights[i], p)
             if dot(N, L) <= 0.0 or spot == 0.0:
                 vis[k, i] = 0.0
                 continue
-            vis[k, i] = _transmittance_shapes(offset_origin(p, G, L), L, d, spheres, sphere_kt, planes, plane_kt)
+            if lights[i, lt.OWNER] != owner:
+                owner = lights[i, lt.OWNER]
+                spheres_mask, planes_mask = _may_block(p, balls[i], spheres, planes)
+            vis[k, i] = _transmittance_shapes(offset_origin(p, G, L), L, d, spheres, sphere_kt, planes, plane_kt,
+                                              spheres_mask, planes_mask)
 
 
 @njit(cache=True, parallel=True)
