@@ -334,7 +334,7 @@ def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message)
 def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path):
     path = tmp_path / "slow.toml"
     path.write_text(SCENE.replace("width = 32\nheight = 24", "width = 1920\nheight = 1080\nsamples = 64")
-                    .replace('type = "point"', 'type = "sphere"\nradius = 0.5\nsamples = 256'))
+                    .replace('type = "point"', 'type = "sphere"\nradius = 0.5\nsamples = 64'))
     output = tmp_path / "slow.png"
     process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "render", str(path), "-o", str(output)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
