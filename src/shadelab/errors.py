@@ -100,12 +100,27 @@ def choice(value, field, options):
     return value
 
 
+def boolean(value, field):
+    """true or false."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise SceneError(f"expected true or false, got {_describe(value)}", field)
+    return bool(value)
+
+
 def _range_text(value, low, high, low_open):
+    value, low, high = _plain(value), _plain(low), _plain(high)
     if low is not None and high is not None:
-        return f"must be between {low:g} and {high:g}, got {value:g}"
+        return f"must be between {low} and {high}, got {value}"
     if low is not None:
-        return f"must be {'greater than' if low_open else 'at least'} {low:g}, got {value:g}"
-    return f"must be at most {high:g}, got {value:g}"
+        return f"must be {'greater than' if low_open else 'at least'} {low}, got {value}"
+    return f"must be at most {high}, got {value}"
+
+
+def _plain(number):
+    """A bound or value as a person writes it: 16384, 0.5, 1e-09."""
+    if number is None or isinstance(number, (int, np.integer)):
+        return number
+    return int(number) if float(number).is_integer() and abs(number) < 1e15 else f"{number:g}"
 
 
 def _describe(value):

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .camera import Camera
-from .errors import SceneError, _describe, choice, integer, rgb
+from .errors import SceneError, boolean, choice, integer, rgb
 from .lights import LIGHT_COLUMNS, OWNER, Light
 from .material import Material
 from .mesh import face_normals
@@ -74,9 +74,7 @@ class RenderSettings:
         self.max_depth = integer(self.max_depth, "max_depth", 0, MAX_DEPTH)
         self.samples = integer(self.samples, "samples", 1, MAX_SAMPLES)
         self.seed = integer(self.seed, "seed", 0)
-        if self.shadows is not None and not isinstance(self.shadows, (bool, np.bool_)):
-            raise SceneError(f"expected true or false, got {_describe(self.shadows)}", "shadows")
-        self.shadows = None if self.shadows is None else bool(self.shadows)
+        self.shadows = None if self.shadows is None else boolean(self.shadows, "shadows")
 
     def casts_shadows(self, renderer=None):
         """Whether a render with ``renderer`` (default: this one) casts shadow rays:
