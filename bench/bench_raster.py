@@ -17,7 +17,7 @@ import sys
 import time
 
 WIDTH, HEIGHT = 1920, 1080
-RUNS = 7
+RUNS = 9
 
 
 def uv_sphere(triangles):
@@ -72,7 +72,8 @@ def run_case(triangles, n_lights, modes):
             times.append(time.perf_counter() - start)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(json.dumps(dict(triangles=len(packed.triangles), lights=n_lights, mode=mode,
-                              seconds=statistics.median(times), pack=pack_seconds, peak_mb=peak)), flush=True)
+                              seconds=statistics.median(times), fastest=min(times), pack=pack_seconds,
+                              peak_mb=peak)), flush=True)
 
 
 def main():
@@ -91,10 +92,11 @@ def main():
             out = subprocess.run([sys.executable, __file__, "--case", str(triangles), str(n_lights)],
                                  check=True, capture_output=True, text=True).stdout
             rows += [json.loads(line) for line in out.splitlines() if line.startswith("{")]
-    print(f"{WIDTH}x{HEIGHT}, median of {RUNS} frames after a warm-up")
-    print(f"{'triangles':>10} {'lights':>6} {'shading':>8} {'s/frame':>8} {'Mtri/s':>7} {'pack s':>7} {'peak MB':>8}")
+    print(f"{WIDTH}x{HEIGHT}, median and fastest of {RUNS} frames after a warm-up")
+    print(f"{'triangles':>10} {'lights':>6} {'shading':>8} {'s/frame':>8} {'fastest':>8} {'Mtri/s':>7} "
+          f"{'pack s':>7} {'peak MB':>8}")
     for r in rows:
-        print(f"{r['triangles']:>10,} {r['lights']:>6} {r['mode']:>8} {r['seconds']:>8.3f} "
+        print(f"{r['triangles']:>10,} {r['lights']:>6} {r['mode']:>8} {r['seconds']:>8.3f} {r['fastest']:>8.3f} "
               f"{r['triangles'] / r['seconds'] / 1e6:>7.1f} {r['pack']:>7.2f} {r['peak_mb']:>8.0f}")
 
 
