@@ -47,9 +47,9 @@ def test_spot_factor_inside_at_the_edge_and_outside_the_cone(cutoff, exponent):
 
 def test_spot_cone_edge_by_packed_row():
     light = shadelab.SpotLight(position=[0, 1, 0], direction=[0, -1, 0], cutoff=60, exponent=2)
-    row = light.rows()[0]
-    assert math.isclose(row[lt.COS_CUTOFF], 0.5)
-    L, d, fatt, spot = lt.incident(row, (math.sqrt(3) - 1e-9, 0.0, 0.0))   # 60 degrees off axis
+    rows = light.rows()
+    assert math.isclose(rows[0, lt.COS_CUTOFF], 0.5)
+    L, d, fatt, spot = lt.incident(rows, 0, (math.sqrt(3) - 1e-9, 0.0, 0.0))   # 60 degrees off axis
     assert abs(spot - 0.25) < 1e-8 and fatt == 1.0 and abs(d - 2.0) < 1e-8
 
 

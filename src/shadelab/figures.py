@@ -137,7 +137,7 @@ def attenuation():
         for c, distance in zip(cs, distances):
             light = PointLight(position=distance * direction, intensity=1.0, attenuation=c)
             nearest = 0.8 * direction                   # the sphere point facing the light
-            _, d, fatt, _ = incident(light.rows()[0], tuple(nearest))
+            _, d, fatt, _ = incident(light.rows(), 0, tuple(nearest))
             row.append(_single([Sphere(radius=0.8, material=material)], [light],
                                f"c1, c2, c3 = {c[0]}, {c[1]}, {c[2]}\nfatt = {fatt:.2f} at d = {d:.2f}", Ia=0.2))
         rows.append(row)

@@ -235,7 +235,6 @@ def shade_pixels(ids, b1, b2, triangles, vertex_normals, face_normals, two_sided
     normals; vis (H*W, K) per pixel and light row, or empty for all visible. out (H*W, T, 3)
     need not be zeroed: with T = 1 it receives the image, ``background`` where nothing is."""
     width = ids.shape[1]
-    all_visible = np.empty(0)
     for r in prange(ids.shape[0]):
         for x in range(width):
             k = r * width + x
@@ -245,8 +244,7 @@ def shade_pixels(ids, b1, b2, triangles, vertex_normals, face_normals, two_sided
                 continue
             p, N, V = surface_point(t, b1[r, x], b2[r, x], True, triangles, vertex_normals, face_normals,
                                     two_sided, eye, forward, ortho)
-            shade_point(p, N, V, materials[material_ids[t]], Ia, lights,
-                        vis[k] if vis.shape[0] > 0 else all_visible, out, k, factors)
+            shade_point(p, N, V, materials, material_ids[t], Ia, lights, vis, out, k, factors)
 
 
 @njit(cache=True, inline="always")
@@ -262,14 +260,12 @@ def shade_samples(tri_ids, b1, b2, smooth, triangles, vertex_normals, face_norma
                   materials, Ia, lights, eye, forward, ortho, vis, out, factors):
     """The lighting model at hits (tri_ids, b1, b2) (P,): corners for Gouraud, centroids with
     face normals (``smooth`` False) for flat; vis (P, K) or empty."""
-    all_visible = np.empty(0)
     for k in prange(tri_ids.shape[0]):
         t = tri_ids[k]
         out[k] = 0.0
         p, N, V = surface_point(t, b1[k], b2[k], smooth, triangles, vertex_normals, face_normals,
                                 two_sided, eye, forward, ortho)
-        shade_point(p, N, V, materials[material_ids[t]], Ia, lights,
-                    vis[k] if vis.shape[0] > 0 else all_visible, out, k, factors)
+        shade_point(p, N, V, materials, material_ids[t], Ia, lights, vis, out, k, factors)
 
 
 @njit(cache=True)

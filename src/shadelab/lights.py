@@ -37,28 +37,30 @@ POINT, DIRECTIONAL, SPOT = 0.0, 1.0, 2.0
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
 
-@njit(cache=True)
-def incident(light, p):
-    """What one packed light row sends to point p (a 3-tuple, world space).
+@njit(cache=True, inline="always")
+def incident(lights, i, p):
+    """What packed light row i of ``lights`` (K, LIGHT_COLUMNS) sends to point p (a 3-tuple,
+    world space). (The table and an index, not a row view: a view per call would take a
+    reference on the table, which parallel threads then fight over.)
 
     Returns (L, d, fatt, spot): L the unit 3-tuple from p towards the light, d the distance
     (inf for a directional light), fatt the distance attenuation, spot the spot factor.
     """
-    if light[KIND] == DIRECTIONAL:
-        return (-light[DIR], -light[DIR + 1], -light[DIR + 2]), math.inf, 1.0, 1.0
-    lx, ly, lz = light[POS] - p[0], light[POS + 1] - p[1], light[POS + 2] - p[2]
+    if lights[i, KIND] == DIRECTIONAL:
+        return (-lights[i, DIR], -lights[i, DIR + 1], -lights[i, DIR + 2]), math.inf, 1.0, 1.0
+    lx, ly, lz = lights[i, POS] - p[0], lights[i, POS + 1] - p[1], lights[i, POS + 2] - p[2]
     d = math.sqrt(lx * lx + ly * ly + lz * lz)
     if d == 0.0:
         return (0.0, 0.0, 0.0), 0.0, 1.0, 1.0
     L = (lx / d, ly / d, lz / d)
     # lecture 9.2: fatt = min(1, 1 / (c1 + c2 d + c3 d^2))
-    denominator = light[ATT] + light[ATT + 1] * d + light[ATT + 2] * d * d
+    denominator = lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
     fatt = 1.0 if denominator <= 1.0 else 1.0 / denominator
     spot = 1.0
-    if light[KIND] == SPOT:
+    if lights[i, KIND] == SPOT:
         # Warn's spot: cos of the angle between the spot axis D and the ray towards p, -L.D
-        cos_angle = -(L[0] * light[DIR] + L[1] * light[DIR + 1] + L[2] * light[DIR + 2])
-        spot = cos_angle ** light[SPOT_EXP] if cos_angle >= light[COS_CUTOFF] and cos_angle > 0.0 else 0.0
+        cos_angle = -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
+        spot = cos_angle ** lights[i, SPOT_EXP] if cos_angle >= lights[i, COS_CUTOFF] and cos_angle > 0.0 else 0.0
     return L, d, fatt, spot
 
 
@@ -67,7 +69,7 @@ def _incident_many(rows, points, L, d, fatt, spot):
     for k in prange(points.shape[0]):
         p = (points[k, 0], points[k, 1], points[k, 2])
         for s in range(rows.shape[0]):
-            Ls, ds, fs, ss = incident(rows[s], p)
+            Ls, ds, fs, ss = incident(rows, s, p)
             L[s, k, 0], L[s, k, 1], L[s, k, 2] = Ls
             d[s, k], fatt[s, k], spot[s, k] = ds, fs, ss
 

@@ -36,76 +36,77 @@ def term_count(n_lights):
     return 2 + 2 * n_lights
 
 
-@njit(cache=True)
-def shade_point(p, N, V, mat, Ia, lights, vis, out, k, factors):
-    """Add the model's terms at one point to ``out[k]``.
+@njit(cache=True, inline="always")
+def shade_point(p, N, V, materials, m, Ia, lights, vis, out, k, factors):
+    """Add the model's terms at point k to ``out[k]``.
 
     p, N, V : 3-tuples, world space; N and V unit, N outward, V towards the eye.
-    mat : (MATERIAL_COLUMNS,) the packed material; Ia : (3,) the ambient light.
-    lights : (K, LIGHT_COLUMNS) packed light rows; vis : (K,) visibility of each row, or an
-    empty array for all 1. out : (P, T, 3), T = 1 (the sum) or term_count(J); factors :
-    (P, J, FACTORS) or empty, receiving per scene light the weighted N.L, R.V, fatt and spot.
+    materials : (M, MATERIAL_COLUMNS) packed materials, m the point's row; Ia : (3,) ambient.
+    lights : (K, LIGHT_COLUMNS) packed light rows; vis : (P, K) visibility of each row at each
+    point, or empty (0, K) for all 1. out : (P, T, 3), T = 1 (the sum) or term_count(J);
+    factors : (P, J, FACTORS) or empty, receiving per scene light the weighted N.L, R.V, fatt
+    and spot. Tables and indices are passed rather than row views: a view per point takes a
+    reference on its table, and parallel threads contending for it cost more than the model.
     """
     split = out.shape[1] > 1
     record = factors.shape[0] > 0
-    lit = mat[mt.KD] != 0.0 or mat[mt.KS] != 0.0
+    ki, ka, kd, ks, n = (materials[m, mt.KI], materials[m, mt.KA], materials[m, mt.KD], materials[m, mt.KS],
+                         materials[m, mt.N_EXP])
+    Od = (materials[m, mt.OD], materials[m, mt.OD + 1], materials[m, mt.OD + 2])
+    Os = (materials[m, mt.OS], materials[m, mt.OS + 1], materials[m, mt.OS + 2])
+    blinn = materials[m, mt.MODEL] != 0.0
     # lecture 9.2: I = ki (intrinsic) and Ia ka (ambient), coloured by Od (9.3)
-    r = mat[mt.KI] * mat[mt.OD] + Ia[0] * mat[mt.KA] * mat[mt.OD]
-    g = mat[mt.KI] * mat[mt.OD + 1] + Ia[1] * mat[mt.KA] * mat[mt.OD + 1]
-    b = mat[mt.KI] * mat[mt.OD + 2] + Ia[2] * mat[mt.KA] * mat[mt.OD + 2]
+    r = (ki + Ia[0] * ka) * Od[0]
+    g = (ki + Ia[1] * ka) * Od[1]
+    b = (ki + Ia[2] * ka) * Od[2]
     if split:
         for c in range(3):
-            out[k, INTRINSIC, c] += mat[mt.KI] * mat[mt.OD + c]
-            out[k, AMBIENT, c] += Ia[c] * mat[mt.KA] * mat[mt.OD + c]
-    for i in range(lights.shape[0]):
-        if not (lit or record):
-            break
-        L, d, fatt, spot = lt.incident(lights[i], p)
-        n_dot_l = N[0] * L[0] + N[1] * L[1] + N[2] * L[2]
-        cosine = 0.0
-        if n_dot_l > 0.0:
-            if mat[mt.MODEL] == 0.0:
-                # lecture 9.2: R = 2 (N.L) N - L, Phong's cos(alpha) = R.V
-                R = (2 * n_dot_l * N[0] - L[0], 2 * n_dot_l * N[1] - L[1], 2 * n_dot_l * N[2] - L[2])
-                cosine = R[0] * V[0] + R[1] * V[1] + R[2] * V[2]
+            out[k, INTRINSIC, c] += ki * Od[c]
+            out[k, AMBIENT, c] += Ia[c] * ka * Od[c]
+    if kd != 0.0 or ks != 0.0 or record:
+        for i in range(lights.shape[0]):
+            L, d, fatt, spot = lt.incident(lights, i, p)
+            n_dot_l = N[0] * L[0] + N[1] * L[1] + N[2] * L[2]
+            cosine = 0.0
+            if n_dot_l > 0.0:
+                if blinn:
+                    H = (L[0] + V[0], L[1] + V[1], L[2] + V[2])
+                    length = math.sqrt(H[0] * H[0] + H[1] * H[1] + H[2] * H[2])
+                    cosine = (N[0] * H[0] + N[1] * H[1] + N[2] * H[2]) / length if length > 0 else 0.0
+                else:
+                    # lecture 9.2: R = 2 (N.L) N - L, Phong's cos(alpha) = R.V
+                    R = (2 * n_dot_l * N[0] - L[0], 2 * n_dot_l * N[1] - L[1], 2 * n_dot_l * N[2] - L[2])
+                    cosine = R[0] * V[0] + R[1] * V[1] + R[2] * V[2]
+                cosine = max(cosine, 0.0)
             else:
-                H = (L[0] + V[0], L[1] + V[1], L[2] + V[2])
-                length = math.sqrt(H[0] * H[0] + H[1] * H[1] + H[2] * H[2])
-                cosine = (N[0] * H[0] + N[1] * H[1] + N[2] * H[2]) / length if length > 0 else 0.0
-            cosine = max(cosine, 0.0)
-        else:
-            n_dot_l = 0.0
-        j = int(lights[i, lt.OWNER])
-        if record:
-            w = lights[i, lt.WEIGHT]
-            factors[k, j, 0] += w * n_dot_l
-            factors[k, j, 1] += w * cosine
-            factors[k, j, 2] += w * fatt
-            factors[k, j, 3] += w * spot
-        scale = fatt * spot * (vis[i] if vis.shape[0] > 0 else 1.0)
-        if scale == 0.0 or n_dot_l == 0.0:
-            continue
-        diffuse = scale * mat[mt.KD] * n_dot_l
-        specular = scale * mat[mt.KS] * cosine ** mat[mt.N_EXP]
-        # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours channel by channel (9.3)
-        dr = diffuse * lights[i, lt.IL] * mat[mt.OD]
-        dg = diffuse * lights[i, lt.IL + 1] * mat[mt.OD + 1]
-        db = diffuse * lights[i, lt.IL + 2] * mat[mt.OD + 2]
-        sr = specular * lights[i, lt.IL] * mat[mt.OS]
-        sg = specular * lights[i, lt.IL + 1] * mat[mt.OS + 1]
-        sb = specular * lights[i, lt.IL + 2] * mat[mt.OS + 2]
-        if split:
-            slot = diffuse_slot(j)
-            out[k, slot, 0] += dr
-            out[k, slot, 1] += dg
-            out[k, slot, 2] += db
-            out[k, slot + 1, 0] += sr
-            out[k, slot + 1, 1] += sg
-            out[k, slot + 1, 2] += sb
-        else:
-            r += dr + sr
-            g += dg + sg
-            b += db + sb
+                n_dot_l = 0.0
+            j = int(lights[i, lt.OWNER])
+            if record:
+                w = lights[i, lt.WEIGHT]
+                factors[k, j, 0] += w * n_dot_l
+                factors[k, j, 1] += w * cosine
+                factors[k, j, 2] += w * fatt
+                factors[k, j, 3] += w * spot
+            scale = fatt * spot * (vis[k, i] if vis.shape[0] > 0 else 1.0)
+            if scale == 0.0 or n_dot_l == 0.0:
+                continue
+            # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours channel by channel (9.3);
+            # max(R.V, 0)^n with 0^0 = 1, the power skipped where it is plainly 0
+            diffuse = scale * kd * n_dot_l
+            if cosine > 0.0 and ks != 0.0:
+                specular = scale * ks * cosine ** n
+            else:
+                specular = scale * ks if n == 0.0 else 0.0
+            IL = (lights[i, lt.IL], lights[i, lt.IL + 1], lights[i, lt.IL + 2])
+            if split:
+                slot = diffuse_slot(j)
+                for c in range(3):
+                    out[k, slot, c] += diffuse * IL[c] * Od[c]
+                    out[k, slot + 1, c] += specular * IL[c] * Os[c]
+            else:
+                r += IL[0] * (diffuse * Od[0] + specular * Os[0])
+                g += IL[1] * (diffuse * Od[1] + specular * Os[1])
+                b += IL[2] * (diffuse * Od[2] + specular * Os[2])
     if not split:
         out[k, 0, 0] += r
         out[k, 0, 1] += g
@@ -114,13 +115,11 @@ def shade_point(p, N, V, mat, Ia, lights, vis, out, k, factors):
 
 @njit(cache=True, parallel=True)
 def _shade_many(points, normals, views, mat_ids, materials, Ia, lights, vis, out, factors):
-    all_visible = np.empty(0)
     for k in prange(points.shape[0]):
         p = (points[k, 0], points[k, 1], points[k, 2])
         N = (normals[k, 0], normals[k, 1], normals[k, 2])
         V = (views[k, 0], views[k, 1], views[k, 2])
-        row_vis = vis[k] if vis.shape[0] > 0 else all_visible
-        shade_point(p, N, V, materials[mat_ids[k]], Ia, lights, row_vis, out, k, factors)
+        shade_point(p, N, V, materials, mat_ids[k], Ia, lights, vis, out, k, factors)
 
 
 def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None,

@@ -12,22 +12,22 @@ import numpy as np
 from numba import njit, prange
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def surface_point(t, b1, b2, smooth, triangles, vertex_normals, face_normals, two_sided, eye, forward, ortho):
     """(p, N, V) as 3-tuples for hit (t, b1, b2); see the module docstring."""
+    # scalar indexing throughout: a row view would take a reference on the whole array at
+    # every point, and parallel threads contending for that count cost more than the arithmetic
     b0 = 1.0 - b1 - b2
-    tri = triangles[t]
-    p = (b0 * tri[0, 0] + b1 * tri[1, 0] + b2 * tri[2, 0],
-         b0 * tri[0, 1] + b1 * tri[1, 1] + b2 * tri[2, 1],
-         b0 * tri[0, 2] + b1 * tri[1, 2] + b2 * tri[2, 2])
-    fn = face_normals[t]
+    p = (b0 * triangles[t, 0, 0] + b1 * triangles[t, 1, 0] + b2 * triangles[t, 2, 0],
+         b0 * triangles[t, 0, 1] + b1 * triangles[t, 1, 1] + b2 * triangles[t, 2, 1],
+         b0 * triangles[t, 0, 2] + b1 * triangles[t, 1, 2] + b2 * triangles[t, 2, 2])
+    fn = (face_normals[t, 0], face_normals[t, 1], face_normals[t, 2])
     if smooth:
-        vn = vertex_normals[t]
-        nx = b0 * vn[0, 0] + b1 * vn[1, 0] + b2 * vn[2, 0]
-        ny = b0 * vn[0, 1] + b1 * vn[1, 1] + b2 * vn[2, 1]
-        nz = b0 * vn[0, 2] + b1 * vn[1, 2] + b2 * vn[2, 2]
+        nx = b0 * vertex_normals[t, 0, 0] + b1 * vertex_normals[t, 1, 0] + b2 * vertex_normals[t, 2, 0]
+        ny = b0 * vertex_normals[t, 0, 1] + b1 * vertex_normals[t, 1, 1] + b2 * vertex_normals[t, 2, 1]
+        nz = b0 * vertex_normals[t, 0, 2] + b1 * vertex_normals[t, 1, 2] + b2 * vertex_normals[t, 2, 2]
     else:
-        nx, ny, nz = fn[0], fn[1], fn[2]
+        nx, ny, nz = fn
     length = math.sqrt(nx * nx + ny * ny + nz * nz)
     if length > 0.0:
         nx, ny, nz = nx / length, ny / length, nz / length
