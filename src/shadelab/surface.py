@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit, prange
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def surface_point(t, b1, b2, smooth, triangles, vertex_normals, face_normals, two_sided, eye, forward, ortho):
     """(p, N, V) as 3-tuples for hit (t, b1, b2); see the module docstring."""
     # scalar indexing throughout: a row view would take a reference on the whole array at

@@ -156,7 +156,7 @@ class Geometry:
                 continue
             origins, dirs = np.empty((index.size, 3), np.float32), np.empty((index.size, 3), np.float32)
             t_max = np.empty(index.size, np.float32)
-            tk.shadow_rays(index, points, geometric, lights[i], origins, dirs, t_max)
+            tk.shadow_rays(index, points, geometric, lights, i, origins, dirs, t_max)
             near = self._near_triangles(origins, dirs, t_max)
             if near.size:
                 vis[index[near], i] *= self.transmittance(origins[near], dirs[near], t_max[near])

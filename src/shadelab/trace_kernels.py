@@ -65,11 +65,13 @@ def primary_rays(first, width, height, jitter, frame, ortho, origins, dirs):
 
 
 @njit(cache=True, inline="always")
-def sphere_roots(o, d, sphere):
-    """Both t of |o + t d - c| = r (d unit) in increasing order, or (inf, inf) for a miss."""
-    ox, oy, oz = o[0] - sphere[CENTER], o[1] - sphere[CENTER + 1], o[2] - sphere[CENTER + 2]
+def sphere_roots(o, d, spheres, s):
+    """Both t of |o + t d - c| = r (d unit) for sphere s of the table, in increasing order, or
+    (inf, inf) for a miss. (Tables and indices, not row views, in every hot loop here: a view
+    takes a reference on its table, which the parallel threads then contend for.)"""
+    ox, oy, oz = o[0] - spheres[s, CENTER], o[1] - spheres[s, CENTER + 1], o[2] - spheres[s, CENTER + 2]
     b = ox * d[0] + oy * d[1] + oz * d[2]
-    c = ox * ox + oy * oy + oz * oz - sphere[RADIUS] * sphere[RADIUS]
+    c = ox * ox + oy * oy + oz * oz - spheres[s, RADIUS] * spheres[s, RADIUS]
     disc = b * b - c
     if disc < 0.0:
         return math.inf, math.inf
@@ -82,18 +84,18 @@ def sphere_roots(o, d, sphere):
 
 
 @njit(cache=True, inline="always")
-def plane_t(o, d, plane):
-    """t where the ray meets the rectangle, or inf."""
-    denominator = d[0] * plane[NORMAL] + d[1] * plane[NORMAL + 1] + d[2] * plane[NORMAL + 2]
+def plane_t(o, d, planes, q):
+    """t where the ray meets rectangle q of the table, or inf."""
+    denominator = d[0] * planes[q, NORMAL] + d[1] * planes[q, NORMAL + 1] + d[2] * planes[q, NORMAL + 2]
     if denominator == 0.0:
         return math.inf
-    qx, qy, qz = plane[CORNER] - o[0], plane[CORNER + 1] - o[1], plane[CORNER + 2] - o[2]
-    t = (qx * plane[NORMAL] + qy * plane[NORMAL + 1] + qz * plane[NORMAL + 2]) / denominator
+    qx, qy, qz = planes[q, CORNER] - o[0], planes[q, CORNER + 1] - o[1], planes[q, CORNER + 2] - o[2]
+    t = (qx * planes[q, NORMAL] + qy * planes[q, NORMAL + 1] + qz * planes[q, NORMAL + 2]) / denominator
     if not t > 0.0:
         return math.inf
     hx, hy, hz = t * d[0] - qx, t * d[1] - qy, t * d[2] - qz     # hit point minus corner
-    a = hx * plane[AXIS_A] + hy * plane[AXIS_A + 1] + hz * plane[AXIS_A + 2]
-    b = hx * plane[AXIS_B] + hy * plane[AXIS_B + 1] + hz * plane[AXIS_B + 2]
+    a = hx * planes[q, AXIS_A] + hy * planes[q, AXIS_A + 1] + hz * planes[q, AXIS_A + 2]
+    b = hx * planes[q, AXIS_B] + hy * planes[q, AXIS_B + 1] + hz * planes[q, AXIS_B + 2]
     return t if 0.0 <= a <= 1.0 and 0.0 <= b <= 1.0 else math.inf
 
 
@@ -105,12 +107,12 @@ def intersect_shapes(origins, dirs, spheres, planes, first_id, t, prim):
         o = (origins[k, 0], origins[k, 1], origins[k, 2])
         d = (dirs[k, 0], dirs[k, 1], dirs[k, 2])
         for s in range(spheres.shape[0]):
-            t0, t1 = sphere_roots(o, d, spheres[s])
+            t0, t1 = sphere_roots(o, d, spheres, s)
             root = t0 if t0 > 0.0 else t1
             if 0.0 < root < t[k]:
                 t[k], prim[k] = root, first_id + s
         for q in range(planes.shape[0]):
-            tq = plane_t(o, d, planes[q])
+            tq = plane_t(o, d, planes, q)
             if tq < t[k]:
                 t[k], prim[k] = tq, first_id + spheres.shape[0] + q
 
@@ -168,16 +170,18 @@ def hit_surfaces(origins, dirs, t, prim, b1, b2, triangles, vertex_normals, face
             V = (-dirs[k, 0], -dirs[k, 1], -dirs[k, 2])
             h = (o[0] - t[k] * V[0], o[1] - t[k] * V[1], o[2] - t[k] * V[2])
             if i < n_triangles + n_spheres:
-                s = spheres[i - n_triangles]
-                G = normalize((h[0] - s[CENTER], h[1] - s[CENTER + 1], h[2] - s[CENTER + 2]))
-                r = s[RADIUS]
-                p = (s[CENTER] + r * G[0], s[CENTER + 1] + r * G[1], s[CENTER + 2] + r * G[2])
+                s = i - n_triangles
+                centre = (spheres[s, CENTER], spheres[s, CENTER + 1], spheres[s, CENTER + 2])
+                G = normalize((h[0] - centre[0], h[1] - centre[1], h[2] - centre[2]))
+                r = spheres[s, RADIUS]
+                p = (centre[0] + r * G[0], centre[1] + r * G[1], centre[2] + r * G[2])
                 open_surface[k] = False
                 material_ids[k] = sphere_materials[i - n_triangles]
             else:
-                q = planes[i - n_triangles - n_spheres]
-                G = (q[NORMAL], q[NORMAL + 1], q[NORMAL + 2])
-                above = (h[0] - q[CORNER]) * G[0] + (h[1] - q[CORNER + 1]) * G[1] + (h[2] - q[CORNER + 2]) * G[2]
+                q = i - n_triangles - n_spheres
+                G = (planes[q, NORMAL], planes[q, NORMAL + 1], planes[q, NORMAL + 2])
+                above = ((h[0] - planes[q, CORNER]) * G[0] + (h[1] - planes[q, CORNER + 1]) * G[1]
+                         + (h[2] - planes[q, CORNER + 2]) * G[2])
                 p = (h[0] - above * G[0], h[1] - above * G[1], h[2] - above * G[2])
                 open_surface[k] = True
                 material_ids[k] = plane_materials[i - n_triangles - n_spheres]
@@ -262,7 +266,7 @@ def _transmittance_shapes(o, d, t_max, spheres, sphere_kt, planes, plane_kt, sph
     for s in range(spheres.shape[0]):
         if not _tested(spheres_mask, s):
             continue
-        t0, t1 = sphere_roots(o, d, spheres[s])
+        t0, t1 = sphere_roots(o, d, spheres, s)
         if 0.0 < t0 < t_max:
             factor *= sphere_kt[s]
         if 0.0 < t1 < t_max:
@@ -270,7 +274,7 @@ def _transmittance_shapes(o, d, t_max, spheres, sphere_kt, planes, plane_kt, sph
         if factor == 0.0:
             return 0.0
     for q in range(planes.shape[0]):
-        if _tested(planes_mask, q) and plane_t(o, d, planes[q]) < t_max:
+        if _tested(planes_mask, q) and plane_t(o, d, planes, q) < t_max:
             factor *= plane_kt[q]
             if factor == 0.0:
                 return 0.0
@@ -292,7 +296,7 @@ def shadow_shapes(points, normals, geometric, lights, balls, spheres, sphere_kt,
         G = (geometric[k, 0], geometric[k, 1], geometric[k, 2])
         owner, spheres_mask, planes_mask = -1.0, -1, -1
         for i in range(lights.shape[0]):
-            L, d, fatt, spot = lt.incident(lights[i], p)
+            L, d, fatt, spot = lt.incident(lights, i, p)
             if dot(N, L) <= 0.0 or spot == 0.0:
                 vis[k, i] = 0.0
                 continue
@@ -304,13 +308,13 @@ def shadow_shapes(points, normals, geometric, lights, balls, spheres, sphere_kt,
 
 
 @njit(cache=True, parallel=True)
-def shadow_rays(index, points, geometric, light, origins, dirs, t_max):
-    """The shadow rays of points[index] towards one packed light row: origins, dirs (n, 3) and
+def shadow_rays(index, points, geometric, lights, i, origins, dirs, t_max):
+    """The shadow rays of points[index] towards packed light row i: origins, dirs (n, 3) and
     t_max (n,) float32, the distance to the light (inf for a directional one)."""
     for j in prange(index.shape[0]):
         k = index[j]
         p = (points[k, 0], points[k, 1], points[k, 2])
-        L, d, fatt, spot = lt.incident(light, p)
+        L, d, fatt, spot = lt.incident(lights, i, p)
         o = offset_origin(p, (geometric[k, 0], geometric[k, 1], geometric[k, 2]), L)
         for c in range(3):
             origins[j, c], dirs[j, c] = o[c], L[c]
@@ -334,16 +338,16 @@ def _bounce(k, points, normals, views, geometric, open_surface, material_ids, ma
     """The secondary rays of hit k: (R, weight along R, T, weight along T); weight 0 means none.
     A closed surface bends T by Snell's law (entering where G.V > 0, G outward); an open one is
     a thin sheet that lets T through unbent. Total internal reflection sends kt along R."""
-    mat = materials[material_ids[k]]
+    m = material_ids[k]
     w = weights[k]
-    wr, wt = w * mat[mt.KR], w * mat[mt.KT]
+    wr, wt = w * materials[m, mt.KR], w * materials[m, mt.KT]
     N = (normals[k, 0], normals[k, 1], normals[k, 2])
     V = (views[k, 0], views[k, 1], views[k, 2])
     R = reflect(V, N) if wr > 0.0 or wt > 0.0 else V
     T = (-V[0], -V[1], -V[2])
     if wt > 0.0 and not open_surface[k]:
         entering = geometric[k, 0] * V[0] + geometric[k, 1] * V[1] + geometric[k, 2] * V[2] > 0.0
-        ior = mat[mt.IOR]
+        ior = materials[m, mt.IOR]
         T, ok = refract(V, N, 1.0 / ior if entering else ior)
         if not ok:
             wr, wt = wr + wt, 0.0
