@@ -126,7 +126,7 @@ def _setup_one(t, triangles, to_clip, cull, width, height, write, base, setup, o
         if first >= end or x_end <= 0 or x_first >= width:
             continue
         if write:
-            _write_record(screen, corners, area, setup[base + count])
+            _write_record(screen, corners, area, setup, base + count)
             owner[base + count] = t
             rows[base + count, 0] = first
             rows[base + count, 1] = end
@@ -135,8 +135,10 @@ def _setup_one(t, triangles, to_clip, cull, width, height, write, base, setup, o
 
 
 @njit(cache=True, inline="always")
-def _write_record(screen, corners, area, record):
-    """The setup record of the sub-triangle ``corners`` of the projected polygon ``screen``."""
+def _write_record(screen, corners, area, setup, e):
+    """Record e of ``setup``: the sub-triangle ``corners`` of the projected polygon ``screen``.
+    (The table and an index, not a row view, here and in the fill: a view per triangle would
+    take a reference on the table, which the parallel threads then contend for.)"""
     x0, y0 = screen[corners[0], 0], screen[corners[0], 1]
     x1, y1 = screen[corners[1], 0], screen[corners[1], 1]
     x2, y2 = screen[corners[2], 0], screen[corners[2], 1]
@@ -153,16 +155,16 @@ def _write_record(screen, corners, area, record):
             screen[order[0], 1] == screen[order[1], 1] and screen[order[0], 0] > screen[order[1], 0]):
         order = (order[1], order[0], order[2])
     for v in range(3):
-        record[2 * v] = screen[order[v], 0]
-        record[2 * v + 1] = screen[order[v], 1]
+        setup[e, 2 * v] = screen[order[v], 0]
+        setup[e, 2 * v + 1] = screen[order[v], 1]
     top = order[0]
     for a in range(ATTRS):
         a0 = screen[corners[0], 2 + a]
         a1 = screen[corners[1], 2 + a]
         a2 = screen[corners[2], 2 + a]
-        record[6 + 3 * a] = screen[top, 2 + a]
-        record[7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
-        record[8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
+        setup[e, 6 + 3 * a] = screen[top, 2 + a]
+        setup[e, 7 + 3 * a] = ((a1 - a0) * (y2 - y0) - (a2 - a0) * (y1 - y0)) / area
+        setup[e, 8 + 3 * a] = ((a2 - a0) * (x1 - x0) - (a1 - a0) * (x2 - x0)) / area
 
 
 @njit(cache=True)
@@ -184,10 +186,11 @@ def bin_rows(rows, n_bands):
 
 
 @njit(cache=True)
-def _fill_triangle(record, t, row_first, row_end, depth, ids, b1, b2):
+def _fill_triangle(setup, e, t, row_first, row_end, depth, ids, b1, b2):
     """Scan-line fill of one set-up sub-triangle over rows [row_first, row_end)."""
     width = depth.shape[1]
-    xa, ya, xb, yb, xc, yc = record[0], record[1], record[2], record[3], record[4], record[5]
+    xa, ya, xb, yb, xc, yc = setup[e, 0], setup[e, 1], setup[e, 2], setup[e, 3], setup[e, 4], setup[e, 5]
+    z_dx, inv_w_dx, b1w_dx, b2w_dx = setup[e, 7], setup[e, 10], setup[e, 13], setup[e, 16]
     for r in range(row_first, row_end):
         y = r + 0.5
         x_long = _edge_x(xa, ya, xc, yc, y)
@@ -198,20 +201,20 @@ def _fill_triangle(record, t, row_first, row_end, depth, ids, b1, b2):
         if first >= end:
             continue
         dx, dy = first + 0.5 - xa, y - ya
-        z = record[6] + record[7] * dx + record[8] * dy
-        inv_w = record[9] + record[10] * dx + record[11] * dy
-        b1w = record[12] + record[13] * dx + record[14] * dy
-        b2w = record[15] + record[16] * dx + record[17] * dy
+        z = setup[e, 6] + z_dx * dx + setup[e, 8] * dy
+        inv_w = setup[e, 9] + inv_w_dx * dx + setup[e, 11] * dy
+        b1w = setup[e, 12] + b1w_dx * dx + setup[e, 14] * dy
+        b2w = setup[e, 15] + b2w_dx * dx + setup[e, 17] * dy
         for x in range(first, end):
             if z < depth[r, x]:
                 depth[r, x] = z
                 ids[r, x] = t
                 b1[r, x] = b1w / inv_w
                 b2[r, x] = b2w / inv_w
-            z += record[7]
-            inv_w += record[10]
-            b1w += record[13]
-            b2w += record[16]
+            z += z_dx
+            inv_w += inv_w_dx
+            b1w += b1w_dx
+            b2w += b2w_dx
 
 
 @njit(cache=True, parallel=True)
@@ -225,7 +228,7 @@ def fill_bands(setup, owner, rows, starts, entries, depth, ids, b1, b2):
             record = entries[e]
             first = max(band_first, rows[record, 0])
             end = min(band_end, rows[record, 1])
-            _fill_triangle(setup[record], owner[record], first, end, depth, ids, b1, b2)
+            _fill_triangle(setup, record, owner[record], first, end, depth, ids, b1, b2)
 
 
 @njit(cache=True, parallel=True)
@@ -310,9 +313,10 @@ def interpolate_corners(ids, b1, b2, visible_index, corner_rows, values, backgro
                 continue
             w1, w2 = b1[r, x], b2[r, x]
             w0 = 1.0 - w1 - w2
-            rows = corner_rows[visible_index[t]]
+            v = visible_index[t]
+            r0, r1, r2 = corner_rows[v, 0], corner_rows[v, 1], corner_rows[v, 2]
             for c in range(values.shape[1]):
-                out[k, c] = w0 * values[rows[0], c] + w1 * values[rows[1], c] + w2 * values[rows[2], c]
+                out[k, c] = w0 * values[r0, c] + w1 * values[r1, c] + w2 * values[r2, c]
 
 
 @njit(cache=True, parallel=True)
@@ -337,16 +341,17 @@ def _empty(out, k, background):
         out[k, c] = background[c] if c < background.shape[0] else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def visible_triangles(ids, count):
     """(V,) int64 the triangles owning at least one pixel of the id buffer, in order, and (count,)
-    int64 each triangle's position in that list (-1 where not visible)."""
+    int64 each triangle's position in that list (-1 where not visible). Rows are marked in
+    parallel: two threads marking one triangle write the same value."""
     index = np.full(count, -1, np.int64)
-    flat = ids.ravel()
-    for k in range(flat.shape[0]):
-        if flat[k] >= 0:
-            index[flat[k]] = 0
+    for r in prange(ids.shape[0]):
+        for x in range(ids.shape[1]):
+            if ids[r, x] >= 0:
+                index[ids[r, x]] = 0
     visible = np.flatnonzero(index == 0)
-    for v in range(visible.shape[0]):
+    for v in prange(visible.shape[0]):
         index[visible[v]] = v
     return visible, index

@@ -127,8 +127,9 @@ def _model_values(ids, b1, b2, smooth, packed, camera, split, factors, vis):
                           packed.two_sided, packed.material_ids, packed.materials, packed.ambient, packed.lights,
                           camera.position, camera.basis()[2], camera.orthographic, _visibility(vis, packed),
                           terms, fac)
-    parts = [terms.reshape(count, -1)] + ([fac.reshape(count, -1)] if factors else [])
-    return np.concatenate(parts, axis=1), (terms.shape[1], packed.n_lights if factors else None)
+    values = np.concatenate([terms.reshape(count, -1), fac.reshape(count, -1)], axis=1) if factors \
+        else terms.reshape(count, -1)
+    return values, (terms.shape[1], packed.n_lights if factors else None)
 
 
 def _unflatten(values, shape):
