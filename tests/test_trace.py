@@ -134,7 +134,9 @@ def test_rays_leaving_a_surface_never_hit_it_again(seed, radius, distance):
     b = np.einsum("ij,ij->i", centre_to_origin, directions[inward])
     far_root = -b + np.sqrt(b * b - np.einsum("ij,ij->i", centre_to_origin, centre_to_origin) + radius ** 2)
     assert_allclose(again.t[inward], far_root, rtol=1e-9)
-    assert np.all(again.t[inward] > 0.5 * chord)
+    # started eps inside the sphere, the far side is at least chord (1 - eps / r) away: never ~0
+    eps = tk.RAY_OFFSET * (1 + np.abs(points[inward]).max(axis=1))
+    assert np.all(again.t[inward] >= chord * (1 - eps / radius) - 1e-9 * (1 + distance))
 
 
 # --- inter-reflection -------------------------------------------------------------------------

@@ -14,6 +14,10 @@ import numpy as np
 
 from .errors import SceneError
 
+# zlib level of the PNGs written: the pixels are the same at any level, and 3 writes a
+# 1920x1080 render in about half the time of Pillow's default 6, for about a third more bytes
+PNG_COMPRESSION = 3
+
 
 class Image(np.ndarray):
     """A rendered image: an (H, W, 3) float32 array of linear, unclamped intensities that also
@@ -66,9 +70,11 @@ def to_pil(image, gamma="linear"):
     return PILImage.fromarray(encode(array, gamma), "RGB")
 
 
-def png_bytes(image, gamma="linear"):
+def png_bytes(image, gamma="linear", compress_level=None):
+    """(H, W, 3) float intensities -> PNG file bytes."""
     buffer = io.BytesIO()
-    to_pil(image, gamma).save(buffer, format="PNG")
+    to_pil(image, gamma).save(buffer, format="PNG", compress_level=PNG_COMPRESSION if compress_level is None
+                              else compress_level)
     return buffer.getvalue()
 
 
@@ -93,7 +99,8 @@ def save_image(image, path, gamma=None):
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
     try:
         with os.fdopen(handle, "wb") as stream:
-            picture.save(stream, format=image_format)
+            picture.save(stream, format=image_format,
+                         **({"compress_level": PNG_COMPRESSION} if image_format == "PNG" else {}))
         os.replace(temporary, path)
     except BaseException:
         if os.path.exists(temporary):

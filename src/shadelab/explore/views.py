@@ -6,13 +6,11 @@ drawn as ``shadelab render --aov`` draws it, so what the page shows is what the 
 writes, pixel for pixel.
 """
 
-import io
 from typing import NamedTuple
 
 import numpy as np
 
-from ..image import aov_picture
-from ..image import to_pil
+from ..image import aov_picture, png_bytes
 from ..render import render
 from ..scene import SHADING_MODES
 from .state import PER_LIGHT, SPLIT_BY_LIGHT
@@ -63,6 +61,4 @@ def picture(scene, packed, display, shading, width, height):
 
 def png(values, gamma="linear"):
     """(H, W, 3) float intensities -> PNG bytes, encoded as ``save_image`` encodes them."""
-    buffer = io.BytesIO()
-    to_pil(values, gamma).save(buffer, format="PNG", compress_level=PNG_LEVEL)
-    return buffer.getvalue()
+    return png_bytes(values, gamma, PNG_LEVEL)
