@@ -36,26 +36,28 @@ def load_scene(path):
     return parse_scene(text, source=path, base=path.parent)
 
 
-def parse_scene(text, source="<string>", base="."):
-    """A Scene from TOML text; mesh paths are relative to ``base``."""
+def parse_scene(text, source="<string>", base=".", mesh_path=None):
+    """A Scene from TOML text; mesh paths are relative to ``base``. ``mesh_path(base, path,
+    field)``, if given, turns each mesh path as written into the file to read, or raises
+    SceneError (the explorer refuses paths outside its folder this way)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise SceneError(f"invalid TOML: {error}", source=source) from None
     try:
-        return _scene(data, Path(base))
+        return _scene(data, Path(base), mesh_path or (lambda folder, path, field: folder / path))
     except SceneError as error:
         raise error.in_file(source) from None
 
 
-def _scene(data, base):
-    _known_keys(data, TOP_LEVEL, None)
+def _scene(data, base, mesh_path):
+    check_known_keys(data, TOP_LEVEL, None)
     render = _build(RenderSettings, _table(data, "render"), "render")
     camera = _build(Camera, _table(data, "camera"), "camera")
     ambient = data.get("ambient", {"intensity": 0.0})
     if not isinstance(ambient, dict):
         ambient = {"intensity": ambient}
-    _known_keys(ambient, ("intensity",), "ambient")
+    check_known_keys(ambient, ("intensity",), "ambient")
     materials = {}
     for name, table in _table(data, "materials").items():
         materials[name] = _build(Material, _as_table(table, f"materials.{name}"), f"materials.{name}")
@@ -64,7 +66,7 @@ def _scene(data, base):
     for i, table in enumerate(_array(data, "objects")):
         table = dict(_as_table(table, f"objects[{i}]"))
         if table.get("type") == "mesh" and isinstance(table.get("path"), str):
-            table["path"] = str(base / table["path"])
+            table["path"] = str(mesh_path(base, table["path"], f"objects[{i}].path"))
         objects.append(_typed(OBJECT_TYPES, table, f"objects[{i}]"))
     return Scene(render=render, camera=camera, ambient=ambient.get("intensity", 0.0),
                  lights=lights, materials=materials, objects=objects)
@@ -101,14 +103,15 @@ def _quoted(value):
     return f'"{value}"' if isinstance(value, str) else repr(value)
 
 
-def _fields(cls):
+def file_fields(cls):
+    """The dataclass fields of ``cls`` that a scene file may set."""
     return [f for f in dataclasses.fields(cls) if f.name not in NOT_IN_FILES]
 
 
 def _build(cls, table, where):
-    names = [f.name for f in _fields(cls)]
-    _known_keys(table, names + (["type"] if cls in (*LIGHT_TYPES.values(), *OBJECT_TYPES.values()) else []), where)
-    for f in _fields(cls):
+    names = [f.name for f in file_fields(cls)]
+    check_known_keys(table, names + (["type"] if cls in (*LIGHT_TYPES.values(), *OBJECT_TYPES.values()) else []), where)
+    for f in file_fields(cls):
         required = f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
         if required and f.name not in table and not (cls is MeshObject and f.name == "path"):
             raise SceneError("missing required field", f"{where}.{f.name}")
@@ -120,7 +123,8 @@ def _build(cls, table, where):
         raise SceneError(str(error), where) from None
 
 
-def _known_keys(table, names, where):
+def check_known_keys(table, names, where):
+    """SceneError naming the first key of ``table`` not in ``names``."""
     for key in table:
         if key not in names:
             field = f"{where}.{key}" if where else key
@@ -164,7 +168,7 @@ def _values(part):
     """The fields of a scene part that differ from their defaults (and a material's lecture
     parameters always)."""
     values = {}
-    for f in _fields(type(part)):
+    for f in file_fields(type(part)):
         value = getattr(part, f.name)
         if f.default is not dataclasses.MISSING:
             default = f.default

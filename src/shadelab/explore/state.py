@@ -21,7 +21,6 @@ import dataclasses
 import json
 import math
 import re
-import tomllib
 from pathlib import Path
 from typing import NamedTuple
 
@@ -32,7 +31,7 @@ from ..lights import LIGHT_TYPES, PointLight
 from ..material import SPECULAR_MODELS, Material
 from ..objects import MeshObject, Plane
 from ..scene import GAMMAS, RENDERERS, SHADING_MODES, PackedScene, RenderSettings, Scene
-from ..scenefile import _fields, _known_keys, load_scene, parse_scene
+from ..scenefile import check_known_keys, file_fields, load_scene, parse_scene
 from ..vec import unit
 
 # What a request may ask for: more would stall the page (and every other tab of the server).
@@ -197,14 +196,9 @@ class ExplorerState:
             text = file.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as error:
             raise SceneError(f"cannot read the file: {error}", source=path) from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as error:
-            raise SceneError(f"invalid TOML: {error}", source=path) from None
-        for i, table in enumerate(data.get("objects", []) if isinstance(data.get("objects"), list) else []):
-            if isinstance(table, dict) and isinstance(table.get("path"), str):
-                confined(self.root, file.parent / table["path"], f"objects[{i}].path", shown=table["path"])
-        self.initial, self.initial_packed = named_materials(parse_scene(text, source=path, base=file.parent)), None
+        scene = parse_scene(text, source=path, base=file.parent,
+                            mesh_path=lambda folder, mesh, field: confined(self.root, folder / mesh, field, shown=mesh))
+        self.initial, self.initial_packed = named_materials(scene), None
         self.reset()
 
     def scene_files(self):
@@ -335,7 +329,7 @@ def _check_cap(kind, key, value, field):
 
 def _rebuilt(part, key, value, where):
     """``part`` with field ``key`` set to ``value``, through its constructor (its checks)."""
-    _known_keys({key: value}, [f.name for f in _fields(type(part))], where)
+    check_known_keys({key: value}, [f.name for f in file_fields(type(part))], where)
     _check_cap(type(part), key, value, f"{where}.{key}")
     try:
         return dataclasses.replace(part, **{key: value})
@@ -349,7 +343,7 @@ def _light_of_kind(light, kind, where):
     """``light`` as another kind, keeping what the kinds share and placing what they do not."""
     if not isinstance(kind, str) or kind not in LIGHT_TYPES:
         raise SceneError(f"unknown type {kind!r} (expected one of {' | '.join(LIGHT_TYPES)})", f"{where}.type")
-    values = {f.name: getattr(light, f.name) for f in _fields(type(light))}
+    values = {f.name: getattr(light, f.name) for f in file_fields(type(light))}
     position = values.get("position", values.get("start"))
     if position is None:
         position = -4.0 * np.asarray(values["direction"])
@@ -360,7 +354,7 @@ def _light_of_kind(light, kind, where):
                   start=np.asarray(position) - [0.5, 0, 0], end=np.asarray(position) + [0.5, 0, 0])
     cls = LIGHT_TYPES[kind]
     try:
-        return cls(**{f.name: values[f.name] for f in _fields(cls) if f.name in values})
+        return cls(**{f.name: values[f.name] for f in file_fields(cls) if f.name in values})
     except SceneError as error:
         raise error.within(where) from None
 
@@ -472,7 +466,7 @@ def controls(state):
 
 def _part_controls(part, where, traced, options=None):
     rows = []
-    for f in sorted(_fields(type(part)), key=lambda f: FIRST.index(f.name) if f.name in FIRST else len(FIRST)):
+    for f in sorted(file_fields(type(part)), key=lambda f: FIRST.index(f.name) if f.name in FIRST else len(FIRST)):
         if f.name in HIDDEN or (f"{type(part).__name__}.{f.name}" in RAY_TRACER_ONLY and not traced):
             continue
         value = getattr(part, f.name)
