@@ -2,8 +2,9 @@
 
 A UV sphere of about 200,000 or 2,000,000 triangles fills most of a 1920x1080 frame; each
 shading mode renders it with 1 and with 8 point lights. A frame is rasterization plus shading
-of already packed arrays (``render(scene, packed=...)``); packing, done once per scene, is
-timed separately. Each case runs in its own process so its peak memory is its own.
+of already packed arrays (``raster.rasterize`` then ``raster.SHADERS[mode]``); packing, done
+once per scene, is timed separately. Each case runs in its own process so its peak memory is
+its own.
 
     python bench/bench_raster.py            # the full table
     python bench/bench_raster.py --quick    # 200k triangles only
@@ -58,17 +59,22 @@ def run_case(triangles, n_lights, modes):
     import resource
 
     import shadelab
+    from shadelab import raster
 
     scene = scene_for(triangles, n_lights)
     start = time.perf_counter()
-    packed = scene.pack()
+    packed = shadelab.pack(scene)
     pack_seconds = time.perf_counter() - start
+
+    def frame(mode):
+        return raster.SHADERS[mode](raster.rasterize(packed, WIDTH, HEIGHT), packed, scene.render.background)
+
     for mode in modes:
-        shadelab.render(scene, shading=mode, packed=packed)          # warm-up (and compile)
+        frame(mode)                                                     # warm-up
         times = []
         for _ in range(RUNS):
             start = time.perf_counter()
-            shadelab.render(scene, shading=mode, packed=packed)
+            frame(mode)
             times.append(time.perf_counter() - start)
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(json.dumps(dict(triangles=len(packed.triangles), lights=n_lights, mode=mode,

@@ -5,7 +5,7 @@ light, hard shadows and reflections to depth 5 (``raytrace_spheres``); the same 
 16-sample spherical light (``raytrace_area_light``); a 200,000-triangle mesh on a plane with
 shadows (``raytrace_mesh``). Each is timed as a whole process (start-up, scene load, render,
 PNG) with the ray tracer, and with the rasterizer with and without shadows beside it, as the
-median of RUNS runs after one warm-up run (which also fills Numba's cache). A last table gives
+median of RUNS runs after one warm-up run. A last table gives
 Embree's closest-hit rate through embreex on the mesh scene's primary rays, in one and in two
 threads.
 
@@ -50,19 +50,22 @@ def embree_rates(runs):
     import numpy as np
 
     import shadelab
-    from shadelab import trace
+    from shadelab.packed import camera_frame
+    from shadelab.trace import geometry as trace_geometry
+    from shadelab.trace import rays
 
     scene = shadelab.load_scene(EXAMPLES / "raytrace_mesh.toml")
     settings = scene.render
-    geometry = trace.Geometry(scene.pack(exact=True))
+    packed = shadelab.pack(scene, renderer="raytrace")
+    geometry = trace_geometry.Geometry(packed)
     count = settings.width * settings.height
     origins, dirs = np.empty((count, 3)), np.empty((count, 3))
-    frame = trace.camera_frame(scene.camera, settings.width, settings.height)
-    trace.tk.primary_rays(0, settings.width, settings.height, np.zeros((0, 2)), frame, False, origins, dirs)
+    frame = camera_frame(packed.camera, settings.width, settings.height)
+    rays.primary_rays(0, settings.width, settings.height, np.zeros((0, 2)), frame, False, origins, dirs)
     origins, dirs = origins.astype(np.float32), dirs.astype(np.float32)
     rates = {}
     for threads in (1, 2):
-        trace.THREADS = threads
+        trace_geometry.THREADS = threads
         geometry._query(origins, dirs, None, "INTERSECT", output=True)
         times = []
         for _ in range(runs):

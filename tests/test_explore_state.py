@@ -35,7 +35,8 @@ def decoded(png):
 
 
 def same_arrays(a, b):
-    return all(np.array_equal(x, y) for x, y in zip(a, b))
+    """Two PackedScenes hold the same arrays."""
+    return all(np.array_equal(x, y) for x, y in zip(a, b) if isinstance(x, np.ndarray))
 
 
 # --- the default scene -------------------------------------------------------------------
@@ -55,7 +56,7 @@ def test_inline_materials_get_names_the_page_can_address():
     named = named_materials(scene)
     assert named.materials == {"object0": material}
     assert [o.material for o in named.objects] == ["object0", "object0"]
-    assert same_arrays(named.pack(), scene.pack())
+    assert same_arrays(shadelab.pack(named), shadelab.pack(scene))
 
 
 # --- edits ---------------------------------------------------------------------------------
@@ -65,7 +66,7 @@ def test_material_edit_patches_the_packed_arrays(state):
     state.set("materials.center.ks", 0.3)
     assert state.scene.materials["center"].ks == 0.3
     assert state.packed is not None, "a material edit must not re-pack"
-    assert same_arrays(state.packed, state.scene.pack())
+    assert same_arrays(state.packed, shadelab.pack(state.scene))
 
 
 def test_light_and_ambient_edits_patch_the_packed_arrays(state):
@@ -74,7 +75,7 @@ def test_light_and_ambient_edits_patch_the_packed_arrays(state):
     state.set("lights[0].attenuation", [1, 0.2, 0])
     state.set("ambient.intensity", [0.2, 0.3, 0.4])
     assert state.packed is not None
-    assert same_arrays(state.packed, state.scene.pack())
+    assert same_arrays(state.packed, shadelab.pack(state.scene))
 
 
 def test_geometry_edit_packs_again(state):
@@ -91,7 +92,7 @@ def test_identical_materials_are_packed_again_rather_than_patched_wrongly(tmp_pa
     state = ExplorerState(scene, tmp_path)
     state.packed_arrays()
     state.set("materials.b.kd", 0.9)
-    assert same_arrays(state.packed_arrays(), state.scene.pack())
+    assert same_arrays(state.packed_arrays(), shadelab.pack(state.scene))
 
 
 @pytest.mark.parametrize("field, value, message", [
@@ -149,7 +150,7 @@ def test_adding_and_removing_lights(state):
     state.set_display(view="diffuse", light=1)
     state.handle({"op": "remove_light", "index": 1})
     assert len(state.scene.lights) == 1 and state.display.light is None
-    assert same_arrays(state.packed_arrays(), state.scene.pack())
+    assert same_arrays(state.packed_arrays(), shadelab.pack(state.scene))
 
 
 def test_display_settings_are_checked(state):
@@ -236,7 +237,7 @@ def test_each_page_has_its_own_state(tmp_path):
     tab_a.set_display(view="diffuse")
     assert tab_b.scene.materials["left"].ks == 0.8 and np.all(tab_b.scene.lights[0].position == 2)
     assert tab_b.display.view == "image"
-    assert same_arrays(tab_b.packed_arrays(), tab_b.scene.pack())
+    assert same_arrays(tab_b.packed_arrays(), shadelab.pack(tab_b.scene))
 
 
 # --- what the page shows -----------------------------------------------------------------------
@@ -286,7 +287,7 @@ def test_the_ray_tracer_s_frames_are_what_render_gives(state):
     assert state.set("render.renderer", "raytrace") is True, "its own controls appear"
     assert len(state.packed_arrays().spheres) == 3, "the ray tracer's spheres are exact"
     state.set("materials.center.kr", 0.5)
-    assert state.packed is not None and same_arrays(state.packed, state.scene.pack(exact=True))
+    assert state.packed is not None and same_arrays(state.packed, shadelab.pack(state.scene, renderer="raytrace"))
     (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
     assert np.array_equal(decoded(frame.png), encode(shadelab.render(state.scene)))
     fields = {c["field"] for group in controls(state) for c in group["controls"]}
@@ -329,8 +330,19 @@ def test_the_probe_s_terms_sum_to_the_pixel(state, mode):
         (geometry,) = s["lights"]
         L, N, R = (np.array(v) for v in (geometry["L"], s["N"], geometry["R"]))
         assert np.isclose(np.linalg.norm(L), 1) and np.isclose(np.linalg.norm(N), 1)
-        assert np.allclose(R, 2 * (N @ L) * N - L)
+        assert_mirror(R, L, N)
         assert np.allclose(np.array(s["point"]) + geometry["d"] * L, [2, 2, 2])
+
+
+def assert_mirror(R, L, N):
+    """R is L mirrored about N, checked by geometry rather than by the formula: unit, at the
+    same angle to N as L, in the plane of N and L, on the other side of N (R + L along N)."""
+    assert np.isclose(np.linalg.norm(R), 1)
+    assert np.isclose(R @ N, L @ N), "the angle of reflection is the angle of incidence"
+    assert abs(np.cross(N, L) @ R) < 1e-9, "R lies in the plane of N and L"
+    assert np.linalg.norm(np.cross(R + L, N)) < 1e-9, "R + L points along N"
+    if np.linalg.norm(np.cross(N, L)) > 1e-6:
+        assert not np.allclose(R, L)
 
 
 def test_the_ray_traced_probe_sums_its_reflected_light_too(state):
@@ -376,6 +388,29 @@ def test_the_probe_with_a_directional_light_is_json(state):
     result = probe(state.scene, state.packed_arrays(), x, y)
     assert result["samples"][0]["lights"][0]["d"] == "inf"
     json.dumps(result)
+
+
+def test_material_and_light_edits_shade_the_kept_visibility_buffer(state, monkeypatch):
+    from shadelab import raster
+
+    calls = []
+    rasterize = raster.rasterize
+    monkeypatch.setattr(raster, "rasterize", lambda *args: calls.append(args) or rasterize(*args))
+    snap = state.snapshot()
+    views.frames(snap.scene, state.packed_arrays(), snap.display, buffers=snap.buffers)
+    assert len(calls) == 1
+    for field, value in (("materials.left.ks", 0.3), ("lights[0].position", [1, 2, 3]), ("ambient.intensity", 0.2)):
+        state.set(field, value)
+        snap = state.snapshot()
+        frame, = views.frames(snap.scene, state.packed_arrays(), snap.display, buffers=snap.buffers)
+        assert len(calls) == 1, f"an edit of {field} must not rasterize again"
+        expected = encode(shadelab.render(state.scene))
+        del calls[1:]                                   # that render's own rasterization
+        assert np.array_equal(decoded(frame.png), expected), field
+    state.set("objects[0].radius", 0.3)
+    snap = state.snapshot()
+    views.frames(snap.scene, state.packed_arrays(), snap.display, buffers=snap.buffers)
+    assert len(calls) == 2, "a geometry edit rasterizes again"
 
 
 # --- the scene file ------------------------------------------------------------------------------

@@ -24,8 +24,9 @@ def test_rendered_images_show_inline():
                            objects=[shadelab.Sphere(radius=1)])
     image = shadelab.render(scene)
     assert isinstance(image, np.ndarray) and image.dtype == np.float32 and image.shape == (6, 8, 3)
-    for shown in (image, scene):
-        picture = PILImage.open(io.BytesIO(shown._repr_png_()))
+    # an Image by its _repr_png_, a Scene by the PNG formatter shadelab registers with IPython
+    for png in (image._repr_png_(), shadelab._scene_png(scene)):
+        picture = PILImage.open(io.BytesIO(png))
         assert picture.size == (8, 6)
 
 

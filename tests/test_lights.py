@@ -7,13 +7,14 @@ import pytest
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab import lights as lt
+from shadelab import packed as pk
+from shadelab.model import incident_arrays, light_incident
 
 
 def test_point_light_direction_distance_and_attenuation():
     light = shadelab.PointLight(position=[0, 0, 0], intensity=[1, 0.5, 0.25], attenuation=[1, 0.5, 0.25])
     points = np.array([[2.0, 0, 0], [0, 0, -4.0]])
-    L, E, d = light.incident(points)
+    L, E, d = light_incident(light, points)
     assert_allclose(L[0], [[-1, 0, 0], [0, 0, 1]])
     assert_allclose(d[0], [2, 4])
     # fatt = 1 / (1 + 0.5 d + 0.25 d^2): 1/3 at d = 2, 1/7 at d = 4
@@ -22,13 +23,13 @@ def test_point_light_direction_distance_and_attenuation():
 
 def test_attenuation_is_capped_at_one():
     light = shadelab.PointLight(position=[0, 0, 0], attenuation=[0.25, 0, 0])
-    _, E, _ = light.incident(np.array([[1.0, 0, 0]]))
+    _, E, _ = light_incident(light, np.array([[1.0, 0, 0]]))
     assert_allclose(E[0, 0], 1.0)
 
 
 def test_directional_light_is_the_same_everywhere():
     light = shadelab.DirectionalLight(direction=[0, -2, 0], intensity=0.8)
-    L, E, d = light.incident(np.random.default_rng(0).normal(size=(5, 3)) * 100)
+    L, E, d = light_incident(light, np.random.default_rng(0).normal(size=(5, 3)) * 100)
     assert_allclose(L[0], np.tile([0, 1, 0], (5, 1)))
     assert_allclose(E[0], 0.8)
     assert np.all(np.isinf(d))
@@ -39,7 +40,7 @@ def test_spot_factor_inside_at_the_edge_and_outside_the_cone(cutoff, exponent):
     light = shadelab.SpotLight(position=[0, 0, 0], direction=[0, 0, -1], cutoff=cutoff, exponent=exponent)
     angles = np.radians([0.0, cutoff / 2, cutoff - 1e-6, cutoff + 1e-3, 95.0])
     points = np.c_[np.sin(angles), np.zeros(5), -np.cos(angles)] * 3.0
-    _, E, _ = light.incident(points)
+    _, E, _ = light_incident(light, points)
     expected = np.cos(angles) ** exponent
     expected[3:] = 0.0
     assert_allclose(E[0, :, 0], expected, atol=1e-9)
@@ -47,9 +48,10 @@ def test_spot_factor_inside_at_the_edge_and_outside_the_cone(cutoff, exponent):
 
 def test_spot_cone_edge_by_packed_row():
     light = shadelab.SpotLight(position=[0, 1, 0], direction=[0, -1, 0], cutoff=60, exponent=2)
-    rows = light.rows()
-    assert math.isclose(rows[0, lt.COS_CUTOFF], 0.5)
-    L, d, fatt, spot = lt.incident(rows, 0, (math.sqrt(3) - 1e-9, 0.0, 0.0))   # 60 degrees off axis
+    rows = pk.light_rows(light)
+    assert math.isclose(rows[0, pk.COS_CUTOFF], 0.5)
+    point = (math.sqrt(3) - 1e-9, 0.0, 0.0)     # 60 degrees off axis
+    L, d, fatt, spot = (a[0, 0] for a in incident_arrays(rows, [point]))
     assert abs(spot - 0.25) < 1e-8 and fatt == 1.0 and abs(d - 2.0) < 1e-8
 
 
@@ -64,10 +66,10 @@ def test_area_light_is_a_sum_of_point_samples_carrying_il_over_samples(kind):
         x = np.sort(light.sample_points()[:, 0])
         # one sample in each twelfth of the segment
         assert np.all(np.floor((x + 1) / 2 * 12) == np.arange(12))
-    rows = light.rows()
-    assert rows.shape == (12, lt.LIGHT_COLUMNS)
-    assert_allclose(rows[:, lt.IL:lt.IL + 3].sum(axis=0), [1, 0.8, 0.6])
-    assert_allclose(rows[:, lt.WEIGHT], 1 / 12)
+    rows = pk.light_rows(light)
+    assert rows.shape == (12, pk.LIGHT_COLUMNS)
+    assert_allclose(rows[:, pk.IL:pk.IL + 3].sum(axis=0), [1, 0.8, 0.6])
+    assert_allclose(rows[:, pk.WEIGHT], 1 / 12)
 
 
 def test_area_lights_are_seeded_and_reproducible():

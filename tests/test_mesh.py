@@ -6,7 +6,7 @@ import trimesh
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab.mesh import load_mesh, vertex_normals
+from shadelab.scene.mesh import load_mesh, vertex_normals
 
 PRIMITIVES = [
     shadelab.Sphere(radius=0.7, subdivisions=2),

@@ -5,6 +5,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 import shadelab
+from shadelab.model import surface_arrays
 from shadelab.raster import rasterize
 
 from conftest import mesh_scene, ortho_camera
@@ -29,7 +30,7 @@ def _coverage_count(vertices, faces, camera, width, height):
     count = np.zeros((height, width), int)
     for face in faces:
         scene = mesh_scene(vertices, face[None], camera=camera, width=width, height=height)
-        count += rasterize(scene.pack(), camera, width, height).ids >= 0
+        count += rasterize(shadelab.pack(scene), width, height).ids >= 0
     return count
 
 
@@ -48,7 +49,7 @@ def test_shared_edges_cover_every_pixel_exactly_once(camera):
     # inside the square's outline every pixel is drawn: the union equals the whole-square coverage
     square = mesh_scene(np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0.0]]), np.array([[0, 1, 2], [0, 2, 3]]),
                         camera=camera, width=48, height=48)
-    outline = rasterize(square.pack(), camera, 48, 48).ids >= 0
+    outline = rasterize(shadelab.pack(square), 48, 48).ids >= 0
     assert_array_equal(inside, outline)
     assert inside.sum() > 500
 
@@ -70,8 +71,8 @@ def test_z_order_does_not_depend_on_draw_order():
     for order in ((near, far), (far, near)):
         vertices = np.concatenate(order)
         scene = mesh_scene(vertices, np.array([[0, 1, 2], [3, 4, 5]]), camera=camera, width=40, height=40)
-        buffer = rasterize(scene.pack(), camera, 40, 40)
-        packed = scene.pack()
+        buffer = rasterize(shadelab.pack(scene), 40, 40)
+        packed = shadelab.pack(scene)
         z = np.where(buffer.ids >= 0, packed.triangles[buffer.ids, 0, 2], np.nan)
         results.append(z)
     assert_array_equal(results[0], results[1])
@@ -83,7 +84,7 @@ def test_triangles_crossing_the_near_plane_are_clipped_not_dropped():
     camera = shadelab.Camera(position=[0, 1, 0], look_at=[0, 1, -1], fov=60, near=0.1)
     floor = np.array([[-50, 0, 10], [50, 0, 10], [50, 0, -50], [-50, 0, -50.0]])
     scene = mesh_scene(floor, np.array([[0, 1, 2], [0, 2, 3]]), camera=camera, width=64, height=64)
-    ids = rasterize(scene.pack(), camera, 64, 64).ids
+    ids = rasterize(shadelab.pack(scene), 64, 64).ids
     # every row below the horizon (the far edge at z = -50 lies just below the centre) is covered
     pixels, _ = camera.project(np.array([[0, 0, -50.0]]), 64, 64)
     far_row = int(np.ceil(pixels[0, 1] - 0.5))
@@ -96,11 +97,11 @@ def test_interpolation_is_perspective_correct():
     # a slanted quad; its points must lie on the camera ray through each pixel centre
     vertices = np.array([[-2, -0.5, 1], [2, -0.5, 1], [2, 0.5, -3], [-2, 0.5, -3.0]])
     scene = mesh_scene(vertices, np.array([[0, 1, 2], [0, 2, 3]]), camera=camera, width=80, height=60)
-    packed = scene.pack()
-    buffer = rasterize(packed, camera, 80, 60)
+    packed = shadelab.pack(scene)
+    buffer = rasterize(packed, 80, 60)
     hit = buffer.ids >= 0
     assert hit.sum() > 2000
-    points, _, _ = shadelab.surface.surface_arrays(buffer.ids[hit], buffer.b1[hit], buffer.b2[hit], packed, camera)
+    points, _, _ = surface_arrays(buffer.ids[hit], buffer.b1[hit], buffer.b2[hit], packed)
     origins, directions = camera.rays(80, 60)
     to_point = points - origins[hit]
     off_ray = np.linalg.norm(np.cross(to_point, directions[hit]), axis=1)

@@ -6,8 +6,9 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import shadelab
-from shadelab import lights as lt
-from shadelab.shading import shade, term_count
+from shadelab import packed as pk
+from shadelab.model import shade, term_count
+from shadelab.raster import rasterize
 
 from conftest import ortho_camera, pixel_centres_world, sphere_scene
 
@@ -70,8 +71,8 @@ def test_phong_converges_to_the_exact_sphere():
 def test_flat_shading_is_constant_over_each_triangle():
     scene = sphere_scene(shadelab.Material(ks=0.8, n=20), [shadelab.PointLight(position=[2, 2, 3])],
                          ambient=0.2, shading="flat", subdivisions=2, width=96, height=96)
-    packed = scene.pack()
-    buffer = shadelab.raster.rasterize(packed, scene.camera, 96, 96)
+    packed = shadelab.pack(scene)
+    buffer = rasterize(packed, 96, 96)
     image = np.asarray(shadelab.render(scene, packed=packed)).reshape(-1, 3)
     ids = buffer.ids.ravel()
     for t in np.unique(ids[ids >= 0]):
@@ -98,7 +99,7 @@ def test_gouraud_at_a_vertex_pixel_equals_the_model_at_that_vertex():
     scene = mesh_scene(vertices, faces, normals, camera=camera, lights=lights, material=material, ambient=0.3)
     scene.render.shading = "gouraud"
     image = np.asarray(shadelab.render(scene), dtype=np.float64)
-    packed = scene.pack()
+    packed = shadelab.pack(scene)
     # the top-left fill rule leaves out the pixels on the grid's bottom and right edges
     for row, col in [(r, c) for r in range(3) for c in range(3)]:
         v, pixel_row, pixel_col = row * 4 + col, row * 8 + 4, col * 8 + 4
@@ -140,8 +141,8 @@ def test_shade_matches_the_lecture_equation(N, L, V, ka, kd, ks, n, blinn, IL, O
     material = shadelab.Material(ka=ka, kd=kd, ks=ks, n=n, color=Od, specular_color=Os,
                                  specular="blinn" if blinn else "phong")
     light = shadelab.DirectionalLight(direction=-L, intensity=IL)
-    terms, _ = shade(np.zeros((1, 3)), N[None], V[None], [0], material.packed()[None], np.full(3, 0.3),
-                     light.rows(), 1)
+    terms, _ = shade(np.zeros((1, 3)), N[None], V[None], [0], pk.material_row(material)[None], np.full(3, 0.3),
+                     pk.light_rows(light), 1)
     expected = reference(N, L, V, np.array(IL), 0.3, 0, ka, kd, ks, n, np.array(Od), np.array(Os), blinn)
     assert_allclose(terms[0, 0], expected, rtol=1e-9, atol=1e-12)
 
@@ -166,7 +167,8 @@ def test_no_specular_where_the_light_is_behind_the_surface():
     V = 2 * np.dot(N[0], L) * N - L
     light = shadelab.DirectionalLight(direction=-L, intensity=1)
     material = shadelab.Material(ka=0.1, kd=1, ks=1, n=1)
-    terms, _ = shade(np.zeros((1, 3)), N, V, [0], material.packed()[None], np.ones(3), light.rows(), 1, split=True)
+    terms, _ = shade(np.zeros((1, 3)), N, V, [0], pk.material_row(material)[None], np.ones(3), pk.light_rows(light), 1,
+                     split=True)
     assert_allclose(terms[0, 2:], 0)
     assert_allclose(terms[0, 1], 0.1)
 
@@ -175,15 +177,15 @@ def test_light_and_surface_colours_multiply_channel_by_channel():
     N = V = np.array([[0, 0, 1.0]])
     light = shadelab.DirectionalLight(direction=[0, 0, -1], intensity=[1.0, 1.0, 0.0])
     material = shadelab.Material(color=[0.2, 0.4, 1.0], ka=0, kd=1, ks=0)
-    terms, _ = shade(np.zeros((1, 3)), N, V, [0], material.packed()[None], np.zeros(3), light.rows(), 1)
+    terms, _ = shade(np.zeros((1, 3)), N, V, [0], pk.material_row(material)[None], np.zeros(3), pk.light_rows(light), 1)
     assert_allclose(terms[0, 0], [0.2, 0.4, 0.0])
 
 
 def test_visibility_scales_each_light_row():
     N = V = np.array([[0, 0, 1.0]])
-    rows = np.concatenate([shadelab.DirectionalLight(direction=[0, 0, -1], intensity=0.5).rows()] * 2)
-    rows[1, lt.OWNER] = 1
-    material = shadelab.Material(ka=0, kd=1, ks=0).packed()[None]
+    rows = np.concatenate([pk.light_rows(shadelab.DirectionalLight(direction=[0, 0, -1], intensity=0.5))] * 2)
+    rows[1, pk.OWNER] = 1
+    material = pk.material_row(shadelab.Material(ka=0, kd=1, ks=0))[None]
     terms, _ = shade(np.zeros((1, 3)), N, V, [0], material, np.zeros(3), rows, 2, vis=[[1.0, 0.25]], split=True)
     assert terms.shape == (1, term_count(2), 3)
     assert_allclose(terms[0, 2], 0.5)

@@ -8,8 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab import trace_kernels as tk
-from shadelab.trace import Geometry
+from shadelab.trace import Geometry, shapes
 from test_cli import test_bad_scene_exits_2_with_one_line_and_keeps_the_old_output as check_bad_scene
 
 UP = [0.0, 1.0, 0.0]
@@ -31,7 +30,7 @@ def floor_pixel(scene, x, z=0.0):
 
 def floor_visibility(scene, xs, seed=0):
     """(len(xs), K) visibility of each light row at the floor points (x, 0, 0)."""
-    packed = scene.pack(seed, exact=True)
+    packed = shadelab.pack(scene, renderer="raytrace", seed=seed)
     points = np.c_[xs, np.zeros(len(xs)), np.zeros(len(xs))]
     normals = np.tile(UP, (len(xs), 1))
     return Geometry(packed).visibility(points, normals, normals, packed.lights)
@@ -139,13 +138,13 @@ def test_passing_over_the_shapes_that_cannot_shadow_a_point_changes_nothing():
     lights = [shadelab.SphereLight(position=[1, 5, 1], radius=0.8, samples=24),
               shadelab.LineLight(start=[-3, 4, 0], end=[2, 4.5, -1], samples=12),
               shadelab.PointLight(position=[0, 3, 3]), shadelab.DirectionalLight(direction=[0.3, -1, 0.2])]
-    packed = floor_scene(spheres + walls, lights).pack(exact=True)
+    packed = shadelab.pack(floor_scene(spheres + walls, lights), renderer="raytrace")
     geometry = Geometry(packed)
     points = np.c_[rng.uniform(-5, 5, 4000), np.zeros(4000), rng.uniform(-5, 5, 4000)]
     normals = np.tile(UP, (len(points), 1))
     culled = geometry.visibility(points, normals, normals, packed.lights)
     every = np.empty_like(culled)
-    tk.shadow_shapes(points, normals, normals, packed.lights, np.full((len(packed.lights), 4), -1.0),
+    shapes.shadow_shapes(points, normals, normals, packed.lights, np.full((len(packed.lights), 4), -1.0),
                      packed.spheres, geometry.sphere_kt, packed.planes, geometry.plane_kt, every)
     assert 0.05 < np.mean(culled == 0) < 0.95
     assert np.array_equal(culled, every)

@@ -15,10 +15,12 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
 
 import shadelab
-from shadelab import trace_kernels as tk
+from shadelab.trace import rays as tk
 from shadelab.cli import main
 from shadelab.progress import progress_bar
-from shadelab.trace import Geometry, Rays, _secondary_rays, camera_frame
+from shadelab.packed import camera_frame
+from shadelab.trace import Geometry, Rays
+from shadelab.trace.whitted import _secondary_rays
 
 
 def trace_scene(objects, lights=(), ambient=0.2, width=64, height=48, camera=None, materials=None, **render):
@@ -61,7 +63,7 @@ def test_primary_rays_are_the_cameras_rays(camera):
 
 def test_spheres_and_planes_are_intersected_exactly():
     scene = trace_scene([shadelab.Sphere(center=[0, 1, 0], radius=0.5), shadelab.Plane(size=[4, 2])])
-    packed = scene.pack(exact=True)
+    packed = shadelab.pack(scene, renderer="raytrace")
     assert len(packed.triangles) == 0 and len(packed.spheres) == 1 and len(packed.planes) == 1
     geometry = Geometry(packed)
     batch = rays([[0, 5, 0], [0.3, 5, 0], [1.9, 5, 0.9], [2.1, 5, 0], [0, 5, 1.1]], [[0, -1, 0]] * 5)
@@ -76,7 +78,7 @@ def test_spheres_and_planes_are_intersected_exactly():
 def test_embree_u_v_are_the_barycentrics_b1_b2():
     vertices = np.array([[0.0, 0, 0], [2, 0, 0], [0, 1, 0], [2, 1, 0.5]])
     scene = trace_scene([shadelab.MeshObject.from_arrays(vertices, [[0, 1, 2], [1, 3, 2]], closed=False)])
-    packed = scene.pack(exact=True)
+    packed = shadelab.pack(scene, renderer="raytrace")
     b1, b2 = 0.25, 0.6
     # Embree given shared vertices (the scene's vertex ids), and given three corners a triangle
     for geometry in (Geometry(packed), Geometry(packed._replace(vertex_ids=np.zeros((0, 3), np.int64)))):
@@ -104,7 +106,7 @@ def test_rays_leaving_a_surface_never_hit_it_again(seed, radius, distance):
     never meet it again; rays going into it meet its far side a whole chord away."""
     rng = np.random.default_rng(seed)
     shift = rng.normal(size=3) * distance
-    geometry = Geometry(_self_intersection_scene(shift, radius).pack(exact=True))
+    geometry = Geometry(shadelab.pack(_self_intersection_scene(shift, radius), renderer="raytrace"))
     count = 4000
     targets = shift + radius * (rng.normal(size=(count, 3)) * [2.5, 1.5, 2.5] + [1.5, 0, 0])
     sources = targets + rng.normal(size=(count, 3)) * 6 * radius
@@ -184,7 +186,7 @@ def _follow(geometry, origin, direction, bounces):
 def test_a_ray_through_a_glass_slab_comes_out_parallel_and_shifted_by_snell(degrees):
     glass = shadelab.Material(ka=0, kd=0, ks=0, kt=1.0, ior=1.5)
     slab = shadelab.Box(center=[0, 0, 0], size=[40, 0.5, 40], material=glass)
-    geometry = Geometry(trace_scene([slab]).pack(exact=True))
+    geometry = Geometry(shadelab.pack(trace_scene([slab]), renderer="raytrace"))
     theta = math.radians(degrees)
     incoming = np.array([math.sin(theta), -math.cos(theta), 0.0])
     (top, inside, _), (bottom, outgoing, _) = _follow(geometry, [0, 2, 0], incoming, 2)
@@ -211,7 +213,7 @@ def test_total_internal_reflection_beyond_the_critical_angle():
 
 def test_inside_glass_a_ray_past_the_critical_angle_is_all_reflected():
     glass = shadelab.Material(ka=0, kd=0, ks=0, kr=0.1, kt=0.9, ior=1.5)
-    geometry = Geometry(trace_scene([shadelab.Box(size=[4, 1, 4], material=glass)]).pack(exact=True))
+    geometry = Geometry(shadelab.pack(trace_scene([shadelab.Box(size=[4, 1, 4], material=glass)]), renderer="raytrace"))
     angle = math.radians(60)
     path = _follow(geometry, [0, 0, 0], [math.sin(angle), math.cos(angle), 0], 1)
     point, direction, weight = path[0]

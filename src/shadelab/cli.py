@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import SceneError
+from .scene.fields import SceneError
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
@@ -69,10 +69,11 @@ def _tune_process():
     glibc keeps the memory a render frees instead of handing it back to the kernel: the ray
     tracer allocates and frees the arrays of each tile and bounce, and by default each freed
     block is unmapped or trimmed and the next tile faults the same pages in again, some 10^5
-    page faults (a quarter of a 1920x1080 render on a 2-core machine). And Numba's OpenMP
+    page faults (a quarter of a 1920x1080 render on a 2-core machine). And the kernels' OpenMP
     workers sleep between parallel loops instead of spinning (unless OMP_WAIT_POLICY says
     otherwise): spinning takes a core from the Embree threads and the Python code between
-    the loops, a third more CPU time for the same image."""
+    the loops, a third more CPU time for the same image. (OpenMP reads its environment when
+    the first kernel module loads, so this runs before the renderer is imported.)"""
     import ctypes
     import os
 
@@ -87,13 +88,13 @@ def _tune_process():
 
 
 def _render(args):
-    from .errors import integer
-    from .image import aov_picture, save_image
-    from .render import render
-    from .scene import MAX_DEPTH, MAX_SAMPLES
-    from .scenefile import load_scene
-
     _tune_process()
+    from .image import aov_picture, save_image
+    from .rendering import render
+    from .scene.fields import integer
+    from .scene.file import load_scene
+    from .scene.scene import MAX_DEPTH, MAX_SAMPLES
+
     scene = load_scene(args.scene)
     output = Path(args.output) if args.output else Path(args.scene).with_suffix(".png")
     for name, value in (("--width", args.width), ("--height", args.height)):
@@ -127,12 +128,12 @@ def _beside(output, name):
 
 
 def _figures(args):
+    _tune_process()
     from contextlib import nullcontext
 
     from .figures import FIGURES, write_figures
     from .progress import silenced
 
-    _tune_process()
     only = [n.strip() for n in args.only.split(",") if n.strip()]
     unknown = [n for n in only if n not in FIGURES]
     if unknown:

@@ -10,13 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .camera import Camera
 from .image import aov_picture, contact_sheet, save_image
-from .lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight, incident
-from .material import Material
-from .objects import Plane, Sphere
-from .render import render
-from .scene import RenderSettings, Scene
+from .model import incident_arrays
+from .packed import light_rows
+from .rendering import render
+from .scene.camera import Camera
+from .scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
+from .scene.material import Material
+from .scene.objects import Plane, Sphere
+from .scene.scene import RenderSettings, Scene
 
 PANEL = (640, 300)
 SPHERE_X = (-1.2, 0.0, 1.2)
@@ -137,7 +139,8 @@ def attenuation():
         for c, distance in zip(cs, distances):
             light = PointLight(position=distance * direction, intensity=1.0, attenuation=c)
             nearest = 0.8 * direction                   # the sphere point facing the light
-            _, d, fatt, _ = incident(light.rows(), 0, tuple(nearest))
+            _, d, fatt, _ = incident_arrays(light_rows(light), nearest[None])
+            d, fatt = d[0, 0], fatt[0, 0]
             row.append(_single([Sphere(radius=0.8, material=material)], [light],
                                f"c1, c2, c3 = {c[0]}, {c[1]}, {c[2]}\nfatt = {fatt:.2f} at d = {d:.2f}", Ia=0.2))
         rows.append(row)

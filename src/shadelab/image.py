@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
+from .scene.fields import SceneError
 
 # zlib level of the PNGs written: the pixels are the same at any level, and 3 writes a
 # 1920x1080 render in about half the time of Pillow's default 6, for about a third more bytes
@@ -87,7 +87,9 @@ def save_image(image, path, gamma=None):
     from PIL import Image as PILImage
 
     path = Path(path)
-    image_format = PILImage.registered_extensions().get(path.suffix.lower())
+    # PNG without asking Pillow for its every format (which loads each plugin, 0.1 s)
+    suffix = path.suffix.lower()
+    image_format = "PNG" if suffix == ".png" else PILImage.registered_extensions().get(suffix)
     if image_format is None:
         raise SceneError(f'cannot write "{path}": unknown image format "{path.suffix}" (use .png)', "output")
     directory = path.parent

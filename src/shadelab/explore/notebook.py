@@ -11,8 +11,8 @@ image below is drawn again by ``views.frames``, exactly as the browser page draw
 import ipywidgets as widgets
 import numpy as np
 
-from ..errors import SceneError
-from ..scenefile import dump_scene
+from ..scene.fields import SceneError
+from ..scene.file import dump_scene
 from . import views
 from .probe import probe
 from .state import VIEWS, ExplorerState, controls, default_scene
@@ -38,7 +38,7 @@ class Explorer(widgets.HBox):
 
     def redraw(self):
         snap = self.state.snapshot()
-        frames = views.frames(snap.scene, self.state.packed_arrays(), snap.display)
+        frames = views.frames(snap.scene, self.state.packed_arrays(), snap.display, buffers=snap.buffers)
         self.images.children = [widgets.VBox([widgets.Label(frame.slot if len(frames) > 1 else ""),
                                               widgets.Image(value=frame.png, format="png")]) for frame in frames]
 

@@ -2,25 +2,27 @@
 
 The terms and factors are the renderer's own (``render(scene, aovs=True)`` at that pixel), so
 they sum to the pixel's intensity. The geometry comes from the hit record: the point p, N and V
-from ``surface_arrays``, L and d from ``lights.incident_arrays``, for each point where the
+from ``model.surface_arrays``, L and d from ``model.incident_arrays``, for each point where the
 shading mode evaluates the model (the pixel for Phong, the triangle's centroid for flat, its
 three corners for Gouraud, whose intensities the pixel interpolates with weights b0, b1, b2;
-each corner's terms come from ``shading.shade``, with the renderer's shadow rays when it casts
+each corner's terms come from ``model.shade``, with the renderer's shadow rays when it casts
 them). Under the ray tracer the point is found on the tessellated surface the rasterizer sees.
 """
 
 import numpy as np
 
-from .. import lights as lt
-from .. import material as mt
-from ..errors import SceneError
+from .. import packed as pk
 from ..image import encode
+from ..model import FACTOR_NAMES, incident_arrays, shade, surface_arrays
+from ..packed import pack
 from ..raster import rasterize
-from ..render import render
-from ..shading import shade
-from ..surface import surface_arrays
-from ..trace import visibility_at
-from .state import jsonable, pack
+from ..raster.shadows import visibility_at
+from ..rendering import render
+from ..scene.fields import SceneError
+from ..scene.lights import LIGHT_TYPES
+from ..scene.material import SPECULAR_MODELS
+from ..vec import reflect_arrays
+from .state import jsonable
 
 
 def probe(scene, packed, x, y, shading=None):
@@ -34,16 +36,16 @@ def probe(scene, packed, x, y, shading=None):
     pixel = np.asarray(image[y, x], dtype=np.float64)
     result = {"x": x, "y": y, "shading": mode, "pixel": pixel, "clipped": bool(np.any(pixel > 1)),
               "encoded": encode(pixel[None, None], settings.gamma)[0, 0], "Ia": packed.ambient}
-    geometry = pack(scene, exact=False) if len(packed.spheres) or len(packed.planes) \
+    geometry = pack(scene, "raster") if len(packed.spheres) or len(packed.planes) \
         else packed     # the ray tracer's exact spheres and planes: find the point on their tessellation
-    buffer = rasterize(geometry, scene.camera, settings.width, settings.height)
+    buffer = rasterize(geometry, settings.width, settings.height)
     t = int(buffer.ids[y, x])
     result["hit"] = t >= 0
     if t < 0:
         result["background"] = settings.background
         return jsonable(result)
     _, aovs = render(scene, aovs=True, packed=packed, shading=mode, progress=False)
-    kinds = {cls: kind for kind, cls in lt.LIGHT_TYPES.items()}
+    kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
     terms = [("ki Od", "intrinsic", None), ("Ia ka Od", "ambient", None)]
     for j in range(packed.n_lights):
         terms += [("fatt spot IL kd Od (N.L)", f"diffuse_{j}", j), ("fatt spot IL ks Os (R.V)^n", f"specular_{j}", j)]
@@ -51,22 +53,24 @@ def probe(scene, packed, x, y, shading=None):
     result["terms"] = [{"name": name, "aov": aov, "light": j, "value": aovs[aov][y, x]} for name, aov, j in terms]
     result["sum"] = np.sum([aovs[aov][y, x].astype(np.float64) for _, aov, _ in terms], axis=0)
     result["lights"] = [{"light": j, "kind": kinds[type(light)], "IL": light.intensity,
-                         **{name: float(aovs[f"{name}_{j}"][y, x]) for name in ("n_dot_l", "r_dot_v", "fatt", "spot")}}
+                         **{name: float(aovs[f"{name}_{j}"][y, x]) for name in FACTOR_NAMES}}
                         for j, light in enumerate(scene.lights)]
-    row = geometry.materials[geometry.material_ids[t]]
-    result["material"] = {"name": _material_name(scene, row), "Od": row[mt.OD:mt.OD + 3], "Os": row[mt.OS:mt.OS + 3],
-                          "ki": row[mt.KI], "ka": row[mt.KA], "kd": row[mt.KD], "ks": row[mt.KS], "n": row[mt.N_EXP],
-                          "specular": mt.SPECULAR_MODELS[int(row[mt.MODEL])]}
+    m = int(geometry.material_ids[t])
+    row = geometry.materials[m]
+    names = [name for name, r in geometry.material_rows.items() if r == m]
+    result["material"] = {"name": names[0] if len(names) == 1 else None, "Od": row[pk.OD:pk.OD + 3],
+                          "Os": row[pk.OS:pk.OS + 3], "ki": row[pk.KI], "ka": row[pk.KA], "kd": row[pk.KD],
+                          "ks": row[pk.KS], "n": row[pk.N_EXP], "specular": SPECULAR_MODELS[int(row[pk.MODEL])]}
     traced = settings.renderer == "raytrace"
     result["renderer"] = settings.renderer
-    result["samples"] = _samples(geometry, scene.camera, "phong" if traced else mode, t, float(buffer.b1[y, x]),
+    result["samples"] = _samples(geometry, "phong" if traced else mode, t, float(buffer.b1[y, x]),
                                  float(buffer.b2[y, x]), settings.casts_shadows())
     if traced:
         result["samples"][0]["where"] = "the primary ray's hit"
     return jsonable(result)
 
 
-def _samples(packed, camera, mode, t, b1, b2, shadows):
+def _samples(packed, mode, t, b1, b2, shadows):
     """Where ``mode`` evaluated the model for a pixel of triangle t at barycentrics (b1, b2),
     with the renderer's shadow rays when it casts them."""
     if mode == "phong":
@@ -78,12 +82,12 @@ def _samples(packed, camera, mode, t, b1, b2, shadows):
     ids = np.full(len(bary), t)
     sb1, sb2 = (np.array(column, dtype=np.float64) for column in zip(*bary))
     smooth = mode != "flat"
-    points, normals, views = surface_arrays(ids, sb1, sb2, packed, camera, smooth=smooth)
-    vis = visibility_at(packed, camera, ids, sb1, sb2, smooth, quiet=True) if shadows and len(packed.lights) else None
+    points, normals, views = surface_arrays(ids, sb1, sb2, packed, smooth=smooth)
+    vis = visibility_at(packed, ids, sb1, sb2, smooth, quiet=True) if shadows and len(packed.lights) else None
     terms, _ = shade(points, normals, views, packed.material_ids[ids], packed.materials, packed.ambient,
                      packed.lights, packed.n_lights, vis=vis, split=True)
-    L, d, _, _ = lt.incident_arrays(packed.lights, points)
-    owners = packed.lights[:, lt.OWNER].astype(int)
+    L, d, _, _ = incident_arrays(packed.lights, points)
+    owners = packed.lights[:, pk.OWNER].astype(int)
     samples = []
     for k in range(len(bary)):
         N = normals[k]
@@ -92,15 +96,9 @@ def _samples(packed, camera, mode, t, b1, b2, shadows):
             rows = owners == j
             towards = L[rows, k].mean(axis=0)          # an area light: the mean over its samples
             towards = towards / (np.linalg.norm(towards) or 1.0)
-            # the mirror direction of L about N (the direction convention of vec.py), for display
-            mirror = 2 * float(N @ towards) * N - towards
-            per_light.append({"light": j, "L": towards, "R": mirror, "d": float(np.mean(d[rows, k])),
+            per_light.append({"light": j, "L": towards, "R": reflect_arrays(towards, N)[0],
+                              "d": float(np.mean(d[rows, k])),
                               "samples": int(rows.sum())})
         samples.append({"where": where[k], "weight": weights[k], "point": points[k], "N": N, "V": views[k],
                         "lights": per_light, "I": terms[k].sum(axis=0)})
     return samples
-
-
-def _material_name(scene, row):
-    names = [name for name, m in scene.materials.items() if np.array_equal(m.packed(), row)]
-    return names[0] if len(names) == 1 else None

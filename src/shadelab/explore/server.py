@@ -15,7 +15,6 @@ the full frame follows as soon as the control is let go.
 
 import asyncio
 import contextlib
-import dataclasses
 import ipaddress
 import json
 import socket
@@ -29,18 +28,20 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from urllib.parse import urlsplit
 
-import numba
 from starlette.applications import Starlette
 from starlette.responses import FileResponse
 from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from ..errors import SceneError
-from ..scenefile import dump_scene
+from ..scene.fields import SceneError
+from ..packed import pack
+from ..scene.file import dump_scene
+from ..threads import set_threads
 from . import views
 from .probe import probe
-from .state import MAX_MESSAGE, Display, ExplorerState, controls, jsonable, pack, parse_message
+from .state import (MAX_MESSAGE, PER_LIGHT, SPLIT_BY_LIGHT, Display, ExplorerState, controls, jsonable,
+                    parse_message)
 
 STATIC = Path(__file__).parent / "static"
 PREVIEW_ABOVE_S = 1 / 60    # a full frame slower than a hand's 60 events a second: drag at half resolution
@@ -135,7 +136,7 @@ class Page:
                                                      message.get("shading")))
                 await self.send_json({"type": "probe", "seq": seq, **result})
             else:
-                frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), Display()))
+                frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), Display(), buffers=snap.buffers))
                 await self.send_frame(frames[0]._replace(slot="download"), seq, False, 0.0, snap.scene)
         except SceneError as error:
             await self.send_error(error, seq, message)
@@ -195,7 +196,8 @@ class Page:
         await self.send_json({"type": "scene", "groups": controls(self.state), "files": self.state.scene_files(),
                               "display": {"view": display.view, "light": display.light, "compare": display.compare,
                                           "pair": list(display.pair), "gain": display.gain},
-                              "lights": len(self.state.scene.lights)})
+                              "lights": len(self.state.scene.lights), "per_light": list(PER_LIGHT),
+                              "split_by_light": list(SPLIT_BY_LIGHT)})
 
     async def send_error(self, error, seq, message):
         reply = {"type": "error", "seq": seq, "message": str(error), "field": error.field}
@@ -239,8 +241,8 @@ async def in_pool(function, *args):
 def render_frames(snap, preview):
     """The frames of a snapshot, in the render thread. A preview renders on one core and leaves
     the other to the browser, which decodes and paints a frame for every move of the hand."""
-    numba.set_num_threads(1 if preview else numba.config.NUMBA_NUM_THREADS)
-    return views.frames(snap.scene, packed_of(snap), snap.display, preview)
+    set_threads(1 if preview else None)
+    return views.frames(snap.scene, packed_of(snap), snap.display, preview, snap.buffers)
 
 
 def packed_of(snap):
@@ -278,23 +280,12 @@ def same_origin(headers):
     return origin is None or urlsplit(origin).netloc == headers.get("host")
 
 
-def warm_up(state):
-    """Run every kernel the page will use once, so the first interaction does not compile them."""
-    scene, packed = state.scene, state.packed_arrays()
-    for compare in (False, True):
-        views.frames(scene, packed, Display(compare=compare), preview=compare)
-    views.frames(scene, packed, Display(view="diffuse"))
-    probe(scene, packed, scene.render.width // 2, scene.render.height // 2)
-    traced = dataclasses.replace(scene, render=dataclasses.replace(scene.render, renderer="raytrace", width=16, height=8))
-    views.frames(traced, pack(traced), Display())
-
-
 def serve(scene_path=None, host="127.0.0.1", port=0, open_browser=True, out=sys.stdout):
     """Serve the explorer for the scene file at ``scene_path`` (None: the lecture's slide-14
     spheres, with the current folder as the root) until interrupted (Ctrl-C)."""
     import uvicorn
 
-    template = prepared(scene_path, out)
+    template = prepared(scene_path)
     if not is_loopback(host):
         print(f"shadelab: warning: serving on {host}, not on this machine only: anyone who can reach it "
               f"can use the explorer and open the scene files in {template.root}", file=sys.stderr)
@@ -313,19 +304,15 @@ def serve(scene_path=None, host="127.0.0.1", port=0, open_browser=True, out=sys.
     print("shadelab: explorer stopped", file=out, flush=True)
 
 
-def prepared(scene, out=None, root=None):
-    """The template every page's state copies, its kernels warmed up: of a scene file (its folder
-    the root), or of a Scene (default: the lecture's slide-14 spheres) with ``root`` (default:
-    the current folder)."""
+def prepared(scene, root=None):
+    """The template every page's state copies: of a scene file (its folder the root), or of a
+    Scene (default: the lecture's slide-14 spheres) with ``root`` (default: the current folder)."""
     from .state import default_scene
 
     if isinstance(scene, (str, Path)):
         template = ExplorerState.from_file(scene)
     else:
         template = ExplorerState(default_scene() if scene is None else scene, root or Path.cwd())
-    if out is not None:
-        print("shadelab: preparing the renderer ...", file=out, flush=True)
-    RENDER_POOL.submit(warm_up, template).result()     # in the thread that will render
     return template
 
 

@@ -12,9 +12,11 @@ SceneError a scene file would get (``materials.left.ks: must be between 0 and 1,
 the state stays as it was. Parts are replaced, never changed in place, so a snapshot taken for a
 render stays valid while later edits arrive.
 
-Packing is done once per geometry: an edit of a material, a light or the ambient light patches
-the packed arrays; an edit of an object (its tessellation, its placement, its material) marks
-them stale and ``packed_arrays`` packs again.
+Packing is done once per geometry: an edit of a material, a light, the ambient light or the
+camera goes through the PackedScene's own ``with_material``, ``with_lights`` and
+``with_camera``; an edit of an object (its tessellation, its placement, its material) or of
+what the packing depends on (the renderer, the seed) marks it stale and ``packed_arrays``
+packs again.
 """
 
 import dataclasses
@@ -26,12 +28,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import SceneError
-from ..lights import LIGHT_TYPES, PointLight
-from ..material import SPECULAR_MODELS, Material
-from ..objects import MeshObject, Plane
-from ..scene import GAMMAS, RENDERERS, SHADING_MODES, PackedScene, RenderSettings, Scene
-from ..scenefile import check_known_keys, file_fields, load_scene, parse_scene
+from ..model import FACTOR_NAMES
+from ..packed import PackedScene, pack
+from ..scene.fields import SceneError
+from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
+from ..scene.lights import LIGHT_TYPES, PointLight
+from ..scene.material import BOUNDS, SPECULAR_MODELS, Material
+from ..scene.objects import MeshObject, Plane
+from ..scene.scene import GAMMAS, RENDERERS, SHADING_MODES, RenderSettings, Scene
 from ..vec import unit
 
 # What a request may ask for: more would stall the page (and every other tab of the server).
@@ -39,9 +43,8 @@ CAPS = {"width": 2048, "height": 2048, "samples": 64, "max_depth": 8, "depth": 8
         "subdivisions": 7, "segments": 2048, "tube_segments": 1024}
 CAPS_BY_KIND = {(Plane, "subdivisions"): 512, (RenderSettings, "samples"): 16}
 
-VIEWS = ("image", "ambient", "diffuse", "specular", "normal", "n_dot_l", "r_dot_v", "fatt", "spot",
-         "clipped", "depth")
-PER_LIGHT = ("n_dot_l", "r_dot_v", "fatt", "spot")          # views that need one light
+VIEWS = ("image", "ambient", "diffuse", "specular", "normal", *FACTOR_NAMES, "clipped", "depth")
+PER_LIGHT = FACTOR_NAMES                                      # views that need one light
 SPLIT_BY_LIGHT = ("diffuse", "specular")                      # views of all lights or one
 GAINS = (1, 2, 4, 8, 16, 32)
 DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain")
@@ -70,6 +73,7 @@ class Snapshot(NamedTuple):
     packed: PackedScene | None
     display: Display
     version: int
+    buffers: dict
 
 
 class ExplorerState:
@@ -80,6 +84,7 @@ class ExplorerState:
         self.initial = named_materials(scene)
         self.initial_packed = packed
         self.version = 0
+        self.buffers = {}       # the rasterizer's visibility buffers, kept for re-shading (views.py)
         self.reset()
 
     @classmethod
@@ -94,7 +99,7 @@ class ExplorerState:
         self.version += 1
 
     def snapshot(self):
-        return Snapshot(self.scene, self.packed, self.display, self.version)
+        return Snapshot(self.scene, self.packed, self.display, self.version, self.buffers)
 
     def packed_arrays(self):
         """The packed arrays of the current scene, packing it if an edit made them stale."""
@@ -151,7 +156,7 @@ class ExplorerState:
                 raise SceneError(f'no material named "{material}"', field)
             old = scene.materials[material]
             new = _rebuilt(old, material_key, value, f"materials.{material}")
-            self._replace_scene(materials={**scene.materials, material: new}, patch_material=(material, old, new))
+            self._replace_scene(materials={**scene.materials, material: new}, patch_material=(material, new))
             return False
         parts = getattr(scene, many)
         index = self._index(int(index), parts, many)
@@ -229,29 +234,25 @@ class ExplorerState:
         return index
 
     def _replace_scene(self, patch_material=None, **changes):
-        """Swap in a scene with ``changes``, patching or dropping the packed arrays to match."""
+        """Swap in a scene with ``changes``, updating or dropping the packed arrays to match."""
         scene = dataclasses.replace(self.scene, **changes)
         packed = self.packed
         if packed is not None:
             if "objects" in changes or ("render" in changes and _packing(scene) != _packing(self.scene)):
                 packed = None
             elif "lights" in changes or "ambient" in changes:
-                packed = packed._replace(lights=scene.light_rows(_packing(scene)[0]), n_lights=len(scene.lights),
-                                         ambient=scene.ambient)
+                packed = packed.with_lights(scene.lights, scene.ambient)
+            elif "camera" in changes:
+                packed = packed.with_camera(scene.camera)
             elif patch_material is not None:
-                packed = _patched_materials(packed, scene, *patch_material)
+                packed = packed.with_material(*patch_material)
         self.scene, self.packed = scene, packed
         self.version += 1
 
 
-def pack(scene, exact=None):
-    """``scene``'s packed arrays as ``render`` makes them: area lights sampled with the render
-    seed, and spheres and planes kept exact for the ray tracer (or as ``exact`` says)."""
-    seed, traced = _packing(scene)
-    return scene.pack(seed, exact=True) if (traced if exact is None else exact) else scene.pack(seed)
-
-
 def _packing(scene):
+    """What a packing depends on besides the objects: the seed and whether spheres and planes
+    are kept exact (the ray tracer)."""
     return scene.render.seed, scene.render.renderer == "raytrace"
 
 
@@ -359,33 +360,27 @@ def _light_of_kind(light, kind, where):
         raise error.within(where) from None
 
 
-def _patched_materials(packed, scene, name, old, new):
-    """``packed`` with material ``name``'s row changed from ``old`` to ``new``, or None (pack
-    again) when its row cannot be told apart from another one with the same values."""
-    if not any(obj.material == name for obj in scene.objects):
-        return packed
-    rows = np.flatnonzero(np.all(packed.materials == old.packed(), axis=1))
-    if len(rows) != 1:
-        return None
-    table = packed.materials.copy()
-    table[rows[0]] = new.packed()
-    return packed._replace(materials=table)
-
-
 # --- the controls ----------------------------------------------------------------------------
+
+def _slider(name, top=None):
+    """(min, max) of a material coefficient's slider: its bounds (material.BOUNDS), ``top``
+    where it has none above."""
+    low, high = BOUNDS[name]
+    return low, high if high is not None else top
+
 
 # How the page shows a field: its label in the lecture's notation, a hint, and its widget.
 # Widgets: number (min, max, step), int (min, max), choice (options), colour (Od, Os in [0, 1]),
 # intensity (an RGB light, >= 0: a level and a colour), vector (x, y, z), triple (named numbers).
 FIELD_LOOK = {
-    "ka": ("ka", "ambient reflection coefficient", "number", 0, 1, 0.01),
-    "kd": ("kd", "diffuse reflection coefficient", "number", 0, 1, 0.01),
-    "ks": ("ks", "specular reflection coefficient", "number", 0, 1, 0.01),
-    "ki": ("ki", "intrinsic (emitted) intensity", "number", 0, 1, 0.01),
-    "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "number", 0, 200, 1),
-    "kr": ("kr", "mirror reflection (ray tracer)", "number", 0, 1, 0.01),
-    "kt": ("kt", "transmission (ray tracer)", "number", 0, 1, 0.01),
-    "ior": ("ior", "index of refraction (ray tracer)", "number", 1, 3, 0.01),
+    "ka": ("ka", "ambient reflection coefficient", "number", *_slider("ka"), 0.01),
+    "kd": ("kd", "diffuse reflection coefficient", "number", *_slider("kd"), 0.01),
+    "ks": ("ks", "specular reflection coefficient", "number", *_slider("ks"), 0.01),
+    "ki": ("ki", "intrinsic (emitted) intensity", "number", *_slider("ki"), 0.01),
+    "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "number", *_slider("n", 200), 1),
+    "kr": ("kr", "mirror reflection (ray tracer)", "number", *_slider("kr"), 0.01),
+    "kt": ("kt", "transmission (ray tracer)", "number", *_slider("kt"), 0.01),
+    "ior": ("ior", "index of refraction (ray tracer)", "number", 1, _slider("ior", 3)[1], 0.01),
     "color": ("Od", "diffuse colour of the object", "colour"),
     "specular_color": ("Os", "specular colour of the object", "colour"),
     "specular": ("highlight", "(R.V)^n, the lecture's, or Blinn's (N.H)^n", "choice", SPECULAR_MODELS),

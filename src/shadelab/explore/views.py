@@ -3,7 +3,8 @@ modes side by side with the difference of two of them, each encoded as a PNG.
 
 The final image is ``render(scene)`` itself, and a term is the ``render(scene, aovs=True)`` term
 drawn as ``shadelab render --aov`` draws it, so what the page shows is what the command line
-writes, pixel for pixel.
+writes, pixel for pixel. The rasterizer's visibility buffer of each geometry, camera and size
+is kept, so an edit of a material or a light shades it again without rasterizing.
 """
 
 from typing import NamedTuple
@@ -11,12 +12,13 @@ from typing import NamedTuple
 import numpy as np
 
 from ..image import aov_picture, png_bytes
-from ..render import render
-from ..scene import SHADING_MODES
+from ..rendering import render, visibility
+from ..scene.scene import SHADING_MODES
 from .state import PER_LIGHT, SPLIT_BY_LIGHT
 
 CLIPPED = np.array([1.0, 0.0, 1.0])    # magenta marks a pixel with a channel above 1
 PNG_LEVEL = 1                          # zlib level: the pixels are the same at any level; 1 is fast
+KEPT_BUFFERS = 8                       # visibility buffers kept per page
 
 
 class Frame(NamedTuple):
@@ -28,24 +30,41 @@ class Frame(NamedTuple):
     height: int
 
 
-def frames(scene, packed, display, preview=False):
-    """The Frames of what ``display`` shows; ``preview`` halves the resolution."""
+def frames(scene, packed, display, preview=False, buffers=None):
+    """The Frames of what ``display`` shows; ``preview`` halves the resolution. ``buffers``: a
+    page's dict of kept visibility buffers (see ``kept_buffer``)."""
     settings = scene.render
     width, height = settings.width, settings.height
     if preview:
         width, height = max(1, width // 2), max(1, height // 2)
     modes = SHADING_MODES if display.compare else (None,)
-    pictures = {mode or "main": picture(scene, packed, display, mode, width, height) for mode in modes}
+    buffer = None
+    if scene.render.renderer == "raster" and buffers is not None:
+        buffer = kept_buffer(buffers, packed, width, height)
+    pictures = {mode or "main": picture(scene, packed, display, mode, width, height, buffer) for mode in modes}
     if display.compare:
         a, b = (np.clip(np.asarray(pictures[mode][0], dtype=np.float64), 0, 1) for mode in display.pair)
         pictures["difference"] = (np.abs(a - b) * display.gain, "linear")
     return [Frame(slot, png(values, gamma), width, height) for slot, (values, gamma) in pictures.items()]
 
 
-def picture(scene, packed, display, shading, width, height):
+def kept_buffer(buffers, packed, width, height):
+    """The visibility buffer of packed's triangles seen from its camera at width x height, from
+    ``buffers`` or rasterized into it. Edits replace the arrays they change (never change them
+    in place), so the same triangles and camera objects mean the same buffer."""
+    key = (id(packed.triangles), id(packed.camera), width, height)
+    if key not in buffers:
+        if len(buffers) >= KEPT_BUFFERS:
+            buffers.clear()
+        # the value holds the keyed objects, so that their ids are not reused while it is kept
+        buffers[key] = (packed.triangles, packed.camera, visibility(packed, width, height))
+    return buffers[key][2]
+
+
+def picture(scene, packed, display, shading, width, height, buffer=None):
     """(values (H, W, 3) float, gamma) of ``display.view`` rendered with ``shading``."""
     view = display.view
-    options = dict(packed=packed, shading=shading, width=width, height=height, progress=False)
+    options = dict(packed=packed, shading=shading, width=width, height=height, progress=False, buffer=buffer)
     if view == "image":
         return render(scene, **options), scene.render.gamma
     image, aovs = render(scene, aovs=True, **options)

@@ -196,6 +196,8 @@ const WIDGETS = {
 WIDGETS.triple = WIDGETS.vector;
 
 function buildControls(message) {
+  PER_LIGHT = message.per_light;
+  BY_LIGHT = [...message.split_by_light, ...PER_LIGHT];
   const open = {};
   for (const details of document.querySelectorAll("#groups details")) open[details.dataset.title] = details.open;
   const groups = $("groups");
@@ -250,9 +252,10 @@ function showCompare(on) {
   $("difference-caption").textContent = `|${MODE_NAMES[a]} \u2212 ${MODE_NAMES[b]}| \u00d7 ${$("gain").value}`;
 }
 
-// Views of one light's factor (N.L, R.V, fatt, spot) or of all lights' or one light's term.
-const PER_LIGHT = ["n_dot_l", "r_dot_v", "fatt", "spot"];
-const BY_LIGHT = ["diffuse", "specular", ...PER_LIGHT];
+// Views of one light's factor (N.L, R.V, fatt, spot) or of all lights' or one light's term:
+// the server names them in its "scene" message.
+let PER_LIGHT = [];
+let BY_LIGHT = [];
 
 function display(change) {
   send({op: "display", ...change});

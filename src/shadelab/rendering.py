@@ -2,18 +2,15 @@
 
 import numpy as np
 
-from .errors import integer
 from .image import Image
-from .raster import SHADERS, rasterize, sample_points
-from .scene import MAX_DEPTH, MAX_SAMPLES
-from .shading import AMBIENT, INTRINSIC, diffuse_slot
-from .surface import surface_arrays
-
-FACTOR_NAMES = ("n_dot_l", "r_dot_v", "fatt", "spot")
+from .model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot
+from .packed import pack
+from .scene.fields import integer
+from .scene.scene import MAX_DEPTH, MAX_SAMPLES
 
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
-           samples=None, max_depth=None, shadows=None, progress=True):
+           samples=None, max_depth=None, shadows=None, progress=True, buffer=None):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -29,50 +26,65 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
 
     ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth`` and
     ``shadows`` override the scene's render settings; ``packed`` reuses the arrays of an
-    earlier ``scene.pack()`` (``scene.pack(exact=True)`` for the ray tracer, which then
-    intersects spheres and planes exactly). ``progress`` False keeps a long render from
-    drawing its progress bar on the terminal.
+    earlier ``pack(scene)`` (a packing for the ray tracer keeps spheres and planes exact; the
+    rasterizer repacks such a one). ``buffer``: the rasterizer's VisibilityBuffer of this
+    geometry, camera and size, from an earlier ``visibility(...)``, so that a change of
+    materials or lights shades it again without rasterizing. ``progress`` False keeps a long
+    render from drawing its progress bar on the terminal.
     """
     settings = scene.render
     mode = shading or settings.shading
     width, height = width or settings.width, height or settings.height
     renderer = renderer or settings.renderer
     shadows = settings.casts_shadows(renderer) if shadows is None else shadows
-    if renderer == "raytrace":
-        return _ray_traced(scene, aovs, width, height, packed, shadows, progress,
+    traced = renderer == "raytrace"
+    if packed is None or (packed.exact and not traced and (len(packed.spheres) or len(packed.planes))):
+        packed = pack(scene, renderer)
+    if traced:
+        return _ray_traced(packed, aovs, width, height, shadows, progress, settings,
                            settings.samples if samples is None else samples,
                            settings.max_depth if max_depth is None else max_depth)
-    packed = packed if packed is not None else scene.pack(settings.seed)
-    buffer = rasterize(packed, scene.camera, width, height)
+    return _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
+
+
+def visibility(packed, width, height):
+    """The rasterizer's VisibilityBuffer of ``packed`` at width x height, for ``render(buffer=)``."""
+    from .raster import rasterize
+
+    return rasterize(packed, width, height)
+
+
+def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer):
+    from .model import surface_arrays
+    from .raster import SHADERS, rasterize, sample_points
+
+    if buffer is None or buffer.ids.shape != (height, width):
+        buffer = rasterize(packed, width, height)
     vis = None
     if shadows and len(packed.lights):
-        from .trace import visibility_at
+        from .raster.shadows import visibility_at
 
-        vis = visibility_at(packed, scene.camera, *sample_points(buffer, packed, mode), quiet=not progress)
-    terms, factors = SHADERS[mode](buffer, packed, scene.camera, settings.background, split=aovs, factors=aovs,
-                                   vis=vis)
-    if aovs:
-        image = Image(terms.sum(axis=1).reshape(height, width, 3), settings.gamma)
-        image[buffer.ids < 0] = settings.background
-    else:
-        image = Image(terms.reshape(height, width, 3), settings.gamma)
+        vis = visibility_at(packed, *sample_points(buffer, packed, mode), quiet=not progress)
+    terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis)
     if not aovs:
-        return image
+        return Image(terms.reshape(height, width, 3), settings.gamma)
+    image = Image(terms.sum(axis=1).reshape(height, width, 3), settings.gamma)
+    image[buffer.ids < 0] = settings.background
     covered = buffer.ids.ravel() >= 0
     points, normals, _ = surface_arrays(buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), packed,
-                                        scene.camera, smooth=mode != "flat")
-    depth = np.where(covered, (points - scene.camera.position) @ scene.camera.basis()[2], np.inf)
+                                        smooth=mode != "flat")
+    camera = packed.camera
+    depth = np.where(covered, (points - camera.position) @ camera.basis()[2], np.inf)
     return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, (height, width))
 
 
-def _ray_traced(scene, aovs, width, height, packed, shadows, progress, samples, max_depth):
+def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth):
     from .trace import trace_image
 
-    settings = scene.render
     samples = integer(samples, "samples", 1, MAX_SAMPLES)
     max_depth = integer(max_depth, "max_depth", 0, MAX_DEPTH)
-    traced = trace_image(scene, width, height, packed=packed, samples=samples, max_depth=max_depth,
-                         shadows=shadows, seed=settings.seed, aovs=aovs, quiet=not progress)
+    traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
+                         background=settings.background, aovs=aovs, quiet=not progress)
     image = Image(traced.color.reshape(height, width, 3), settings.gamma)
     if not aovs:
         return image

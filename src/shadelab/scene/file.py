@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import Camera
-from .errors import SceneError
+from .fields import SceneError
 from .lights import LIGHT_TYPES
 from .material import Material
 from .objects import OBJECT_TYPES, MeshObject

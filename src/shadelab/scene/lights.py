@@ -1,86 +1,23 @@
 """The light sources of lecture 9.1: point, at infinity, focalized (spot), spherical and linear.
 
-A light answers one question: what reaches a point p, and from where. ``incident`` gives the unit
+A light answers one question: what reaches a point p, and from where. ``model.incident`` gives the unit
 vector L from p towards the light, the distance d, the distance attenuation
 fatt = min(1, 1 / (c1 + c2 d + c3 d^2)) and the spot factor (Warn's model: (-L.D)^p inside the
 cone, 0 outside), so the light arriving is E = IL * fatt * spot. Shadows are not the light's
 business: a renderer multiplies in its own visibility factor.
 
-Packed, every light is one or more rows of ``LIGHT_COLUMNS`` floats. An area light (sphere,
-line) is ``samples`` rows: small point lights spread over its extent, each carrying
-IL / samples, so the rasterizer and the ray tracer see only point, directional and spot rows.
+An area light (sphere, line) is ``samples`` small point lights spread over its extent, each
+carrying IL / samples (``sample_points`` places them; packing makes them light rows).
 """
 
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, prange
 
-from .errors import SceneError, integer, number, rgb, vector3
-from .vec import unit
-
-# Column layout of a packed light row.
-KIND = 0
-POS = 1            # position (3)
-DIR = 4            # unit direction the light travels (3)
-IL = 7             # intensity, RGB (3)
-ATT = 10           # c1, c2, c3
-COS_CUTOFF = 13    # cosine of the spot's half-angle
-SPOT_EXP = 14      # spot exponent p
-OWNER = 15         # index of the scene light this row belongs to
-WEIGHT = 16        # 1 / (rows of that light)
-LIGHT_COLUMNS = 17
-
-POINT, DIRECTIONAL, SPOT = 0.0, 1.0, 2.0
+from .fields import SceneError, integer, number, rgb, vector3
 
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
-
-
-@njit(cache=True, inline="always")
-def incident(lights, i, p):
-    """What packed light row i of ``lights`` (K, LIGHT_COLUMNS) sends to point p (a 3-tuple,
-    world space). (The table and an index, not a row view: a view per call would take a
-    reference on the table, which parallel threads then fight over.)
-
-    Returns (L, d, fatt, spot): L the unit 3-tuple from p towards the light, d the distance
-    (inf for a directional light), fatt the distance attenuation, spot the spot factor.
-    """
-    if lights[i, KIND] == DIRECTIONAL:
-        return (-lights[i, DIR], -lights[i, DIR + 1], -lights[i, DIR + 2]), math.inf, 1.0, 1.0
-    lx, ly, lz = lights[i, POS] - p[0], lights[i, POS + 1] - p[1], lights[i, POS + 2] - p[2]
-    d = math.sqrt(lx * lx + ly * ly + lz * lz)
-    if d == 0.0:
-        return (0.0, 0.0, 0.0), 0.0, 1.0, 1.0
-    L = (lx / d, ly / d, lz / d)
-    # lecture 9.2: fatt = min(1, 1 / (c1 + c2 d + c3 d^2))
-    denominator = lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
-    fatt = 1.0 if denominator <= 1.0 else 1.0 / denominator
-    spot = 1.0
-    if lights[i, KIND] == SPOT:
-        # Warn's spot: cos of the angle between the spot axis D and the ray towards p, -L.D
-        cos_angle = -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
-        spot = cos_angle ** lights[i, SPOT_EXP] if cos_angle >= lights[i, COS_CUTOFF] and cos_angle > 0.0 else 0.0
-    return L, d, fatt, spot
-
-
-@njit(cache=True, parallel=True)
-def _incident_many(rows, points, L, d, fatt, spot):
-    for k in prange(points.shape[0]):
-        p = (points[k, 0], points[k, 1], points[k, 2])
-        for s in range(rows.shape[0]):
-            Ls, ds, fs, ss = incident(rows, s, p)
-            L[s, k, 0], L[s, k, 1], L[s, k, 2] = Ls
-            d[s, k], fatt[s, k], spot[s, k] = ds, fs, ss
-
-
-def incident_arrays(rows, points):
-    """Packed rows (S, LIGHT_COLUMNS), points (P, 3) -> L (S, P, 3), d, fatt, spot (S, P) each."""
-    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-    shape = (len(rows), len(points))
-    L, d, fatt, spot = np.zeros(shape + (3,)), np.zeros(shape), np.zeros(shape), np.zeros(shape)
-    _incident_many(np.ascontiguousarray(rows, dtype=np.float64), points, L, d, fatt, spot)
-    return L, d, fatt, spot
 
 
 def _attenuation(value, name="attenuation"):
@@ -90,31 +27,8 @@ def _attenuation(value, name="attenuation"):
     return att
 
 
-def _row(kind, intensity, position=(0, 0, 0), direction=(0, 0, -1), attenuation=(1, 0, 0),
-         cos_cutoff=-1.0, exponent=0.0):
-    row = np.zeros(LIGHT_COLUMNS)
-    row[KIND] = kind
-    row[POS:POS + 3], row[DIR:DIR + 3] = position, direction
-    row[IL:IL + 3], row[ATT:ATT + 3] = intensity, attenuation
-    row[COS_CUTOFF], row[SPOT_EXP], row[WEIGHT] = cos_cutoff, exponent, 1.0
-    return row
-
-
 class Light:
-    """What every light kind shares: ``rows`` packs it, ``incident`` asks what reaches points."""
-
-    def rows(self, seed=0):
-        """(S, LIGHT_COLUMNS) float64: this light as S packed rows (OWNER left 0)."""
-        raise NotImplementedError
-
-    def incident(self, points, seed=0):
-        """What reaches each point: L (S, P, 3) unit vectors towards the light, E (S, P, 3) the
-        RGB light arriving (IL * fatt * spot), d (S, P) the distances; S is 1 but for area lights.
-        """
-        rows = self.rows(seed)
-        L, d, fatt, spot = incident_arrays(rows, points)
-        E = (fatt * spot)[..., None] * rows[:, None, IL:IL + 3]
-        return L, E, d
+    """What every light kind shares; ``packed.light_rows`` turns one into the rows renderers read."""
 
 
 @dataclass(kw_only=True)
@@ -139,8 +53,6 @@ class PointLight(Light):
         self.intensity = rgb(self.intensity, "intensity")
         self.attenuation = _attenuation(self.attenuation)
 
-    def rows(self, seed=0):
-        return _row(POINT, self.intensity, self.position, attenuation=self.attenuation)[None]
 
 
 @dataclass(kw_only=True)
@@ -162,8 +74,6 @@ class DirectionalLight(Light):
         self.direction = vector3(self.direction, "direction", nonzero=True)
         self.intensity = rgb(self.intensity, "intensity")
 
-    def rows(self, seed=0):
-        return _row(DIRECTIONAL, self.intensity, direction=unit(self.direction))[None]
 
 
 @dataclass(kw_only=True)
@@ -196,17 +106,6 @@ class SpotLight(Light):
         self.intensity = rgb(self.intensity, "intensity")
         self.attenuation = _attenuation(self.attenuation)
 
-    def rows(self, seed=0):
-        return _row(SPOT, self.intensity, self.position, unit(self.direction), self.attenuation,
-                    math.cos(math.radians(self.cutoff)), self.exponent)[None]
-
-
-def _area_rows(light, seed):
-    """An area light's packed rows: one point light per sample point, each carrying IL / samples."""
-    rows = np.array([_row(POINT, light.intensity / light.samples, p, attenuation=light.attenuation)
-                     for p in light.sample_points(seed)])
-    rows[:, WEIGHT] = 1.0 / light.samples
-    return rows
 
 
 def _check_samples(value):
@@ -249,8 +148,6 @@ class SphereLight(Light):
         ring = np.sqrt(np.maximum(0.0, 1 - z * z))
         return self.position + self.radius * np.c_[ring * np.cos(phi), ring * np.sin(phi), z]
 
-    def rows(self, seed=0):
-        return _area_rows(self, seed)
 
 
 @dataclass(kw_only=True)
@@ -288,8 +185,6 @@ class LineLight(Light):
         t = (np.arange(self.samples) + rng.random(self.samples)) / self.samples
         return self.start + t[:, None] * (self.end - self.start)
 
-    def rows(self, seed=0):
-        return _area_rows(self, seed)
 
 
 LIGHT_TYPES = {

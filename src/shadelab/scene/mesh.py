@@ -4,14 +4,15 @@ Faces wind counter-clockwise seen from outside, so the face normal is
 (v1 - v0) x (v2 - v0) / |...|. Mesh files are read by trimesh (OBJ with MTL, PLY, STL, glTF).
 """
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError
+from .fields import SceneError
 from .material import Material
-from .vec import unit
+from ..vec import unit
 
 
 @dataclass
@@ -33,19 +34,23 @@ class Mesh:
     def transformed(self, matrix):
         """This mesh under the (4, 4) affine ``matrix``; normals by its inverse transpose."""
         linear = matrix[:3, :3]
+        if np.array_equal(linear, np.eye(3)):          # a translation (or nothing): normals as they are
+            return Mesh(self.vertices + matrix[:3, 3], self.faces, self.normals, self.closed, self.face_groups,
+                        self.materials)
         vertices = self.vertices @ linear.T + matrix[:3, 3]
         normals = unit(self.normals @ np.linalg.inv(linear))
         faces = self.faces if np.linalg.det(linear) > 0 else self.faces[:, ::-1]
         return Mesh(vertices, faces, normals, self.closed, self.face_groups, self.materials)
 
 
+@functools.lru_cache(maxsize=16)
 def icosphere(subdivisions):
     """The unit sphere as an icosahedron refined ``subdivisions`` times: each triangle split in
     four at its edge midpoints, pushed out onto the sphere. Returns vertices (V, 3), faces
     (20 * 4^k, 3), counter-clockwise seen from outside.
 
     (Written here rather than taken from trimesh so that a scene of spheres needs no trimesh
-    import, which costs a command-line run about 0.3 s.)
+    import, which costs a command-line run about 0.3 s. Kept per subdivision, read-only.)
     """
     phi = (1 + 5 ** 0.5) / 2
     vertices = unit(np.array([[-1, phi, 0], [1, phi, 0], [-1, -phi, 0], [1, -phi, 0], [0, -1, phi], [0, 1, phi],
@@ -56,18 +61,25 @@ def icosphere(subdivisions):
                       [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
     for _ in range(subdivisions):
         edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-        unique, midpoint = np.unique(edges, axis=0, return_inverse=True)
+        # each edge once: unique keys low * V + high (a 1-D sort, far faster than unique rows)
+        keys, midpoint = np.unique(edges[:, 0] * len(vertices) + edges[:, 1], return_inverse=True)
+        low, high = np.divmod(keys, len(vertices))
         midpoint = midpoint.reshape(3, -1) + len(vertices)          # per face: midpoints of 01, 12, 20
-        vertices = np.concatenate([vertices, unit(vertices[unique[:, 0]] + vertices[unique[:, 1]])])
+        vertices = np.concatenate([vertices, unit(vertices[low] + vertices[high])])
         a, b, c = faces.T
         ab, bc, ca = midpoint
         faces = np.concatenate([np.c_[a, ab, ca], np.c_[ab, b, bc], np.c_[ca, bc, c], np.c_[ab, bc, ca]])
+    vertices.flags.writeable = faces.flags.writeable = False
     return vertices, faces
 
 
 def face_normals(triangles):
     """(T, 3, 3) triangle corners -> (T, 3) unit face normals; degenerate triangles get zero."""
-    return unit(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]))
+    a, b = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
+    normals = np.empty_like(a)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):       # (a x b)_i, written out: np.cross is 3x slower
+        np.subtract(a[:, j] * b[:, k], a[:, k] * b[:, j], out=normals[:, i])
+    return unit(normals)
 
 
 def vertex_normals(vertices, faces):

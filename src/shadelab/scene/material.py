@@ -1,23 +1,19 @@
-"""Material: the surface coefficients of the lecture's lighting model, and their packed table.
+"""Material: the surface coefficients of the lecture's lighting model.
 
-Packed, a material is one row of ``MATERIAL_COLUMNS`` floats; the named column indices below are
-what the compiled shading code reads.
+``BOUNDS`` is the one statement of each coefficient's range: the checks below and the explorer's
+sliders both read it.
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SceneError, choice, number, rgb
-
-# Column layout of a packed material row.
-OD, OS = 0, 3                      # Od (3), Os (3): diffuse and specular colour
-KI, KA, KD, KS, N_EXP = 6, 7, 8, 9, 10
-MODEL = 11                         # 0 = Phong (R.V)^n, 1 = Blinn-Phong (N.H)^n
-KR, KT, IOR = 12, 13, 14           # mirror reflection, transmission, index of refraction
-MATERIAL_COLUMNS = 15
+from .fields import SceneError, choice, number, rgb
 
 SPECULAR_MODELS = ("phong", "blinn")
+# (low, high) of each number; None is unbounded above.
+BOUNDS = {"ki": (0.0, 1.0), "ka": (0.0, 1.0), "kd": (0.0, 1.0), "ks": (0.0, 1.0), "n": (0.0, None),
+          "kr": (0.0, 1.0), "kt": (0.0, 1.0), "ior": (0.0, None)}
 
 
 @dataclass(kw_only=True)
@@ -55,23 +51,11 @@ class Material:
     def __post_init__(self):
         self.color = rgb(self.color, "color", 0.0, 1.0)
         self.specular_color = rgb(self.specular_color, "specular_color", 0.0, 1.0)
-        self.ki = number(self.ki, "ki", 0.0, 1.0)
-        for name in ("ka", "kd", "ks", "kr", "kt"):
-            setattr(self, name, number(getattr(self, name), name, 0.0, 1.0))
-        self.n = number(self.n, "n", 0.0)
+        for name, (low, high) in BOUNDS.items():
+            setattr(self, name, number(getattr(self, name), name, low, high, low_open=name == "ior"))
         self.specular = choice(self.specular, "specular", SPECULAR_MODELS)
-        self.ior = number(self.ior, "ior", 0.0, low_open=True)
         if self.kr + self.kt > 1.0:
             raise SceneError(f"kr + kt must be at most 1, got {self.kr:g} + {self.kt:g}", "kt")
-
-    def packed(self):
-        """(MATERIAL_COLUMNS,) float64: this material as one row of the material table."""
-        row = np.zeros(MATERIAL_COLUMNS)
-        row[OD:OD + 3], row[OS:OS + 3] = self.color, self.specular_color
-        row[[KI, KA, KD, KS, N_EXP]] = self.ki, self.ka, self.kd, self.ks, self.n
-        row[MODEL] = SPECULAR_MODELS.index(self.specular)
-        row[[KR, KT, IOR]] = self.kr, self.kt, self.ior
-        return row
 
     @classmethod
     def from_mtl(cls, ka_rgb, kd_rgb, ks_rgb, ns):

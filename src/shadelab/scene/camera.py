@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SceneError, choice, number, vector3
-from .vec import unit
+from .fields import SceneError, choice, number, vector3
+from ..vec import unit
 
 
 @dataclass(kw_only=True)

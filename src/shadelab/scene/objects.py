@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SceneError, integer, number, vector3
+from .fields import SceneError, integer, number, vector3
 from .material import Material
 from .mesh import Mesh, icosphere, load_mesh, vertex_normals
-from .vec import unit
+from ..vec import unit
 
 
 @dataclass(kw_only=True)

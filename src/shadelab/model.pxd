@@ -1,0 +1,16 @@
+# The C declarations of model.py, for the modules that cimport them.
+from shadelab.vec cimport vec3
+
+ctypedef (vec3, double, double, double) incident_t    # L, d, fatt, spot
+ctypedef (vec3, vec3, vec3) surface_t                  # p, N, V
+
+cdef Py_ssize_t KIND, POS, DIR, IL, ATT, COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT
+cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL
+cdef int DIRECTIONAL, SPOT
+cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT
+cdef double INF
+
+cdef incident_t incident(double[:, ::1] lights, Py_ssize_t i, vec3 p) noexcept nogil
+cdef surface_t surface_point(Py_ssize_t t, double b1, double b2, bint smooth, double[:, :, ::1] triangles,
+                             double[:, :, ::1] vertex_normals, double[:, ::1] face_normals, bint two_sided,
+                             vec3 eye, vec3 forward, bint ortho) noexcept nogil

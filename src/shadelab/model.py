@@ -1,0 +1,387 @@
+"""The lecture's lighting model (sections 9.2 to 9.4), written once, and where it is evaluated.
+
+    I = ki Od + Ia ka Od + sum over lights of  vis fatt spot IL (kd Od max(N.L, 0) + ks Os max(R.V, 0)^n)
+    R = 2 (N.L) N - L            (the specular term is 0 where N.L <= 0)
+
+Products of colours are channel by channel (9.3). With ``specular = "blinn"`` the highlight is
+max(N.H, 0)^n with H = (L + V) / |L + V|. ``vis`` is the renderer's visibility factor for the
+light (1 without shadows).
+
+What arrives from a light row (``incident``): the unit vector L towards it, the distance d (inf
+for a light at infinity), fatt = min(1, 1 / (c1 + c2 d + c3 d^2)) and Warn's spot factor
+(-L.D)^p inside the cone, 0 outside; the light arriving is E = IL fatt spot.
+
+Where (``surface_point``): a hit record (triangle t, barycentrics b1, b2, b0 = 1 - b1 - b2) is
+the point p = b0 v0 + b1 v1 + b2 v2 with the face normal or, ``smooth``, the renormalized
+interpolated vertex normal; V points from p to the eye (-forward under an orthographic camera);
+on a two-sided triangle seen from behind N is turned towards the viewer.
+
+``shade_point`` evaluates the equation at one point inside a compiled loop; ``shade`` applies it
+to arrays of points and ``shade_hits`` to hit records. Every renderer and every shading mode
+calls one of these, and nothing else computes ka, kd, ks, n or R.V.
+
+The terms are read out separately into ``out[k, term, rgb]``: with one term slot everything is
+summed into slot 0; otherwise slot ``INTRINSIC`` holds ki Od, ``AMBIENT`` Ia ka Od, and for
+scene light j slot ``diffuse_slot(j)`` its diffuse and ``diffuse_slot(j) + 1`` its specular
+part. ``FACTOR_NAMES`` are the per-light factors recorded beside them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cython
+import numpy as np
+from cython.cimports.libc.math import pow, sqrt
+from cython.cimports.shadelab.vec import reflect
+from cython.parallel import prange
+
+from . import packed as pk
+
+if not cython.compiled:        # C types that model.pxd declares for the compiler
+    vec3 = incident_t = surface_t = tuple
+
+INTRINSIC, AMBIENT = 0, 1
+FACTOR_NAMES = ("n_dot_l", "r_dot_v", "fatt", "spot")   # per light: max(N.L, 0), max(R.V, 0), fatt, spot
+FACTORS = len(FACTOR_NAMES)
+
+# the packed tables' columns, as C constants of this module
+KIND, POS, DIR, IL, ATT = pk.KIND, pk.POS, pk.DIR, pk.IL, pk.ATT
+COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT = pk.COS_CUTOFF, pk.SPOT_EXP, pk.OWNER, pk.WEIGHT
+DIRECTIONAL, SPOT = pk.DIRECTIONAL, pk.SPOT
+OD, OS, KI, KA, KD, KS, N_EXP, MODEL = pk.OD, pk.OS, pk.KI, pk.KA, pk.KD, pk.KS, pk.N_EXP, pk.MODEL
+INF = math.inf
+INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
+
+
+def diffuse_slot(j):
+    """The term slot of scene light j's diffuse part (its specular part is the next one)."""
+    return 2 + 2 * j
+
+
+def term_count(n_lights):
+    """Term slots for ``n_lights`` scene lights: intrinsic, ambient, then diffuse and specular."""
+    return 2 + 2 * n_lights
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> incident_t:
+    """What light row i of ``lights`` (K, LIGHT_COLUMNS) sends to point p (world space):
+    (L, d, fatt, spot), L a unit vec3. (Tables and indices, not row views, in every compiled
+    loop: a view per point costs more than the arithmetic.)"""
+    kind: cython.int = cython.cast(cython.int, lights[i, KIND])
+    if kind == DIRECTIONAL:
+        return (-lights[i, DIR], -lights[i, DIR + 1], -lights[i, DIR + 2]), INF, 1.0, 1.0
+    lx: cython.double = lights[i, POS] - p[0]
+    ly: cython.double = lights[i, POS + 1] - p[1]
+    lz: cython.double = lights[i, POS + 2] - p[2]
+    d: cython.double = sqrt(lx * lx + ly * ly + lz * lz)
+    if d == 0.0:
+        return (0.0, 0.0, 0.0), 0.0, 1.0, 1.0
+    L: vec3 = (lx / d, ly / d, lz / d)
+    # lecture 9.2: fatt = min(1, 1 / (c1 + c2 d + c3 d^2))
+    denominator: cython.double = lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
+    fatt: cython.double = 1.0 if denominator <= 1.0 else 1.0 / denominator
+    spot: cython.double = 1.0
+    cos_angle: cython.double
+    if kind == SPOT:
+        # Warn's spot: cos of the angle between the spot axis D and the ray towards p, -L.D
+        cos_angle = -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
+        if cos_angle >= lights[i, COS_CUTOFF] and cos_angle > 0.0:
+            spot = pow(cos_angle, lights[i, SPOT_EXP])
+        else:
+            spot = 0.0
+    return L, d, fatt, spot
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, smooth: cython.bint,
+                  triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
+                  face_normals: cython.double[:, ::1], two_sided: cython.bint, eye: vec3, forward: vec3,
+                  ortho: cython.bint) -> surface_t:
+    """(p, N, V) for hit (t, b1, b2); see the module docstring. ``two_sided``: triangle t's flag."""
+    b0: cython.double = 1.0 - b1 - b2
+    p: vec3 = (b0 * triangles[t, 0, 0] + b1 * triangles[t, 1, 0] + b2 * triangles[t, 2, 0],
+               b0 * triangles[t, 0, 1] + b1 * triangles[t, 1, 1] + b2 * triangles[t, 2, 1],
+               b0 * triangles[t, 0, 2] + b1 * triangles[t, 1, 2] + b2 * triangles[t, 2, 2])
+    nx: cython.double
+    ny: cython.double
+    nz: cython.double
+    if smooth:
+        nx = b0 * vertex_normals[t, 0, 0] + b1 * vertex_normals[t, 1, 0] + b2 * vertex_normals[t, 2, 0]
+        ny = b0 * vertex_normals[t, 0, 1] + b1 * vertex_normals[t, 1, 1] + b2 * vertex_normals[t, 2, 1]
+        nz = b0 * vertex_normals[t, 0, 2] + b1 * vertex_normals[t, 1, 2] + b2 * vertex_normals[t, 2, 2]
+    else:
+        nx, ny, nz = face_normals[t, 0], face_normals[t, 1], face_normals[t, 2]
+    length: cython.double = sqrt(nx * nx + ny * ny + nz * nz)
+    if length > 0.0:
+        nx, ny, nz = nx / length, ny / length, nz / length
+    V: vec3 = (-forward[0], -forward[1], -forward[2])
+    vx: cython.double
+    vy: cython.double
+    vz: cython.double
+    if not ortho:
+        vx, vy, vz = eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]
+        length = sqrt(vx * vx + vy * vy + vz * vz)
+        if length > 0.0:
+            V = (vx / length, vy / length, vz / length)
+    if two_sided and face_normals[t, 0] * V[0] + face_normals[t, 1] * V[1] + face_normals[t, 2] * V[2] < 0.0:
+        nx, ny, nz = -nx, -ny, -nz
+    return p, (nx, ny, nz), V
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: cython.Py_ssize_t,
+                Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
+                k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]) -> vec3:
+    """The model's intensity I (RGB) at point k.
+
+    p, N, V : vec3, world space; N and V unit, N outward, V towards the eye. materials :
+    (M, MATERIAL_COLUMNS), m the point's row; Ia : (3,). lights : (K, LIGHT_COLUMNS); vis :
+    (P, K) visibility of each row at each point, or (0, K) for all 1. terms : (P, T, 3),
+    T = term_count(J), receiving each term at point k, or empty; factors : (P, J, FACTORS) or
+    empty, receiving per scene light the weighted max(N.L, 0), max(R.V, 0), fatt and spot.
+    """
+    split: cython.bint = terms.shape[0] > 0
+    record: cython.bint = factors.shape[0] > 0
+    ki: cython.double = materials[m, KI]
+    ka: cython.double = materials[m, KA]
+    kd: cython.double = materials[m, KD]
+    ks: cython.double = materials[m, KS]
+    n: cython.double = materials[m, N_EXP]
+    blinn: cython.bint = materials[m, MODEL] != 0.0
+    c: cython.Py_ssize_t
+    i: cython.Py_ssize_t
+    j: cython.Py_ssize_t
+    slot: cython.Py_ssize_t
+    r: cython.double
+    g: cython.double
+    b: cython.double
+    light: incident_t
+    L: vec3
+    R: vec3
+    n_dot_l: cython.double
+    cosine: cython.double
+    length: cython.double
+    scale: cython.double
+    diffuse: cython.double
+    specular: cython.double
+    w: cython.double
+    # lecture 9.2: I = ki (intrinsic) and Ia ka (ambient), coloured by Od (9.3)
+    r = (ki + Ia[0] * ka) * materials[m, OD]
+    g = (ki + Ia[1] * ka) * materials[m, OD + 1]
+    b = (ki + Ia[2] * ka) * materials[m, OD + 2]
+    for c in range(3):
+        if split:
+            terms[k, INTRINSIC_SLOT, c] += ki * materials[m, OD + c]
+            terms[k, AMBIENT_SLOT, c] += Ia[c] * ka * materials[m, OD + c]
+    if kd != 0.0 or ks != 0.0 or record:
+        for i in range(lights.shape[0]):
+            light = incident(lights, i, p)
+            L = light[0]
+            n_dot_l = N[0] * L[0] + N[1] * L[1] + N[2] * L[2]
+            cosine = 0.0
+            if n_dot_l > 0.0:
+                if blinn:
+                    R = (L[0] + V[0], L[1] + V[1], L[2] + V[2])    # H, unnormalized
+                    length = sqrt(R[0] * R[0] + R[1] * R[1] + R[2] * R[2])
+                    if length > 0.0:
+                        cosine = (N[0] * R[0] + N[1] * R[1] + N[2] * R[2]) / length
+                else:
+                    # lecture 9.2: R = 2 (N.L) N - L, Phong's cos(alpha) = R.V
+                    R = reflect(L, N)
+                    cosine = R[0] * V[0] + R[1] * V[1] + R[2] * V[2]
+                cosine = max(cosine, 0.0)
+            else:
+                n_dot_l = 0.0
+            j = cython.cast(cython.Py_ssize_t, lights[i, OWNER])
+            if record:
+                w = lights[i, WEIGHT]
+                factors[k, j, 0] += w * n_dot_l
+                factors[k, j, 1] += w * cosine
+                factors[k, j, 2] += w * light[2]
+                factors[k, j, 3] += w * light[3]
+            scale = light[2] * light[3] * (vis[k, i] if vis.shape[0] > 0 else 1.0)
+            if scale == 0.0 or n_dot_l == 0.0:
+                continue
+            # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours channel by channel (9.3);
+            # max(R.V, 0)^n with 0^0 = 1, the power skipped where it is plainly 0
+            diffuse = scale * kd * n_dot_l
+            if cosine > 0.0 and ks != 0.0:
+                specular = scale * ks * pow(cosine, n)
+            elif n == 0.0:
+                specular = scale * ks
+            else:
+                specular = 0.0
+            if split:
+                slot = 2 + 2 * j
+                for c in range(3):
+                    terms[k, slot, c] += diffuse * lights[i, IL + c] * materials[m, OD + c]
+                    terms[k, slot + 1, c] += specular * lights[i, IL + c] * materials[m, OS + c]
+            r += lights[i, IL] * (diffuse * materials[m, OD] + specular * materials[m, OS])
+            g += lights[i, IL + 1] * (diffuse * materials[m, OD + 1] + specular * materials[m, OS + 1])
+            b += lights[i, IL + 2] * (diffuse * materials[m, OD + 2] + specular * materials[m, OS + 2])
+    return (r, g, b)
+
+
+def _shade_points(points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
+                  mat_ids: cython.longlong[::1], materials: cython.double[:, ::1], Ia: cython.double[::1],
+                  lights: cython.double[:, ::1], vis: cython.double[:, ::1], image: cython.double[:, ::1],
+                  terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]):
+    k: cython.Py_ssize_t
+    I: vec3
+    for k in prange(points.shape[0], nogil=True):
+        I = shade_point((points[k, 0], points[k, 1], points[k, 2]), (normals[k, 0], normals[k, 1], normals[k, 2]),
+                        (views[k, 0], views[k, 1], views[k, 2]), materials, mat_ids[k], Ia, lights, vis, k, terms,
+                        factors)
+        image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
+
+
+def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[::1], smooth: cython.bint,
+                triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
+                face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1], material_ids: cython.longlong[::1],
+                materials: cython.double[:, ::1], Ia: cython.double[::1], lights: cython.double[:, ::1],
+                eye: cython.double[::1], forward: cython.double[::1], ortho: cython.bint,
+                vis: cython.double[:, ::1], background: cython.double[::1], image: cython.float[:, ::1],
+                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]):
+    k: cython.Py_ssize_t
+    t: cython.Py_ssize_t
+    where: surface_t
+    I: vec3
+    for k in prange(ids.shape[0], nogil=True, schedule="static", chunksize=4096):
+        t = ids[k]
+        if t < 0:
+            image[k, 0], image[k, 1], image[k, 2] = background[0], background[1], background[2]
+            continue
+        where = surface_point(t, b1[k], b2[k], smooth, triangles, vertex_normals, face_normals, two_sided[t],
+                              (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]), ortho)
+        I = shade_point(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
+                        factors)
+        image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
+
+
+def _lights_and_vis(lights, vis, count):
+    lights = np.ascontiguousarray(lights, dtype=np.float64).reshape(-1, pk.LIGHT_COLUMNS)
+    vis = np.ones((0, len(lights))) if vis is None else np.ascontiguousarray(vis, dtype=np.float64)
+    return lights, vis
+
+
+def _outputs(count, n_lights, split, factors):
+    """Empty (0, ...) arrays stand for outputs not asked for."""
+    terms = np.zeros((count if split else 0, term_count(n_lights), 3))
+    return terms, np.zeros((count if factors else 0, n_lights, FACTORS))
+
+
+def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None, split=False, factors=False):
+    """The model at P points.
+
+    points, normals, views : (P, 3) float, world space (normals, views unit).
+    mat_ids : (P,) int indices into materials (M, MATERIAL_COLUMNS); Ia : (3,).
+    lights : (K, LIGHT_COLUMNS) rows of ``n_lights`` scene lights; vis : (P, K) or None.
+    Returns terms (P, T, 3) float64 (T = 1, the sum, or term_count(n_lights) with ``split``)
+    and, with ``factors``, (P, n_lights, FACTORS) per-light N.L, R.V, fatt and spot (else None).
+    """
+    count = len(points)
+    lights, vis = _lights_and_vis(lights, vis, count)
+    terms, fac = _outputs(count, n_lights, split, factors)
+    image = np.empty((count, 3))
+    _shade_points(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
+                  np.ascontiguousarray(views, dtype=np.float64), np.ascontiguousarray(mat_ids, dtype=np.int64),
+                  np.ascontiguousarray(materials, dtype=np.float64), np.ascontiguousarray(Ia, dtype=np.float64),
+                  lights, vis, image, terms, fac)
+    return (terms if split else image[:, None]), (fac if factors else None)
+
+
+def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=False, factors=False,
+               background=(0.0, 0.0, 0.0)):
+    """The model at P hit records on ``packed``'s triangles (ids (P,), -1 for none; b1, b2
+    (P,)), seen from packed.camera, with interpolated normals (``smooth``) or face normals.
+
+    ``lights`` defaults to packed.lights. Returns the image (P, 3) float32 (``background``
+    where the id is -1), the terms (P, T, 3) float64 with ``split`` (else None; zero where the
+    id is -1) and the factors (P, J, FACTORS) or None (see ``shade``).
+    """
+    count = len(ids)
+    lights, vis = _lights_and_vis(packed.lights if lights is None else lights, vis, count)
+    terms, fac = _outputs(count, packed.n_lights, split, factors)
+    image = np.empty((count, 3), np.float32)
+    camera = packed.camera
+    _shade_hits(np.ascontiguousarray(ids, dtype=np.int32).reshape(-1),
+                np.ascontiguousarray(b1, dtype=np.float64).reshape(-1),
+                np.ascontiguousarray(b2, dtype=np.float64).reshape(-1), smooth, packed.triangles,
+                packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8), packed.material_ids,
+                packed.materials, np.asarray(packed.ambient, dtype=np.float64), lights,
+                np.asarray(camera.position, dtype=np.float64), camera.basis()[2], camera.orthographic, vis,
+                np.asarray(background, dtype=np.float64), image, terms, fac)
+    return image, (terms if split else None), (fac if factors else None)
+
+
+def _surface_many(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[::1], smooth: cython.bint,
+                  triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
+                  face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1], eye: cython.double[::1],
+                  forward: cython.double[::1], ortho: cython.bint, points: cython.double[:, ::1],
+                  normals: cython.double[:, ::1], views: cython.double[:, ::1]):
+    k: cython.Py_ssize_t
+    where: surface_t
+    for k in prange(ids.shape[0], nogil=True):
+        if ids[k] < 0:
+            continue
+        where = surface_point(ids[k], b1[k], b2[k], smooth, triangles, vertex_normals, face_normals,
+                              two_sided[ids[k]], (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]),
+                              ortho)
+        points[k, 0], points[k, 1], points[k, 2] = where[0][0], where[0][1], where[0][2]
+        normals[k, 0], normals[k, 1], normals[k, 2] = where[1][0], where[1][1], where[1][2]
+        views[k, 0], views[k, 1], views[k, 2] = where[2][0], where[2][1], where[2][2]
+
+
+def surface_arrays(ids, b1, b2, packed, smooth=True):
+    """Hits (P,) triangle ids (-1 = miss) and barycentrics on ``packed``'s triangles -> points,
+    normals, views (P, 3) each, world space, seen from packed.camera; misses are left zero."""
+    count = len(ids)
+    points, normals, views = np.zeros((count, 3)), np.zeros((count, 3)), np.zeros((count, 3))
+    camera = packed.camera
+    _surface_many(np.ascontiguousarray(ids, dtype=np.int32), np.ascontiguousarray(b1, dtype=np.float64),
+                  np.ascontiguousarray(b2, dtype=np.float64), smooth, packed.triangles, packed.vertex_normals,
+                  packed.face_normals, packed.two_sided.view(np.uint8), np.asarray(camera.position, dtype=np.float64),
+                  camera.basis()[2], camera.orthographic, points, normals, views)
+    return points, normals, views
+
+
+def _incident_many(rows: cython.double[:, ::1], points: cython.double[:, ::1], L: cython.double[:, :, ::1],
+                   d: cython.double[:, ::1], fatt: cython.double[:, ::1], spot: cython.double[:, ::1]):
+    k: cython.Py_ssize_t
+    s: cython.Py_ssize_t
+    light: incident_t
+    for k in prange(points.shape[0], nogil=True):
+        for s in range(rows.shape[0]):
+            light = incident(rows, s, (points[k, 0], points[k, 1], points[k, 2]))
+            L[s, k, 0], L[s, k, 1], L[s, k, 2] = light[0][0], light[0][1], light[0][2]
+            d[s, k], fatt[s, k], spot[s, k] = light[1], light[2], light[3]
+
+
+def incident_arrays(rows, points):
+    """Light rows (S, LIGHT_COLUMNS), points (P, 3) -> L (S, P, 3), d, fatt, spot (S, P) each."""
+    points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    rows = np.ascontiguousarray(rows, dtype=np.float64).reshape(-1, pk.LIGHT_COLUMNS)
+    shape = (len(rows), len(points))
+    L, d, fatt, spot = np.zeros(shape + (3,)), np.zeros(shape), np.zeros(shape), np.zeros(shape)
+    _incident_many(rows, points, L, d, fatt, spot)
+    return L, d, fatt, spot
+
+
+def light_incident(light, points, seed=0):
+    """What one scene light sends to each point: L (S, P, 3) unit vectors towards the light,
+    E (S, P, 3) the RGB light arriving (IL fatt spot), d (S, P) the distances; S is 1 but for
+    area lights (one row per sample point)."""
+    rows = pk.light_rows(light, seed)
+    L, d, fatt, spot = incident_arrays(rows, points)
+    return L, (fatt * spot)[..., None] * rows[:, None, pk.IL:pk.IL + 3], d

@@ -1,0 +1,107 @@
+"""Scene: what a user describes (render settings, camera, lights, materials, objects).
+
+Renderers never see the objects, names or degrees of a Scene: ``packed.pack`` flattens it into
+the PackedScene they read.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Camera
+from .fields import SceneError, boolean, choice, integer, rgb
+from .lights import Light
+from .objects import SceneObject
+
+SHADING_MODES = ("flat", "gouraud", "phong")
+GAMMAS = ("linear", "srgb")
+RENDERERS = ("raster", "raytrace")
+MAX_DEPTH = 64        # bounces of reflection and refraction
+MAX_SAMPLES = 1024    # rays per pixel
+
+
+@dataclass(kw_only=True)
+class RenderSettings:
+    """Image size, shading mode, background, output encoding, and the renderer.
+
+    ``gamma = "linear"`` writes PNG value = clamp(I, 0, 1) * 255, the lecture's convention;
+    ``"srgb"`` applies the sRGB transfer curve first.
+
+    ``renderer = "raytrace"`` ray traces the scene instead of rasterizing it: ``max_depth``
+    bounces of mirror reflection and refraction (0 = primary rays only), ``samples`` rays per
+    pixel (1 = through the pixel centre; more are jittered within strata, seeded by ``seed``).
+    ``shadows`` switches shadow rays on or off in either renderer; left out, the ray tracer
+    casts them and the rasterizer does not.
+
+    Scene file::
+
+        [render]
+        width = 640
+        height = 480
+        shading = "phong"
+        background = [0, 0, 0]
+        gamma = "linear"
+        renderer = "raytrace"
+        max_depth = 5
+        samples = 1
+        seed = 0
+        shadows = true
+    """
+
+    width: int = 640
+    height: int = 480
+    shading: str = "phong"
+    background: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    gamma: str = "linear"
+    renderer: str = "raster"
+    max_depth: int = 5
+    samples: int = 1
+    seed: int = 0
+    shadows: bool | None = None
+
+    def __post_init__(self):
+        self.width = integer(self.width, "width", 1, 16384)
+        self.height = integer(self.height, "height", 1, 16384)
+        self.shading = choice(self.shading, "shading", SHADING_MODES)
+        self.background = rgb(self.background, "background")
+        self.gamma = choice(self.gamma, "gamma", GAMMAS)
+        self.renderer = choice(self.renderer, "renderer", RENDERERS)
+        self.max_depth = integer(self.max_depth, "max_depth", 0, MAX_DEPTH)
+        self.samples = integer(self.samples, "samples", 1, MAX_SAMPLES)
+        self.seed = integer(self.seed, "seed", 0)
+        self.shadows = None if self.shadows is None else boolean(self.shadows, "shadows")
+
+    def casts_shadows(self, renderer=None):
+        """Whether a render with ``renderer`` (default: this one) casts shadow rays:
+        ``shadows``, or when that is left out, the renderer's default."""
+        renderer = renderer or self.renderer
+        return renderer == "raytrace" if self.shadows is None else self.shadows
+
+
+@dataclass(kw_only=True)
+class Scene:
+    """A whole scene: render settings, camera, ambient light Ia, lights, named materials, objects.
+
+    ``materials`` maps names to Material; an object names one (or holds one). An object with
+    none uses its mesh file's own materials, else ``Material()``.
+    """
+
+    render: RenderSettings = field(default_factory=RenderSettings)
+    camera: Camera = field(default_factory=Camera)
+    ambient: np.ndarray = 0.0
+    lights: list = field(default_factory=list)
+    materials: dict = field(default_factory=dict)
+    objects: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.ambient = rgb(self.ambient, "ambient.intensity")
+        for index, light in enumerate(self.lights):
+            if not isinstance(light, Light):
+                raise SceneError(f"expected a light, got {light!r}", f"lights[{index}]")
+        for index, obj in enumerate(self.objects):
+            if not isinstance(obj, SceneObject):
+                raise SceneError(f"expected a scene object, got {obj!r}", f"objects[{index}]")
+            if isinstance(obj.material, str) and obj.material not in self.materials:
+                known = ", ".join(f'"{m}"' for m in self.materials) or "none are defined"
+                raise SceneError(f'unknown material "{obj.material}" (known: {known})',
+                                 f"objects[{index}].material")

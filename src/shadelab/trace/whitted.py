@@ -1,0 +1,171 @@
+"""Whitted's bounce loop: I = local(vis) + kr I(R) + kt I(T), followed as a wavefront.
+
+All the rays of a tile of pixels go together, bounce after bounce, each step one compiled call
+(``rays``, ``shapes``, ``model.shade``) or one Embree query over arrays. Python loops over
+tiles, samples, bounces and light rows, never over rays. Each sample of a pixel has its own
+draw of the area lights' points (``PackedScene.light_pass``).
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..model import FACTORS, shade, term_count
+from ..packed import camera_frame
+from ..progress import progress_bar
+from . import rays as rk
+from .geometry import TILE, Geometry
+
+
+class Rays(NamedTuple):
+    """Rays in flight: origins, unit dirs (P, 3); weights (P,), the fraction of its pixel's
+    intensity each carries; pixels (P,) int64; branches (P,) int8, the first bounce taken
+    (0 primary, 1 reflected, 2 transmitted)."""
+
+    origins: np.ndarray
+    dirs: np.ndarray
+    weights: np.ndarray
+    pixels: np.ndarray
+    branches: np.ndarray
+
+    def take(self, index):
+        return Rays(*(np.take(part, index, axis=0) for part in self))
+
+
+class Traced(NamedTuple):
+    """A traced image, flattened to (H*W, ...) and averaged over the samples of each pixel.
+
+    color (H*W, 3) float32. With AOVs, else None: terms (H*W, T, 3) the primary hits' model terms,
+    secondary (H*W, 2, 3) what arrived along the mirror and the refracted branches, factors
+    (H*W, J, FACTORS), normal (H*W, 3), depth (H*W,) (inf where no sample hit), coverage (H*W,)
+    the fraction of samples that hit a surface.
+    """
+
+    color: np.ndarray
+    terms: np.ndarray = None
+    secondary: np.ndarray = None
+    factors: np.ndarray = None
+    normal: np.ndarray = None
+    depth: np.ndarray = None
+    coverage: np.ndarray = None
+
+
+def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
+                aovs=False, quiet=False):
+    """Ray trace ``packed`` (from ``pack(scene, renderer="raytrace")``), seen from
+    packed.camera, into a Traced (see there) of height x width pixels.
+
+    ``samples`` rays per pixel: 1 through the centre, more jittered in a stratified grid (seeded
+    by packed.seed), sample s lit by the light rows of ``packed.light_pass(s)``. ``max_depth``
+    bounces of reflection and refraction; ``shadows`` False treats every light as visible;
+    ``background`` (RGB) is what a ray leaving the scene sees.
+    """
+    geometry = Geometry(packed)
+    camera = packed.camera
+    frame = camera_frame(camera, width, height)
+    light_sets = [packed.light_pass(s) for s in range(samples)]
+    pixels = width * height
+    acc = _Accumulators(pixels, packed.n_lights, aovs)
+    background = np.asarray(background, dtype=np.float64)
+    grid = _strata(samples)
+    with progress_bar(pixels, "ray tracing", quiet=quiet) as bar:
+        for first in range(0, pixels, TILE):
+            count = min(TILE, pixels - first)
+            for s in range(samples):
+                jitter = _jitter(grid, s, packed.seed, first, count) if samples > 1 else np.zeros((0, 2))
+                origins, dirs = np.empty((count, 3)), np.empty((count, 3))
+                rk.primary_rays(first, width, height, jitter, frame, camera.orthographic, origins, dirs)
+                rays = Rays(origins, dirs, np.ones(count), np.arange(first, first + count),
+                            np.zeros(count, np.int8))
+                _trace_rays(geometry, rays, light_sets[s], max_depth, shadows, background, acc)
+            bar.update(count)
+    return acc.result(samples)
+
+
+def _trace_rays(geometry, rays, lights, max_depth, shadows, background, acc):
+    """Follow one tile's rays, bounce by bounce, adding what each finds to ``acc``."""
+    packed = geometry.packed
+    for depth in range(max_depth + 1):
+        hit = geometry.closest_hit(rays.origins, rays.dirs)
+        keep = np.flatnonzero(hit.prim >= 0)
+        if len(keep) < len(hit.prim):
+            rk.add_misses(hit.prim, rays.pixels, rays.weights, rays.branches, background, acc.color, acc.secondary)
+            rays, hit = rays.take(keep), hit.take(keep)
+        if len(rays.pixels) == 0:
+            return
+        surface = geometry.surfaces(rays, hit)
+        vis = geometry.visibility(surface.points, surface.normals, surface.geometric, lights) if shadows else None
+        primary = depth == 0 and acc.aovs
+        terms, factors = shade(surface.points, surface.normals, surface.views, surface.material_ids,
+                               packed.materials, packed.ambient, lights, packed.n_lights, vis=vis,
+                               split=primary, factors=primary)
+        rk.add_hits(rays.pixels, rays.weights, rays.branches, terms, acc.color, acc.terms, acc.secondary)
+        if primary:
+            acc.add_primary(rays.pixels, surface, factors, packed.camera)
+        if depth == max_depth:
+            return
+        rays = _secondary_rays(surface, rays, packed.materials)
+        if len(rays.pixels) == 0:
+            return
+
+
+def _secondary_rays(surface, rays, materials):
+    """The mirror and refracted rays that the hits at ``surface`` spawn (materials with kr or kt)."""
+    starts = np.empty(len(rays.pixels), np.int64)
+    open_surface = surface.open_surface.view(np.uint8)
+    total = rk.count_secondary(surface.normals, surface.views, surface.geometric, open_surface,
+                               surface.material_ids, materials, rays.weights, starts)
+    out = Rays(np.empty((total, 3)), np.empty((total, 3)), np.empty(total), np.empty(total, np.int64),
+               np.empty(total, np.int8))
+    if total:
+        rk.spawn_secondary(surface.points, surface.normals, surface.views, surface.geometric, open_surface,
+                           surface.material_ids, materials, rays.weights, rays.pixels, rays.branches, starts, *out)
+    return out
+
+
+class _Accumulators:
+    """Per-pixel sums over samples and bounces (see Traced)."""
+
+    def __init__(self, pixels, n_lights, aovs):
+        self.aovs = aovs
+        self.color = np.zeros((pixels, 3), np.float32)
+        size = pixels if aovs else 0
+        self.terms = np.zeros((size, term_count(n_lights), 3))
+        self.secondary = np.zeros((size, 2, 3))
+        if aovs:
+            self.factors = np.zeros((pixels, n_lights, FACTORS))
+            self.normal, self.depth, self.hits = np.zeros((pixels, 3)), np.zeros(pixels), np.zeros(pixels)
+
+    def add_primary(self, pixels, surface, factors, camera):
+        """The geometric AOVs of primary hits (one per pixel and sample)."""
+        self.factors[pixels] += factors
+        self.normal[pixels] += surface.normals
+        self.depth[pixels] += (surface.points - camera.position) @ camera.basis()[2]
+        self.hits[pixels] += 1
+
+    def result(self, samples):
+        color = self.color
+        if samples > 1:
+            color /= samples
+        if not self.aovs:
+            return Traced(color)
+        length = np.linalg.norm(self.normal, axis=1, keepdims=True)
+        normal = np.divide(self.normal, length, out=np.zeros_like(self.normal), where=length > 0)
+        depth = np.divide(self.depth, self.hits, out=np.full_like(self.depth, np.inf), where=self.hits > 0)
+        return Traced(color, self.terms / samples, self.secondary / samples, self.factors / samples,
+                      normal, depth, self.hits / samples)
+
+
+def _strata(samples):
+    """(columns, rows) of the sample grid in a pixel: the most nearly square factorization."""
+    rows = max(r for r in range(1, int(math.isqrt(samples)) + 1) if samples % r == 0)
+    return samples // rows, rows
+
+
+def _jitter(grid, s, seed, first, count):
+    """(count, 2): sample s of each pixel, uniform within its stratum of the pixel; the stream
+    is seeded by (seed, s, first pixel), so a tile's offsets never depend on the others."""
+    columns, rows = grid
+    cell = np.array([s % columns, s // columns], dtype=np.float64)
+    return (cell + np.random.default_rng([seed, s, first]).random((count, 2))) / (columns, rows)
