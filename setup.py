@@ -35,6 +35,10 @@ class BuildWithOpenMP(build_ext):
 
     def build_extensions(self):
         flags = ["-O3", "-fno-math-errno"]
+        # GCC's inliner otherwise leaves the lighting model a call, with its arrays copied, per pixel
+        inline = ["--param=max-inline-insns-single=1000"]
+        if self.compiler.compiler_type != "msvc" and self._compiles(inline):
+            flags += inline
         openmp = ["/openmp"] if self.compiler.compiler_type == "msvc" else ["-fopenmp"]
         if self._compiles(openmp):
             flags += openmp

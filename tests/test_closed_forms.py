@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab import vec
+from shadelab import model, vec
 
 MODES = [("raster", "flat"), ("raster", "gouraud"), ("raster", "phong"), ("raytrace", "phong")]
 NORMAL = np.array([0.2, 1.0, 0.3]) / np.linalg.norm([0.2, 1.0, 0.3])
@@ -67,8 +67,8 @@ def test_reflect_keeps_the_angle_to_the_normal_and_mirrors_about_it(N, A):
     """R = reflect(A, N) makes the same angle with N as A (R.N = A.N), is unit, and R + A lies
     along N (the part of A across N is reversed, the part along N kept)."""
     A = np.array(A)
-    R = vec.reflect_arrays(A, N)
+    R = model.reflect_arrays(A, N)
     assert_allclose(R @ N, A @ N, rtol=0, atol=1e-12)
     assert_allclose(np.linalg.norm(R, axis=1), 1.0, rtol=0, atol=1e-12)
     assert_allclose(np.cross(R + A, N), 0.0, rtol=0, atol=1e-12)
-    assert_allclose(vec.reflect_arrays(R, N), A, rtol=0, atol=1e-12)     # mirroring twice gives A back
+    assert_allclose(model.reflect_arrays(R, N), A, rtol=0, atol=1e-12)     # mirroring twice gives A back

@@ -49,7 +49,7 @@ def random_units(rng, count):
 def test_the_reference_is_the_uncompiled_source():
     assert shadelab.model.__file__.endswith((".so", ".pyd")) and pure.model.__file__.endswith("model.py")
     assert not pure.model.cython.compiled
-    assert pure.model.reflect is pure.vec.reflect            # its cimports are the uncompiled modules
+    assert pure.trace.rays.reflect is pure.model.reflect      # its cimports are the uncompiled modules
 
 
 @pytest.mark.parametrize("split, factors, with_vis", [(False, False, False), (True, False, True),
@@ -150,7 +150,7 @@ def test_reflect_arrays(per_point_normals):
     rng = np.random.default_rng(7)
     A = random_units(rng, 25)
     N = random_units(rng, 25) if per_point_normals else vec.unit(np.array([0.2, -0.3, 1.0]))
-    same(vec.reflect_arrays(A, N), pure.vec.reflect_arrays(A, N))
+    same(model.reflect_arrays(A, N), pure.model.reflect_arrays(A, N))
 
 
 # --- the rasterizer ------------------------------------------------------------------------

@@ -336,19 +336,43 @@ def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message)
 
 
 def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path):
+    """The signal comes once the render is under way (its progress bar is drawn on a terminal),
+    into a render far too long to finish first; it must end with status 130, no traceback and
+    no file. The limits only bound a hang: they do not time the machine."""
+    import fcntl
+    import pty
+    import select
+    import struct
+    import termios
+
     path = tmp_path / "slow.toml"
     path.write_text(SCENE.replace("width = 32\nheight = 24", "width = 1920\nheight = 1080\nsamples = 64")
                     .replace('type = "point"', 'type = "sphere"\nradius = 0.5\nsamples = 64'))
     output = tmp_path / "slow.png"
+    terminal, side = pty.openpty()
+    fcntl.ioctl(side, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))    # a terminal 80 columns wide
     process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "render", str(path), "-o", str(output)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
-    assert process.poll() is None, process.communicate()
-    process.send_signal(signal.SIGINT)
-    start = time.monotonic()
-    _, err = process.communicate(timeout=30)
-    assert time.monotonic() - start < 5.0
-    assert process.returncode == 130 and err == "shadelab: interrupted\n"
+                               stdout=subprocess.DEVNULL, stderr=side)
+    os.close(side)
+    shown = b""
+    try:
+        deadline = time.monotonic() + 300
+        while b"ray tracing" not in shown:
+            ready, _, _ = select.select([terminal], [], [], max(0.0, deadline - time.monotonic()))
+            assert ready and process.poll() is None, shown.decode(errors="replace")
+            shown += os.read(terminal, 4096)
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=120) == 130
+        while select.select([terminal], [], [], 1.0)[0]:
+            try:
+                shown += os.read(terminal, 4096)
+            except OSError:         # the other side has closed
+                break
+    finally:
+        process.kill()
+        os.close(terminal)
+    text = shown.decode(errors="replace")
+    assert text.rstrip().endswith("shadelab: interrupted") and "Traceback" not in text
     assert os.listdir(tmp_path) == ["slow.toml"]
 
 

@@ -11,6 +11,9 @@ What arrives from a light row (``incident``): the unit vector L towards it, the 
 for a light at infinity), fatt = min(1, 1 / (c1 + c2 d + c3 d^2)) and Warn's spot factor
 (-L.D)^p inside the cone, 0 outside; the light arriving is E = IL fatt spot.
 
+The mirror direction (``reflect``): R = 2 (N.A) N - A for a unit A away from the surface (A = L
+for the specular R; the ray tracer's mirror ray takes A = V).
+
 Where (``surface_point``): a hit record (triangle t, barycentrics b1, b2, b0 = 1 - b1 - b2) is
 the point p = b0 v0 + b1 v1 + b2 v2 with the face normal or, ``smooth``, the renormalized
 interpolated vertex normal; V points from p to the eye (-forward under an orthographic camera);
@@ -33,7 +36,6 @@ import math
 import cython
 import numpy as np
 from cython.cimports.libc.math import pow, sqrt
-from cython.cimports.shadelab.vec import reflect
 from cython.parallel import prange
 
 from . import packed as pk
@@ -62,6 +64,34 @@ def diffuse_slot(j):
 def term_count(n_lights):
     """Term slots for ``n_lights`` scene lights: intrinsic, ambient, then diffuse and specular."""
     return 2 + 2 * n_lights
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def reflect(A: vec3, N: vec3) -> vec3:
+    """The mirror direction of A about the unit normal N: R = 2 (N.A) N - A (A unit, away from
+    the surface, so R is unit too)."""
+    n_dot_a: cython.double = 2.0 * (N[0] * A[0] + N[1] * A[1] + N[2] * A[2])
+    return (n_dot_a * N[0] - A[0], n_dot_a * N[1] - A[1], n_dot_a * N[2] - A[2])
+
+
+def _reflect_many(A: cython.double[:, ::1], N: cython.double[:, ::1], R: cython.double[:, ::1]):
+    k: cython.Py_ssize_t
+    r: vec3
+    for k in range(A.shape[0]):
+        r = reflect((A[k, 0], A[k, 1], A[k, 2]), (N[k, 0], N[k, 1], N[k, 2]))
+        R[k, 0], R[k, 1], R[k, 2] = r[0], r[1], r[2]
+
+
+def reflect_arrays(A, N):
+    """(P, 3), (P, 3) -> (P, 3): ``reflect`` at each of P points."""
+    A = np.array(A, dtype=np.float64, order="C").reshape(-1, 3)
+    N = np.array(np.broadcast_to(N, A.shape), dtype=np.float64, order="C")
+    R = np.empty_like(A)
+    _reflect_many(A, N, R)
+    return R
 
 
 @cython.cfunc

@@ -5,4 +5,3 @@ cdef double dot(vec3 a, vec3 b) noexcept nogil
 cdef vec3 sub(vec3 a, vec3 b) noexcept nogil
 cdef vec3 cross(vec3 a, vec3 b) noexcept nogil
 cdef vec3 normalize(vec3 a) noexcept nogil
-cdef vec3 reflect(vec3 A, vec3 N) noexcept nogil

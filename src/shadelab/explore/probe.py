@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import packed as pk
 from ..image import encode
-from ..model import FACTOR_NAMES, incident_arrays, shade, surface_arrays
+from ..model import FACTOR_NAMES, incident_arrays, reflect_arrays, shade, surface_arrays
 from ..packed import pack
 from ..raster import rasterize
 from ..raster.shadows import visibility_at
@@ -21,7 +21,6 @@ from ..rendering import render
 from ..scene.fields import SceneError
 from ..scene.lights import LIGHT_TYPES
 from ..scene.material import SPECULAR_MODELS
-from ..vec import reflect_arrays
 from .state import jsonable
 
 

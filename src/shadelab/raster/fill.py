@@ -85,8 +85,6 @@ def _ceil(v: cython.double) -> cython.Py_ssize_t:
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _to_clip(to_clip: cython.double[:, ::1], triangles: cython.double[:, :, ::1], t: cython.Py_ssize_t,
              i: cython.Py_ssize_t) -> clip4:
     """Corner i of triangle t in clip space: to_clip (4, 4) times (x, y, z, 1)."""
@@ -181,8 +179,6 @@ def _project(v: vertex, width: cython.Py_ssize_t, height: cython.Py_ssize_t) -> 
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _setup_one(t: cython.Py_ssize_t, triangles: cython.double[:, :, ::1], to_clip: cython.double[:, ::1],
                cull: cython.bint, width: cython.Py_ssize_t, height: cython.Py_ssize_t, write: cython.bint,
                base: cython.Py_ssize_t, setup: cython.double[:, ::1], owner: cython.int[::1],
@@ -211,8 +207,6 @@ def _setup_one(t: cython.Py_ssize_t, triangles: cython.double[:, :, ::1], to_cli
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _sub_triangle(p0: vertex, p1: vertex, p2: vertex, t: cython.Py_ssize_t, cull: cython.bint,
                   width: cython.Py_ssize_t, height: cython.Py_ssize_t, write: cython.bint, e: cython.Py_ssize_t,
                   setup: cython.double[:, ::1], owner: cython.int[::1], rows: cython.int[:, ::1]) -> cython.Py_ssize_t:
@@ -247,8 +241,6 @@ def _below(u: vertex, v: vertex) -> cython.bint:
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _write_record(p0: vertex, p1: vertex, p2: vertex, area: cython.double, setup: cython.double[:, ::1],
                   e: cython.Py_ssize_t) -> cython.void:
     """Record e of ``setup``: the projected sub-triangle (p0, p1, p2) of signed area ``area``."""
@@ -286,8 +278,6 @@ def _attribute(p: vertex, a: cython.Py_ssize_t) -> cython.double:
     return p[2] if a == 0 else (p[3] if a == 1 else (p[4] if a == 2 else p[5]))
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _set_up(triangles: cython.double[:, :, ::1], to_clip: cython.double[:, ::1], two_sided: cython.uchar[::1],
             width: cython.Py_ssize_t, height: cython.Py_ssize_t, counts: cython.uchar[::1],
             offsets: cython.longlong[::1], setup: cython.double[:, ::1], owner: cython.int[::1],
@@ -308,8 +298,6 @@ def _set_up(triangles: cython.double[:, :, ::1], to_clip: cython.double[:, ::1],
             counts[t] = cython.cast(cython.uchar, count)
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _running_sum(counts: cython.uchar[::1]):
     """(T + 1,) int64: 0, counts[0], counts[0] + counts[1], ..., the sum of all T counts."""
     total: cython.longlong = 0
@@ -323,8 +311,6 @@ def _running_sum(counts: cython.uchar[::1]):
     return offsets
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _bin_rows(rows: cython.int[:, ::1], n_bands: cython.Py_ssize_t):
     """Lists of records per band of BAND_ROWS rows: (starts (n_bands + 1,) int64, entries
     int32), the records of band b being entries[starts[b]:starts[b + 1]], in record order."""
@@ -351,8 +337,6 @@ def _bin_rows(rows: cython.int[:, ::1], n_bands: cython.Py_ssize_t):
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _fill_record(setup: cython.double[:, ::1], e: cython.Py_ssize_t, t: cython.int, row_first: cython.Py_ssize_t,
                  row_end: cython.Py_ssize_t, depth: cython.double[:, ::1], ids: cython.int[:, ::1],
                  b1: cython.double[:, ::1], b2: cython.double[:, ::1]) -> cython.void:
@@ -406,8 +390,6 @@ def _fill_record(setup: cython.double[:, ::1], e: cython.Py_ssize_t, t: cython.i
             b2w += b2w_dx
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def _fill_bands(setup: cython.double[:, ::1], owner: cython.int[::1], rows: cython.int[:, ::1],
                 starts: cython.longlong[::1], entries: cython.int[::1], depth: cython.double[:, ::1],
                 ids: cython.int[:, ::1], b1: cython.double[:, ::1], b2: cython.double[:, ::1]):

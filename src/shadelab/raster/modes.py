@@ -103,8 +103,6 @@ def _unflatten(values, shape):
     return terms, fac
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def visible_triangles(ids: cython.int[:, ::1], count: cython.Py_ssize_t):
     """The triangles owning at least one pixel of the id buffer (H, W): visible (V,) int64, in
     order, and index (count,) int32, each triangle's position in that list (-1 where not
@@ -132,8 +130,6 @@ def visible_triangles(ids: cython.int[:, ::1], count: cython.Py_ssize_t):
     return visible, positions
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def shared_vertices(visible: cython.longlong[::1], vertex_ids: cython.longlong[:, ::1]):
     """Each vertex used by the visible triangles (V,), once: returns corner_rows (V, 3) int32,
     the row of each visible triangle's corners among them, and the vertices as hits (ids, b1,
@@ -168,8 +164,6 @@ def shared_vertices(visible: cython.longlong[::1], vertex_ids: cython.longlong[:
     return corners, hits[:used], weights[0, :used], weights[1, :used]
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def interpolate_corners(ids: cython.int[:, ::1], b1: cython.double[:, ::1], b2: cython.double[:, ::1],
                         visible_index: cython.int[::1], corner_rows: cython.int[:, ::1],
                         values: cython.double[:, ::1], empty: cython.double[::1], out: real[:, ::1]):
@@ -206,8 +200,6 @@ def interpolate_corners(ids: cython.int[:, ::1], b1: cython.double[:, ::1], b2: 
                 out[k, c] = w0 * values[r0, c] + w1 * values[r1, c] + w2 * values[r2, c]
 
 
-@cython.boundscheck(False)
-@cython.wraparound(False)
 def gather_faces(ids: cython.int[:, ::1], face_index: cython.int[::1], face_values: cython.double[:, ::1],
                  empty: cython.double[::1], out: real[:, ::1]):
     """Flat: out[pixel] = face_values[face_index[triangle at that pixel]], face_values (V, C);

@@ -8,15 +8,15 @@ the planes after the spheres; a miss is prim = -1, t = inf.
 
 Directions follow the package's convention (vec.py): N, V, L, R and T all point away from the
 surface, V towards where the ray came from, so a ray arriving along d has V = -d, and the
-mirror ray leaves along R = vec.reflect(V, N).
+mirror ray leaves along R = model.reflect(V, N).
 """
 
 from __future__ import annotations
 
 import cython
 from cython.cimports.libc.math import fabs, sqrt
-from cython.cimports.shadelab.model import incident, incident_t, surface_point, surface_t
-from cython.cimports.shadelab.vec import dot, normalize, reflect
+from cython.cimports.shadelab.model import incident, incident_t, reflect, surface_point, surface_t
+from cython.cimports.shadelab.vec import dot, normalize
 from cython.parallel import prange
 
 from .. import packed as pk
