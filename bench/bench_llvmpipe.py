@@ -31,7 +31,11 @@ RUNS = 5
 
 
 def run_case(triangles, lights, runs):
-    """Time shadelab and llvmpipe on one scene in this process; prints one JSON line."""
+    """Time shadelab and llvmpipe on one scene in this process (tuned as the shadelab command
+    tunes its own); prints one JSON line."""
+    from shadelab.cli import _tune_process
+
+    _tune_process()
     import shadelab
 
     scene = scene_for(triangles, lights)

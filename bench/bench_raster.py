@@ -55,9 +55,13 @@ def scene_for(triangles, n_lights):
 
 
 def run_case(triangles, n_lights, modes):
-    """Time one scene in this process; prints one JSON line per mode."""
+    """Time one scene in this process (tuned as the shadelab command tunes its own); prints one
+    JSON line per mode."""
     import resource
 
+    from shadelab.cli import _tune_process
+
+    _tune_process()
     import shadelab
     from shadelab import raster
 

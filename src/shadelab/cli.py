@@ -64,12 +64,13 @@ def main(argv=None):
 
 
 def _tune_process():
-    """Settings for a process that renders one image and exits (before any kernel runs).
+    """Settings for a shadelab process, made before any kernel runs.
 
     glibc keeps the memory a render frees instead of handing it back to the kernel: the ray
-    tracer allocates and frees the arrays of each tile and bounce, and by default each freed
-    block is unmapped or trimmed and the next tile faults the same pages in again, some 10^5
-    page faults (a quarter of a 1920x1080 render on a 2-core machine). And the kernels' OpenMP
+    tracer allocates and frees the arrays of each tile and bounce, and the rasterizer those of
+    each frame, and by default each freed block is unmapped or trimmed and the next tile or
+    frame faults the same pages in again (some 10^5 page faults, a quarter of a 1920x1080 ray
+    trace on a 2-core machine, a fifth of a rasterized frame). And the kernels' OpenMP
     workers sleep between parallel loops instead of spinning (unless OMP_WAIT_POLICY says
     otherwise): spinning takes a core from the Embree threads and the Python code between
     the loops, a third more CPU time for the same image. (OpenMP reads its environment when
@@ -145,6 +146,7 @@ def _figures(args):
 
 
 def _explore(args):
+    _tune_process()
     try:
         from .explore.server import serve
     except ImportError as error:

@@ -141,8 +141,8 @@ def pack(scene, renderer=None, seed=None):
         if obj.material is None and mesh.face_groups is not None:
             rows = np.array([_row_of(table, index_of, id(m), m) for m in mesh.materials] + [0])
             face_ids = rows[mesh.face_groups]
-        triangles.append(mesh.vertices[mesh.faces])
-        normals.append(mesh.normals[mesh.faces])
+        triangles.append(np.take(mesh.vertices, mesh.faces, axis=0))     # (T, 3, 3); np.take: 7x fancy indexing
+        normals.append(np.take(mesh.normals, mesh.faces, axis=0))
         ids.append(face_ids)
         two_sided.append(np.full(len(mesh.faces), not mesh.closed))
         vertex_ids.append(mesh.faces + vertex_count)
