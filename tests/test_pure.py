@@ -182,6 +182,27 @@ def test_rasterize(camera):
     assert_array_equal(np.isinf(compiled.depth), ~covered)
 
 
+def test_rasterize_past_255_triangles_with_clipped_quads():
+    """Counts and offsets of more than 255 triangles, many split in two by the near plane:
+    the uncompiled source must not wrap its small-integer sums where C does not."""
+    rng = np.random.default_rng(7)
+    small = rng.uniform([-2, -1.5, -4], [2, 1.5, 3], size=(260, 1, 3)) + rng.uniform(-0.3, 0.3, size=(260, 3, 3))
+    side = rng.choice([-1, 1], size=(60, 1, 1)) * [3, 0, 0]                # beside the eye at z = 6 ...
+    crossing_near = side + rng.uniform([-0.5, -0.5, 4], [0.5, 0.5, 8], size=(60, 3, 3))  # ... through its near plane
+    corners = np.concatenate([small, crossing_near])
+    vertices = corners.reshape(-1, 3)
+    faces = np.arange(len(vertices)).reshape(-1, 3)
+    scene = shadelab.Scene(objects=[shadelab.MeshObject.from_arrays(vertices, faces, closed=False)])
+    packed = shadelab.pack(scene)
+    compiled, uncompiled = raster.rasterize(packed, 32, 20), pure.raster.rasterize(packed, 32, 20)
+    crossing = np.sum(np.any(corners[:, :, 2] > 6 - 0.01, axis=1) & np.any(corners[:, :, 2] < 6 - 0.01, axis=1))
+    assert crossing > 30 and len(np.unique(compiled.ids)) > 40 and np.unique(compiled.ids).max() > 255
+    assert_array_equal(compiled.ids, uncompiled.ids)
+    covered = compiled.ids >= 0
+    for a, b in zip(compiled[1:], uncompiled[1:]):
+        same(a[covered], b[covered])
+
+
 @pytest.mark.parametrize("mode", ["flat", "gouraud", "phong"])
 @pytest.mark.parametrize("split, factors, with_vis", [(False, False, False), (True, True, True)])
 def test_shading_modes(mode, split, factors, with_vis):
