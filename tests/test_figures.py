@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab.figures import FIGURES, figure_scenes, panel_captions
+from shadelab.figures import FIGURES, Geometries, _fingerprint, figure_scenes, panel_captions, write_figures
 
 
 def _coefficients(panel_scene, names):
@@ -57,3 +57,39 @@ def test_gouraud_misses_the_highlight_that_phong_shows():
 def test_examples_are_the_figure_scenes(examples_dir, name, key):
     scene = shadelab.load_scene(examples_dir / f"{name}.toml")
     assert np.array_equal(shadelab.render(scene), shadelab.render(figure_scenes()[key]))
+
+
+def test_panels_of_one_geometry_share_a_packing_that_is_each_ones_own():
+    """write_figures packs and rasterizes each geometry once; a panel's packing, with its own
+    lights and materials patched in, is the one that pack(scene) makes."""
+    geometries = Geometries()
+    panels = [panel for build in FIGURES.values() for row in build().rows for panel in row]
+    for panel in panels:
+        shared, buffer = geometries.packing(panel.scene)
+        own = shadelab.pack(panel.scene)
+        for name, a, b in zip(own._fields, shared, own):
+            if isinstance(b, np.ndarray):
+                assert a.dtype == b.dtype and np.array_equal(a, b), name
+            else:
+                assert _fingerprint(a) == _fingerprint(b), name
+        assert (buffer is None) == (panel.scene.render.renderer == "raytrace")
+    assert len(geometries._entries) < len(panels) / 2
+
+
+def test_figures_are_written_as_their_panels_render_one_by_one(tmp_path):
+    from PIL import Image as PILImage
+
+    from shadelab.image import encode
+
+    names = ["section94_lights", "section95_shading"]
+    written = write_figures(tmp_path, names)
+    expected = []
+    for name in names:
+        figure = FIGURES[name]()
+        for r, row in enumerate(figure.rows):
+            for c, panel in enumerate(row):
+                expected.append(f"{name}_{r + 1}_{c + 1}.png")
+                picture = np.asarray(PILImage.open(tmp_path / expected[-1]))
+                assert np.array_equal(picture, encode(panel.image())), expected[-1]
+        expected.append(f"{name}.png")
+    assert [path.name for path in written] == expected

@@ -5,20 +5,25 @@ Every figure is rows of panels; a panel is a Scene and the captions printed unde
 Ia = 0.5, IL = 0.8 at (2, 2, 2), spheres of radius 0.5 at x = -1.2, 0, 1.2 seen from (0, 0, 6).
 """
 
+import dataclasses
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .image import aov_picture, contact_sheet, save_image
+from .image import aov_picture, contact_sheet, save_image, to_pil
 from .model import incident_arrays
-from .packed import light_rows
-from .rendering import render
+from .packed import light_rows, pack
+from .rendering import render, visibility
 from .scene.camera import Camera
 from .scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .scene.material import Material
 from .scene.objects import Plane, Sphere
 from .scene.scene import RenderSettings, Scene
+from .threads import set_threads
 
 PANEL = (640, 300)
 SPHERE_X = (-1.2, 0.0, 1.2)
@@ -32,10 +37,12 @@ class Panel:
     shading: str | None = None
     term: str | None = None                      # show this term of the model (an AOV) alone
 
-    def image(self):
+    def image(self, packed=None, buffer=None):
+        """The panel's picture: its scene rendered, or the term it shows; ``packed`` and
+        ``buffer`` as for ``render``."""
         if self.term is None:
-            return render(self.scene, shading=self.shading)
-        _, terms = render(self.scene, shading=self.shading, aovs=True)
+            return render(self.scene, shading=self.shading, packed=packed, buffer=buffer)
+        _, terms = render(self.scene, shading=self.shading, aovs=True, packed=packed, buffer=buffer)
         return aov_picture(terms[self.term], self.term)
 
 
@@ -214,15 +221,22 @@ def shadows_hard():
                   [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: hard shadows")])
 
 
+AREA_SAMPLES = 16       # point lights per area light, drawn anew for each ray of a pixel
+RAYS_PER_PIXEL = 4
+
+
 def shadows_soft():
     materials = [_matte(c) for c in SPHERE_COLOURS]
-    sphere = SphereLight(position=[2, 2, 2], radius=0.5, intensity=0.8, samples=64)
-    line = LineLight(start=[0, 2.2, 2], end=[4, 1.8, 2], intensity=0.8, samples=64)
+    sphere = SphereLight(position=[2, 2, 2], radius=0.5, intensity=0.8, samples=AREA_SAMPLES)
+    line = LineLight(start=[0, 2.2, 2], end=[4, 1.8, 2], intensity=0.8, samples=AREA_SAMPLES)
     row = [Panel(_floor_scene(materials, [PointLight(**LECTURE_LIGHT)]), [(None, "point light: hard shadows")]),
-           Panel(_floor_scene(materials, [sphere], samples=4), [(None, "spherical light, radius 0.5")]),
-           Panel(_floor_scene(materials, [line], samples=4), [(None, "linear light, (0, 2.2, 2) to (4, 1.8, 2)")])]
-    return Figure("Soft shadows: an area light is 64 point lights over its extent, each IL / 64 with its own shadow "
-                  "ray; the penumbra is where only some of them are blocked", [row])
+           Panel(_floor_scene(materials, [sphere], samples=RAYS_PER_PIXEL), [(None, "spherical light, radius 0.5")]),
+           Panel(_floor_scene(materials, [line], samples=RAYS_PER_PIXEL),
+                 [(None, "linear light, (0, 2.2, 2) to (4, 1.8, 2)")])]
+    return Figure(f"Soft shadows: an area light is {AREA_SAMPLES} point lights over its extent, each "
+                  f"IL / {AREA_SAMPLES} with its own shadow ray, drawn anew for each of the {RAYS_PER_PIXEL} rays "
+                  f"per pixel ({AREA_SAMPLES * RAYS_PER_PIXEL} points per pixel); the penumbra is where only some "
+                  "of them are blocked", [row])
 
 
 def mirror():
@@ -279,30 +293,107 @@ def panel_captions(panel):
     return captions
 
 
+PANEL_THREADS = os.cpu_count() or 1      # panels rendered at once, each on one core
+
+
 def write_figures(folder, names=None):
     """Render the named figures (default: all) into ``folder``: one PNG per panel,
-    NAME_R_C.png, and a captioned contact sheet NAME.png per figure. Returns the paths."""
+    NAME_R_C.png, and a captioned contact sheet NAME.png per figure. Returns the paths.
+
+    The panels are rendered several at a time, one per core, each render's compiled loops on
+    its own core, so that one panel's Python work (packing, PNG encoding) overlaps another's
+    kernels; panels of the same geometry, camera and size share one packing and visibility
+    buffer (``Geometries``). The files, and the order of the paths returned, are those of
+    rendering the panels one by one.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name in names or FIGURES:
-        figure = FIGURES[name]()
-        images, captions = [], []
-        columns = max(len(row) for row in figure.rows)
-        for r, row in enumerate(figure.rows):
-            for c in range(columns):
-                if c >= len(row):
-                    images.append(np.zeros_like(images[-1]))
-                    captions.append([])
-                    continue
-                panel = row[c]
-                image = panel.image()
-                written.append(save_image(image, folder / f"{name}_{r + 1}_{c + 1}.png"))
-                images.append(image)
-                captions.append(panel_captions(panel))
-        sheet = contact_sheet(images, columns, captions, figure.title)
-        written.append(save_image(sheet, folder / f"{name}.png"))
+    figures = [(name, FIGURES[name]()) for name in names or FIGURES]
+    geometries = Geometries()
+
+    def panel_file(panel, path):
+        image = panel.image(*geometries.packing(panel.scene))
+        picture = to_pil(image, getattr(image, "gamma", "linear"))
+        return picture, save_image(picture, path)
+
+    panels = [(name, r, c, panel) for name, figure in figures for r, row in enumerate(figure.rows)
+              for c, panel in enumerate(row)]
+    # the ray-traced panels first: they take longest, and the others then even out the cores' ends
+    panels.sort(key=lambda job: job[3].scene.render.renderer != "raytrace")
+    pool = ThreadPoolExecutor(PANEL_THREADS, initializer=set_threads, initargs=(1,),
+                              thread_name_prefix="shadelab-figures")
+    try:
+        jobs = {(name, r, c): pool.submit(panel_file, panel, folder / f"{name}_{r + 1}_{c + 1}.png")
+                for name, r, c, panel in panels}
+        written = []
+        for name, figure in figures:
+            pictures, captions = [], []
+            columns = max(len(row) for row in figure.rows)
+            for r, row in enumerate(figure.rows):
+                for c in range(columns):
+                    if c >= len(row):
+                        pictures.append(to_pil(np.zeros((pictures[-1].height, pictures[-1].width, 3))))
+                        captions.append([])
+                        continue
+                    picture, path = jobs[name, r, c].result()
+                    written.append(path)
+                    pictures.append(picture)
+                    captions.append(panel_captions(row[c]))
+            sheet = contact_sheet(pictures, columns, captions, figure.title)
+            written.append(save_image(sheet, folder / f"{name}.png"))
+    finally:
+        pool.shutdown(cancel_futures=True)
     return written
+
+
+class Geometries:
+    """The packings and rasterizer visibility buffers of the scenes seen so far, by all that
+    they depend on but the lights and the materials' values: the objects, camera, image size,
+    renderer, material names and seed. A scene that matches an earlier one gets that packing
+    with its own lights and materials patched in, which is the packing ``pack(scene)`` makes,
+    and the same buffer. Safe to share between threads."""
+
+    def __init__(self):
+        self._entries = {}
+        self._lock = threading.Lock()
+
+    def packing(self, scene):
+        """(packed, buffer) for ``scene``; buffer None for a ray-traced scene."""
+        with self._lock:
+            entry = self._entries.setdefault(_geometry_key(scene), {"lock": threading.Lock()})
+        with entry["lock"]:
+            if "packed" not in entry:
+                settings = scene.render
+                entry["scene"] = scene      # keeps the objects whose identities the key holds
+                entry["packed"] = pack(scene)
+                entry["buffer"] = (visibility(entry["packed"], settings.width, settings.height)
+                                   if settings.renderer == "raster" else None)
+        packed = entry["packed"].with_lights(scene.lights, scene.ambient)
+        for name, material in scene.materials.items():
+            packed = packed.with_material(name, material)
+        return packed, entry["buffer"]
+
+
+def _geometry_key(scene):
+    """What a scene's packing (but its lights and material values) and its visibility buffer
+    depend on, hashable."""
+    settings = scene.render
+    return (_fingerprint(scene.objects), _fingerprint(scene.camera), settings.width, settings.height,
+            settings.renderer, tuple(scene.materials), settings.seed)
+
+
+def _fingerprint(value):
+    """A hashable stand-in for a scene part: arrays by their bytes, dataclasses field by field,
+    and a material an object holds by its identity (its packed row is shared only with itself)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.str, value.shape, value.tobytes()
+    if isinstance(value, Material):
+        return id(value)
+    if dataclasses.is_dataclass(value):
+        return (type(value).__name__,) + tuple(_fingerprint(getattr(value, f.name)) for f in dataclasses.fields(value))
+    if isinstance(value, (list, tuple)):
+        return tuple(_fingerprint(v) for v in value)
+    return value
 
 
 def figure_scenes():

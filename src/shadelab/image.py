@@ -37,8 +37,8 @@ class Image(np.ndarray):
 
 def encode(image, gamma="linear"):
     """(H, W, 3) float intensities -> (H, W, 3) uint8 pixel values (NaN counts as 0)."""
-    values = np.nan_to_num(np.asarray(image, dtype=np.float32), nan=0.0, posinf=1.0, neginf=0.0)
-    np.clip(values, 0.0, 1.0, out=values)
+    values = np.fmax(np.asarray(image, dtype=np.float32), 0.0)     # fmax takes 0 over NaN: NaN, -inf -> 0
+    np.fmin(values, 1.0, out=values)                                # +inf -> 1
     if gamma == "srgb":
         values = np.where(values <= 0.0031308, 12.92 * values, 1.055 * values ** (1 / 2.4) - 0.055)
     values *= 255
@@ -112,19 +112,21 @@ def save_image(image, path, gamma=None):
 
 
 def contact_sheet(panels, columns, captions=None, title=None, gamma="linear", caption_height=None):
-    """Panels (a list of (H, W, 3) float images of one size) laid out on a grid, left to right
-    then top to bottom, on a dark background; ``captions`` is a list (one per panel) of lists
-    of (x_pixel, text) lines printed under each panel at those x positions. Returns a PIL image.
+    """Panels (a list of (H, W, 3) float images of one size, encoded with ``gamma``, or of PIL
+    images, taken as they are) laid out on a grid, left to right then top to bottom, on a dark
+    background; ``captions`` is a list (one per panel) of lists of (x_pixel, text) lines
+    printed under each panel at those x positions. Returns a PIL image.
     """
     from PIL import Image as PILImage
     from PIL import ImageDraw, ImageFont
 
-    height, width = np.asarray(panels[0]).shape[:2]
+    pictures = [panel if hasattr(panel, "save") else to_pil(panel, gamma) for panel in panels]
+    width, height = pictures[0].size
     font = ImageFont.load_default(size=max(11, width // 40))
     line = font.size + 4
     lines = max((len(t.splitlines()) for c in (captions or []) for _, t in c), default=0)
     caption_height = caption_height if caption_height is not None else (lines * line + 8 if lines else 0)
-    rows = -(-len(panels) // columns)
+    rows = -(-len(pictures) // columns)
     gap = 6
     if title:
         per_line = max(20, int((columns * (width + gap)) / (font.size * 0.52)))
@@ -135,11 +137,11 @@ def contact_sheet(panels, columns, captions=None, title=None, gamma="linear", ca
     draw = ImageDraw.Draw(sheet)
     if title:
         draw.multiline_text((gap, line // 2), title, fill=(235, 235, 235), font=font)
-    for index, panel in enumerate(panels):
+    for index, picture in enumerate(pictures):
         col, row = index % columns, index // columns
         left = gap + col * (width + gap)
         top = title_height + gap + row * (height + caption_height + gap)
-        sheet.paste(to_pil(panel, gamma), (left, top))
+        sheet.paste(picture, (left, top))
         for x, text in (captions[index] if captions else []):
             draw.multiline_text((left + x, top + height + 4), text, fill=(220, 220, 220), font=font,
                                 anchor="ma", align="center")

@@ -68,13 +68,14 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis)
     if not aovs:
         return Image(terms.reshape(height, width, 3), settings.gamma)
-    image = Image(terms.sum(axis=1).reshape(height, width, 3), settings.gamma)
+    image = Image(_term_sum(terms).reshape(height, width, 3), settings.gamma)
     image[buffer.ids < 0] = settings.background
     covered = buffer.ids.ravel() >= 0
     points, normals, _ = surface_arrays(buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), packed,
                                         smooth=mode != "flat")
     camera = packed.camera
-    depth = np.where(covered, (points - camera.position) @ camera.basis()[2], np.inf)
+    # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
+    depth = np.where(covered, np.einsum("ij,j->i", points - camera.position, camera.basis()[2]), np.inf)
     return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, (height, width))
 
 
@@ -112,5 +113,15 @@ def _aovs(image, terms, factors, n_lights, normals, depth, coverage, shape):
     out["normal"] = normals.reshape(shape + (3,))
     out["depth"] = depth.reshape(shape)
     out["coverage"] = np.asarray(coverage, dtype=np.float32).reshape(shape)
-    out["clipped"] = np.any(np.asarray(image) > 1.0, axis=2)
+    image = np.asarray(image)
+    out["clipped"] = (image[..., 0] > 1.0) | (image[..., 1] > 1.0) | (image[..., 2] > 1.0)
     return {name: np.asarray(value, dtype=np.float32) for name, value in out.items()}
+
+
+def _term_sum(terms):
+    """(P, T, 3) -> (P, 3): the terms added up in slot order (a strided ``sum(axis=1)`` is
+    several times slower)."""
+    total = terms[:, 0].copy()
+    for slot in range(1, terms.shape[1]):
+        total += terms[:, slot]
+    return total

@@ -62,7 +62,7 @@ class Geometry:
         self.sphere_kt = kt[packed.sphere_material_ids]
         self.plane_kt = kt[packed.plane_material_ids]
         self.embree = _embree_scene(packed) if self.n_triangles else None
-        self._balls = None      # (lights, _sample_balls(lights)) of the last visibility query
+        self._bounds = None     # (the lights given, their _sample_bounds) of the last visibility query
         if self.n_triangles:
             corners = packed.triangles.reshape(-1, 3)
             low, high = corners.min(axis=0), corners.max(axis=0)
@@ -101,12 +101,13 @@ class Geometry:
         product of kt over the transparent surfaces between; 0 where the surface (normal N)
         faces away from the row or lies outside its spot cone, as no light arrives there."""
         packed = self.packed
+        given = lights
         lights = np.ascontiguousarray(lights, dtype=np.float64).reshape(-1, pk.LIGHT_COLUMNS)
         points, normals, geometric = (np.ascontiguousarray(a, dtype=np.float64) for a in (points, normals, geometric))
-        if self._balls is None or self._balls[0] is not lights:
-            self._balls = lights, _sample_balls(lights)
+        if self._bounds is None or self._bounds[0] is not given:
+            self._bounds = given, _sample_bounds(lights)
         vis = np.empty((len(points), len(lights)))
-        shapes.shadow_shapes(points, normals, geometric, lights, self._balls[1], packed.spheres,
+        shapes.shadow_shapes(points, normals, geometric, lights, self._bounds[1], packed.spheres,
                              self.sphere_kt, packed.planes, self.plane_kt, vis)
         if self.embree is None:
             return vis
@@ -175,21 +176,30 @@ class Geometry:
         return {key: np.concatenate([part[key] for part in parts]) for key in parts[0]}
 
 
-def _sample_balls(lights):
-    """(K, 4): per light row, the smallest ball about the mean of its light's sample positions
-    that holds them all (centre, radius); radius -1 for a light of one row or a directional
-    one, whose shadow rays are tested against every shape."""
-    balls = np.full((len(lights), 4), -1.0)
+def _sample_bounds(lights):
+    """(K, 7): per light row, a capsule holding its light's sample positions (see
+    ``shapes.shadow_shapes``): the ball about their mean, or where it is smaller, the capsule
+    about the segment their principal axis spans (a line light's); radius -1 for a light of
+    one row or of other than point rows, whose shadow rays are tested against every shape."""
+    bounds = np.full((len(lights), 7), -1.0)
     owners = lights[:, pk.OWNER]
     for owner in np.unique(owners):
         rows = np.flatnonzero(owners == owner)
-        if len(rows) < 2 or np.any(lights[rows, pk.KIND] == pk.DIRECTIONAL):
+        if len(rows) < 2 or np.any(lights[rows, pk.KIND] != pk.POINT):
             continue
         positions = lights[rows, pk.POS:pk.POS + 3]
         centre = positions.mean(axis=0)
-        balls[rows, :3] = centre
-        balls[rows, 3] = np.sqrt(((positions - centre) ** 2).sum(axis=1).max())
-    return balls
+        offsets = positions - centre
+        radius = np.sqrt((offsets ** 2).sum(axis=1).max())
+        axis = np.linalg.svd(offsets, full_matrices=False)[2][0]
+        along = offsets @ axis
+        across = np.sqrt(((offsets - along[:, None] * axis) ** 2).sum(axis=1).max())
+        length = along.max() - along.min()
+        if across ** 2 * (length + 4 / 3 * across) < 4 / 3 * radius ** 3:     # the smaller volume
+            bounds[rows] = np.r_[centre + along.min() * axis, across, centre + along.max() * axis]
+        else:
+            bounds[rows] = np.r_[centre, radius, centre]
+    return bounds
 
 
 def _embree_scene(packed):

@@ -11,7 +11,7 @@ The tables are those of ``packed`` (SPHERE_COLUMNS and PLANE_COLUMNS per row).
 from __future__ import annotations
 
 import cython
-from cython.cimports.libc.math import copysign, sqrt
+from cython.cimports.libc.math import copysign, fabs, sqrt
 from cython.cimports.shadelab.model import INF, incident, incident_t
 from cython.cimports.shadelab.trace.rays import offset_origin
 from cython.cimports.shadelab.vec import vec3
@@ -30,6 +30,11 @@ AXIS_A = cython.declare(cython.Py_ssize_t, pk.AXIS_A)
 AXIS_B = cython.declare(cython.Py_ssize_t, pk.AXIS_B)
 OWNER = cython.declare(cython.Py_ssize_t, pk.OWNER)
 MASK_BITS = cython.declare(cython.Py_ssize_t, 63)   # shapes a bit mask of _may_block can hold
+SIDE_MARGIN = cython.declare(cython.double, 1e-9)   # relative margin of _side's verdict
+# columns of a sample bound (see shadow_shapes)
+END_A = cython.declare(cython.Py_ssize_t, 0)
+BOUND_RADIUS = cython.declare(cython.Py_ssize_t, 3)
+END_B = cython.declare(cython.Py_ssize_t, 4)
 
 real = cython.fused_type(cython.float, cython.double)
 
@@ -162,50 +167,176 @@ def _tested(mask: cython.longlong, i: cython.Py_ssize_t) -> cython.bint:
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _may_block(p: vec3, balls: cython.double[:, ::1], i: cython.Py_ssize_t, spheres: cython.double[:, ::1],
-               planes: cython.double[:, ::1]) -> tuple[cython.longlong, cython.longlong]:
-    """Bit masks of the spheres and the planes that may lie between p and some point of ball i
-    (centre, radius) holding an area light's samples; all bits where its radius < 0.
+def _fan_distance2(x: vec3, p: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t) -> cython.double:
+    """The squared distance from x to the triangle (p, a, b), a and b the ends of bound i's
+    segment (a segment from p where a = b): the closest point by its Voronoi region, as in
+    Ericson, Real-Time Collision Detection, 5.1.5."""
+    abx: cython.double = bounds[i, END_B] - bounds[i, END_A]
+    aby: cython.double = bounds[i, END_B + 1] - bounds[i, END_A + 1]
+    abz: cython.double = bounds[i, END_B + 2] - bounds[i, END_A + 2]
+    # the triangle's corners p (A), a (B), b (C); edges B - A and C - A, and x from each corner
+    ex: cython.double = bounds[i, END_A] - p[0]
+    ey: cython.double = bounds[i, END_A + 1] - p[1]
+    ez: cython.double = bounds[i, END_A + 2] - p[2]
+    fx: cython.double = ex + abx
+    fy: cython.double = ey + aby
+    fz: cython.double = ez + abz
+    px: cython.double = x[0] - p[0]
+    py: cython.double = x[1] - p[1]
+    pz: cython.double = x[2] - p[2]
+    d1: cython.double = ex * px + ey * py + ez * pz
+    d2: cython.double = fx * px + fy * py + fz * pz
+    u: cython.double
+    v: cython.double
+    if d1 <= 0.0 and d2 <= 0.0:
+        u, v = 0.0, 0.0
+    else:
+        d3: cython.double = ex * (px - ex) + ey * (py - ey) + ez * (pz - ez)
+        d4: cython.double = fx * (px - ex) + fy * (py - ey) + fz * (pz - ez)
+        d5: cython.double = ex * (px - fx) + ey * (py - fy) + ez * (pz - fz)
+        d6: cython.double = fx * (px - fx) + fy * (py - fy) + fz * (pz - fz)
+        vc: cython.double = d1 * d4 - d3 * d2
+        vb: cython.double = d5 * d2 - d1 * d6
+        va: cython.double = d3 * d6 - d5 * d4
+        if d3 >= 0.0 and d4 <= d3:
+            u, v = 1.0, 0.0
+        elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+            u, v = d1 / (d1 - d3), 0.0
+        elif d6 >= 0.0 and d5 <= d6:
+            u, v = 0.0, 1.0
+        elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+            u, v = 0.0, d2 / (d2 - d6)
+        elif va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
+            v = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+            u = 1.0 - v
+        else:
+            u, v = vb / (va + vb + vc), vc / (va + vb + vc)
+    px, py, pz = px - u * ex - v * fx, py - u * ey - v * fy, pz - u * ez - v * fz
+    return px * px + py * py + pz * pz
 
-    A sphere further than r + radius from the segment from p to the centre misses every
-    segment from p into the ball; a plane with p and the whole ball on one side is crossed by
-    none of them."""
-    if balls[i, 3] < 0.0:
-        return -1, -1
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t, spheres: cython.double[:, ::1],
+               planes: cython.double[:, ::1]) -> tuple[cython.longlong, cython.longlong]:
+    """Bit masks of the spheres and the planes that may block a shadow ray from p, which
+    starts at o (p moved off its surface, to the side the ray leaves it) and runs parallel to
+    the segment from p to a point of bound i (see ``shadow_shapes``), as far.
+
+    Those rays are the segments from p into the bound moved by o - p, and each segment from p
+    into the bound lies within its radius of the triangle (p, a, b): a sphere further than
+    r + radius from that triangle, moved, misses them all, and so does one wholly behind o
+    (on the side of o - p's plane through o that no ray enters, as the sphere p lies on); a
+    plane with o and the whole bound (moved) clearly on one side is crossed by none of them.
+    The margins, far above rounding, keep every ray that the per-ray test could find blocked."""
+    radius: cython.double = bounds[i, BOUND_RADIUS]
     one: cython.longlong = 1
     spheres_mask: cython.longlong = 0
     planes_mask: cython.longlong = 0
     s: cython.Py_ssize_t
     q: cython.Py_ssize_t
-    ax: cython.double = balls[i, 0] - p[0]
-    ay: cython.double = balls[i, 1] - p[1]
-    az: cython.double = balls[i, 2] - p[2]
-    length2: cython.double = ax * ax + ay * ay + az * az
-    cx: cython.double
-    cy: cython.double
-    cz: cython.double
-    t: cython.double
     reach: cython.double
-    side_p: cython.double
-    side_c: cython.double
+    margin: cython.double
+    x: vec3
+    side_o: cython.double
+    low: cython.double
+    high: cython.double
+    side_a: cython.double
+    side_b: cython.double
+    sx: cython.double = o[0] - p[0]
+    sy: cython.double = o[1] - p[1]
+    sz: cython.double = o[2] - p[2]
+    scale: cython.double = 1.0 + fabs(p[0]) + fabs(p[1]) + fabs(p[2])     # of the coordinates, for the margins
+    c: cython.Py_ssize_t
+    for c in range(3):
+        scale += fabs(bounds[i, END_A + c]) + fabs(bounds[i, END_B + c])
+    shift: cython.double = sqrt(sx * sx + sy * sy + sz * sz)
     for s in range(min(spheres.shape[0], MASK_BITS)):
-        cx = spheres[s, CENTER] - p[0]
-        cy = spheres[s, CENTER + 1] - p[1]
-        cz = spheres[s, CENTER + 2] - p[2]
-        t = min(1.0, max(0.0, (cx * ax + cy * ay + cz * az) / length2)) if length2 > 0.0 else 0.0
-        cx, cy, cz = cx - t * ax, cy - t * ay, cz - t * az
-        reach = spheres[s, RADIUS] + balls[i, 3]
-        if cx * cx + cy * cy + cz * cz <= reach * reach:
+        x = (spheres[s, CENTER] - sx, spheres[s, CENTER + 1] - sy, spheres[s, CENTER + 2] - sz)
+        margin = SIDE_MARGIN * (scale + fabs(x[0]) + fabs(x[1]) + fabs(x[2]) + spheres[s, RADIUS])
+        # the centre's height over o's plane, times |o - p|: below -(r + margin) |o - p|, behind it
+        if (x[0] - p[0]) * sx + (x[1] - p[1]) * sy + (x[2] - p[2]) * sz < -(spheres[s, RADIUS] + margin) * shift:
+            continue
+        reach = spheres[s, RADIUS] + radius + margin
+        if _fan_distance2(x, p, bounds, i) <= reach * reach:
             spheres_mask |= one << s
     for q in range(min(planes.shape[0], MASK_BITS)):
-        side_p = ((p[0] - planes[q, CORNER]) * planes[q, NORMAL] + (p[1] - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
-                  + (p[2] - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
-        side_c = ((balls[i, 0] - planes[q, CORNER]) * planes[q, NORMAL]
-                  + (balls[i, 1] - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
-                  + (balls[i, 2] - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
-        if side_p * side_c < 0.0 or abs(side_c) <= balls[i, 3]:
+        side_o = ((o[0] - planes[q, CORNER]) * planes[q, NORMAL] + (o[1] - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
+                  + (o[2] - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
+        side_a = ((bounds[i, END_A] + sx - planes[q, CORNER]) * planes[q, NORMAL]
+                  + (bounds[i, END_A + 1] + sy - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
+                  + (bounds[i, END_A + 2] + sz - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
+        side_b = ((bounds[i, END_B] + sx - planes[q, CORNER]) * planes[q, NORMAL]
+                  + (bounds[i, END_B + 1] + sy - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
+                  + (bounds[i, END_B + 2] + sz - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
+        margin = SIDE_MARGIN * (scale + fabs(planes[q, CORNER]) + fabs(planes[q, CORNER + 1])
+                                + fabs(planes[q, CORNER + 2]))
+        low, high = min(side_a, side_b) - radius, max(side_a, side_b) + radius
+        if not ((side_o > margin and low > margin) or (side_o < -margin and high < -margin)):
             planes_mask |= one << q
     return spheres_mask, planes_mask
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _light_masks(p: vec3, N: vec3, G: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t,
+                 spheres: cython.double[:, ::1],
+                 planes: cython.double[:, ::1]) -> tuple[cython.double, cython.longlong, cython.longlong]:
+    """For the rows of the light of row i at point p (shading normal N, geometric G): the vis
+    all its rows have where one settles them all (-1 where not), and the masks of the shapes
+    their shadow rays must be tested against (all bits for a light without a bound)."""
+    if bounds[i, BOUND_RADIUS] < 0.0:
+        return -1.0, -1, -1
+    side: cython.int = _side(p, N, bounds, i)
+    if side < 0:
+        return 0.0, 0, 0                 # every sample behind the surface
+    masks: tuple[cython.longlong, cython.longlong]
+    other: tuple[cython.longlong, cython.longlong]
+    # the rays leave along +G or -G as the sample lies; a bound on both sides takes both
+    lean: cython.int = _side(p, G, bounds, i)
+    if lean != 0:
+        masks = _may_block(p, offset_origin(p, G, (lean * G[0], lean * G[1], lean * G[2])), bounds, i, spheres,
+                           planes)
+    else:
+        masks = _may_block(p, offset_origin(p, G, G), bounds, i, spheres, planes)
+        other = _may_block(p, offset_origin(p, G, (-G[0], -G[1], -G[2])), bounds, i, spheres, planes)
+        masks = (masks[0] | other[0], masks[1] | other[1])
+    if side > 0 and masks[0] == 0 and masks[1] == 0:
+        return 1.0, 0, 0                 # every sample in front, and no shape between
+    return -1.0, masks[0], masks[1]
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _side(p: vec3, N: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t) -> cython.int:
+    """1 where all of bound i (an area light's samples) lies in front of the surface at p
+    (normal N), so that N.L > 0 towards each sample; -1 where all of it lies behind; 0 where
+    it straddles the surface's plane or row i has no bound. The margin, far above rounding,
+    keeps the verdict that of N.L for every sample."""
+    radius: cython.double = bounds[i, BOUND_RADIUS]
+    if radius < 0.0:
+        return 0
+    ax: cython.double = bounds[i, END_A] - p[0]
+    ay: cython.double = bounds[i, END_A + 1] - p[1]
+    az: cython.double = bounds[i, END_A + 2] - p[2]
+    bx: cython.double = bounds[i, END_B] - p[0]
+    by: cython.double = bounds[i, END_B + 1] - p[1]
+    bz: cython.double = bounds[i, END_B + 2] - p[2]
+    n_dot_a: cython.double = N[0] * ax + N[1] * ay + N[2] * az
+    n_dot_b: cython.double = N[0] * bx + N[1] * by + N[2] * bz
+    margin: cython.double = radius + SIDE_MARGIN * (1.0 + fabs(ax) + fabs(ay) + fabs(az) + fabs(bx) + fabs(by)
+                                                    + fabs(bz) + radius)
+    if min(n_dot_a, n_dot_b) > margin:
+        return 1
+    if max(n_dot_a, n_dot_b) < -margin:
+        return -1
+    return 0
 
 
 @cython.cfunc
@@ -240,16 +371,19 @@ def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.doubl
 
 
 def shadow_shapes(points: cython.double[:, ::1], normals: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                  lights: cython.double[:, ::1], balls: cython.double[:, ::1], spheres: cython.double[:, ::1],
+                  lights: cython.double[:, ::1], bounds: cython.double[:, ::1], spheres: cython.double[:, ::1],
                   sphere_kt: cython.double[::1], planes: cython.double[:, ::1], plane_kt: cython.double[::1],
                   vis: cython.double[:, ::1]):
     """vis (P, K): per point and light row, the light let through by the exact shapes on the
     shadow ray towards the row's position (along -direction for a directional light).
 
     A row the surface faces away from (N.L <= 0) or outside its spot cone sends no light, so it
-    needs no shadow ray: its vis is 0. balls (K, 4): the ball holding the samples of each row's
-    light (radius -1 for none), so that the shapes that cannot shadow a point from any of an
-    area light's samples are passed over for all of them."""
+    needs no shadow ray: its vis is 0. bounds (K, 7): per row, a capsule holding the samples of
+    its light, the points within a radius of the segment from a to b (b = a: a ball), as a (3),
+    radius, b (3); radius -1 for none (and then only columns 0-3 are read). The shapes that
+    cannot shadow a point from any point of the capsule are passed over for all the light's
+    rows, and a point with the whole capsule in front of it and no shape between, or the whole
+    capsule behind it, is settled for all of them at once (1 or 0, what each row would give)."""
     k: cython.Py_ssize_t
     i: cython.Py_ssize_t
     p: vec3
@@ -257,20 +391,23 @@ def shadow_shapes(points: cython.double[:, ::1], normals: cython.double[:, ::1],
     G: vec3
     light: incident_t
     owner: cython.double
-    masks: tuple[cython.longlong, cython.longlong]
+    settled: tuple[cython.double, cython.longlong, cython.longlong]
     for k in prange(points.shape[0], nogil=True):
         p = (points[k, 0], points[k, 1], points[k, 2])
         N = (normals[k, 0], normals[k, 1], normals[k, 2])
         G = (geometric[k, 0], geometric[k, 1], geometric[k, 2])
         owner = -1.0
-        masks = (-1, -1)
+        settled = (-1.0, -1, -1)
         for i in range(lights.shape[0]):
+            if lights[i, OWNER] != owner:
+                owner = lights[i, OWNER]
+                settled = _light_masks(p, N, G, bounds, i, spheres, planes)
+            if settled[0] >= 0.0:
+                vis[k, i] = settled[0]
+                continue
             light = incident(lights, i, p)
             if N[0] * light[0][0] + N[1] * light[0][1] + N[2] * light[0][2] <= 0.0 or light[3] == 0.0:
                 vis[k, i] = 0.0
                 continue
-            if lights[i, OWNER] != owner:
-                owner = lights[i, OWNER]
-                masks = _may_block(p, balls, i, spheres, planes)
             vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], spheres, sphere_kt,
-                                       planes, plane_kt, masks[0], masks[1])
+                                       planes, plane_kt, settled[1], settled[2])
