@@ -6,10 +6,15 @@ status is 2.
 """
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from .scene.fields import SceneError
+# NumPy's BLAS threads would spin on the other core for a tenth of a second after each matrix
+# product; shadelab's work is in its own kernels. Read when NumPy loads, so set before it does.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from .scene.fields import SceneError  # noqa: E402 (after the environment it reads)
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
@@ -76,7 +81,6 @@ def _tune_process():
     the loops, a third more CPU time for the same image. (OpenMP reads its environment when
     the first kernel module loads, so this runs before the renderer is imported.)"""
     import ctypes
-    import os
 
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:

@@ -21,8 +21,8 @@ from cython.parallel import prange
 
 from .. import packed as pk
 
-if not cython.compiled:
-    vec3 = tuple
+if not cython.compiled:        # C types that rays.pxd declares for the compiler
+    vec3 = bounce_t = tuple
 
 # Shadow acne, and a mirror that sees itself: a ray leaving a surface point computed in finite
 # precision can hit that same surface at t ~ 0. Every ray that leaves a surface starts
