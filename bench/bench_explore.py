@@ -78,7 +78,7 @@ def mesh_scene(folder, triangles=200_000):
         lights=[shadelab.PointLight(position=[2, 3, 3], intensity=0.9)],
         materials={"torus": shadelab.Material(color=[0.9, 0.7, 0.4], ka=0.3, kd=0.6, ks=0.8, n=40)},
         objects=[shadelab.MeshObject(path=str(folder / "torus.ply"), material="torus")])
-    assert len(scene.pack().triangles) == triangles
+    assert len(shadelab.pack(scene).triangles) == triangles
     return scene
 
 
