@@ -111,7 +111,8 @@ def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> in
     d: cython.double = sqrt(lx * lx + ly * ly + lz * lz)
     if d == 0.0:
         return (0.0, 0.0, 0.0), 0.0, 1.0, 1.0
-    L: vec3 = (lx / d, ly / d, lz / d)
+    inverse: cython.double = 1.0 / d          # one division, three products
+    L: vec3 = (lx * inverse, ly * inverse, lz * inverse)
     # lecture 9.2: fatt = min(1, 1 / (c1 + c2 d + c3 d^2))
     denominator: cython.double = lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
     fatt: cython.double = 1.0 if denominator <= 1.0 else 1.0 / denominator
@@ -151,7 +152,8 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
         nx, ny, nz = face_normals[t, 0], face_normals[t, 1], face_normals[t, 2]
     length: cython.double = sqrt(nx * nx + ny * ny + nz * nz)
     if length > 0.0:
-        nx, ny, nz = nx / length, ny / length, nz / length
+        length = 1.0 / length
+        nx, ny, nz = nx * length, ny * length, nz * length
     V: vec3 = (-forward[0], -forward[1], -forward[2])
     vx: cython.double
     vy: cython.double
@@ -160,7 +162,8 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
         vx, vy, vz = eye[0] - p[0], eye[1] - p[1], eye[2] - p[2]
         length = sqrt(vx * vx + vy * vy + vz * vz)
         if length > 0.0:
-            V = (vx / length, vy / length, vz / length)
+            length = 1.0 / length
+            V = (vx * length, vy * length, vz * length)
     if two_sided and face_normals[t, 0] * V[0] + face_normals[t, 1] * V[1] + face_normals[t, 2] * V[2] < 0.0:
         nx, ny, nz = -nx, -ny, -nz
     return p, (nx, ny, nz), V
