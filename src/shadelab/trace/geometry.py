@@ -16,7 +16,7 @@ from .. import packed as pk
 from . import rays as rk
 from . import shapes
 
-TILE = 1 << 15          # rays handled together (one progress step)
+TILE = 1 << 17          # rays handled together (one progress step): fewer Python steps per image
 THREADS = min(2, os.cpu_count() or 1)   # Embree queries run on this many threads
 SPLIT_AT = 4096         # rays below which a query is not worth splitting across threads
 MAX_CROSSINGS = 16      # transparent surfaces one shadow ray may pass through before it counts as blocked
