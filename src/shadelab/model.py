@@ -23,10 +23,10 @@ on a two-sided triangle seen from behind N is turned towards the viewer.
 to arrays of points and ``shade_hits`` to hit records. Every renderer and every shading mode
 calls one of these, and nothing else computes ka, kd, ks, n or R.V.
 
-The terms are read out separately into ``out[k, term, rgb]``: with one term slot everything is
-summed into slot 0; otherwise slot ``INTRINSIC`` holds ki Od, ``AMBIENT`` Ia ka Od, and for
-scene light j slot ``diffuse_slot(j)`` its diffuse and ``diffuse_slot(j) + 1`` its specular
-part. ``FACTOR_NAMES`` are the per-light factors recorded beside them.
+Each returns the sum I and, asked for, the terms separately, ``terms[k, slot, rgb]``: slot
+``INTRINSIC`` holds ki Od, ``AMBIENT`` Ia ka Od, and for scene light j slot ``diffuse_slot(j)``
+its diffuse and ``diffuse_slot(j) + 1`` its specular part. ``FACTOR_NAMES`` are the per-light
+factors recorded beside them.
 """
 
 from __future__ import annotations
@@ -56,14 +56,17 @@ INF = math.inf
 INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
 
 
-def diffuse_slot(j):
+@cython.ccall
+@cython.exceptval(check=False)
+@cython.nogil
+def diffuse_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
     """The term slot of scene light j's diffuse part (its specular part is the next one)."""
     return 2 + 2 * j
 
 
 def term_count(n_lights):
     """Term slots for ``n_lights`` scene lights: intrinsic, ambient, then diffuse and specular."""
-    return 2 + 2 * n_lights
+    return diffuse_slot(n_lights)
 
 
 @cython.cfunc
@@ -256,7 +259,7 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
             else:
                 specular = 0.0
             if split:
-                slot = 2 + 2 * j
+                slot = diffuse_slot(j)
                 for c in range(3):
                     terms[k, slot, c] += diffuse * lights[i, IL + c] * materials[m, OD + c]
                     terms[k, slot + 1, c] += specular * lights[i, IL + c] * materials[m, OS + c]
