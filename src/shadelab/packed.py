@@ -110,15 +110,19 @@ class PackedScene(NamedTuple):
         return self._replace(camera=camera)
 
 
-def pack(scene, renderer=None, seed=None):
-    """Flatten ``scene`` into the PackedScene that ``renderer`` (default: the scene's) reads.
+def packing(scene, renderer=None, seed=None):
+    """What ``pack`` decides besides the objects, lights and materials: (exact, seed). The ray
+    tracer (``renderer``, default the scene's) gets its spheres and planes exact; area lights
+    are sampled with ``seed`` (default: the scene's render seed)."""
+    return (renderer or scene.render.renderer) == "raytrace", scene.render.seed if seed is None else seed
 
-    Area lights are sampled with ``seed`` (default: the scene's render seed); the ray tracer
-    gets its spheres (of uniform scale) and planes exact, the rasterizer tessellated.
+
+def pack(scene, renderer=None, seed=None):
+    """Flatten ``scene`` into the PackedScene that ``renderer`` (default: the scene's) reads,
+    as ``packing`` decides: spheres (of uniform scale) and planes exact for the ray tracer,
+    tessellated for the rasterizer, area lights sampled with the seed.
     """
-    renderer = renderer or scene.render.renderer
-    seed = scene.render.seed if seed is None else seed
-    exact = renderer == "raytrace"
+    exact, seed = packing(scene, renderer, seed)
     table, material_rows, index_of = [material_row(Material())], {}, {}
     for name, material in scene.materials.items():
         material_rows[name] = _row_of(table, index_of, name, material)

@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..model import FACTOR_NAMES
-from ..packed import PackedScene, pack
+from ..packed import PackedScene, pack, packing
 from ..scene.fields import SceneError
 from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
 from ..scene.lights import LIGHT_TYPES, PointLight
@@ -238,7 +238,7 @@ class ExplorerState:
         scene = dataclasses.replace(self.scene, **changes)
         packed = self.packed
         if packed is not None:
-            if "objects" in changes or ("render" in changes and _packing(scene) != _packing(self.scene)):
+            if "objects" in changes or ("render" in changes and packing(scene) != packing(self.scene)):
                 packed = None
             elif "lights" in changes or "ambient" in changes:
                 packed = packed.with_lights(scene.lights, scene.ambient)
@@ -248,12 +248,6 @@ class ExplorerState:
                 packed = packed.with_material(*patch_material)
         self.scene, self.packed = scene, packed
         self.version += 1
-
-
-def _packing(scene):
-    """What a packing depends on besides the objects: the seed and whether spheres and planes
-    are kept exact (the ray tracer)."""
-    return scene.render.seed, scene.render.renderer == "raytrace"
 
 
 def default_scene():
@@ -438,7 +432,7 @@ def controls(state):
     """The page's controls, grouped: [{"title", "controls": [{"field", "label", "hint",
     "widget", "value", ...}]}], built from the scene's own fields so every parameter has one."""
     scene = state.scene
-    traced = _packing(scene)[1]
+    traced = scene.render.renderer == "raytrace"
     groups = [{"title": "Shading and image", "controls": _part_controls(scene.render, "render", traced)},
               {"title": "Ambient light", "controls": [
                   _control("ambient.intensity", "intensity", scene.ambient, label="Ia",
