@@ -135,7 +135,8 @@ coefficients = st.floats(0, 1)
 
 @settings(max_examples=200, deadline=None)
 @given(N=unit_vectors, L=unit_vectors, V=unit_vectors, ka=coefficients, kd=coefficients, ks=coefficients,
-       n=st.floats(0, 200), blinn=st.booleans(), IL=st.tuples(*[coefficients] * 3),
+       n=st.one_of(st.floats(0, 200), st.integers(0, 5000).map(float)), blinn=st.booleans(),
+       IL=st.tuples(*[coefficients] * 3),
        Od=st.tuples(*[coefficients] * 3), Os=st.tuples(*[coefficients] * 3))
 def test_shade_matches_the_lecture_equation(N, L, V, ka, kd, ks, n, blinn, IL, Od, Os):
     material = shadelab.Material(ka=ka, kd=kd, ks=ks, n=n, color=Od, specular_color=Os,

@@ -35,7 +35,7 @@ import math
 
 import cython
 import numpy as np
-from cython.cimports.libc.math import pow, sqrt
+from cython.cimports.libc.math import floor, pow, sqrt
 from cython.parallel import prange
 
 from . import packed as pk
@@ -67,6 +67,26 @@ def diffuse_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
 def term_count(n_lights):
     """Term slots for ``n_lights`` scene lights: intrinsic, ambient, then diffuse and specular."""
     return diffuse_slot(n_lights)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def power(x: cython.double, n: cython.double) -> cython.double:
+    """x^n for x > 0, n >= 0: by repeated squaring where n is a whole number below 4096 (the
+    usual exponents: a few products instead of pow, within a few ulps of it), else pow."""
+    k: cython.int
+    result: cython.double = 1.0
+    if n != floor(n) or n >= 4096.0:
+        return pow(x, n)
+    k = cython.cast(cython.int, n)
+    while k:
+        if k & 1:
+            result *= x
+        x *= x
+        k >>= 1
+    return result
 
 
 @cython.cfunc
@@ -125,7 +145,7 @@ def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> in
         # Warn's spot: cos of the angle between the spot axis D and the ray towards p, -L.D
         cos_angle = -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
         if cos_angle >= lights[i, COS_CUTOFF] and cos_angle > 0.0:
-            spot = pow(cos_angle, lights[i, SPOT_EXP])
+            spot = power(cos_angle, lights[i, SPOT_EXP])
         else:
             spot = 0.0
     return L, d, fatt, spot
@@ -253,7 +273,7 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
             # max(R.V, 0)^n with 0^0 = 1, the power skipped where it is plainly 0
             diffuse = scale * kd * n_dot_l
             if cosine > 0.0 and ks != 0.0:
-                specular = scale * ks * pow(cosine, n)
+                specular = scale * ks * power(cosine, n)
             elif n == 0.0:
                 specular = scale * ks
             else:
