@@ -404,3 +404,25 @@ def test_progress_waits_a_second_before_drawing():
     with progress_bar(10, "ray tracing", stream=stream) as bar:
         bar.update(10)
     assert "ray tracing" not in "".join(stream.text)
+
+
+def test_a_many_sample_area_light_is_traced_in_tiles_its_visibility_fits():
+    """Each ray holds the visibility of every light row: a 4096-sample light gets smaller tiles,
+    so the memory of a render stays bounded (the whole 96 x 96 image's (ray, row) table would
+    be 300 MB)."""
+    import tracemalloc
+
+    from shadelab.trace.geometry import VIS_ENTRIES, tile_size
+
+    assert tile_size(1) == 1 << 17 and tile_size(4096) * 4096 <= VIS_ENTRIES
+    scene = shadelab.Scene(render=shadelab.RenderSettings(width=96, height=96, renderer="raytrace"),
+                           lights=[shadelab.SphereLight(position=[3, 3, 6], radius=0.5, samples=4096)],
+                           objects=[shadelab.Sphere(radius=3)])           # filling the image: every ray a hit
+    tracemalloc.start()
+    try:
+        image = shadelab.render(scene, progress=False)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert np.asarray(image).max() > 0.1
+    assert peak < 3 * VIS_ENTRIES * 8, f"peak {peak / 2**20:.0f} MB"

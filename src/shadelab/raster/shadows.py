@@ -5,7 +5,7 @@ import numpy as np
 
 from ..model import surface_arrays
 from ..progress import progress_bar
-from ..trace.geometry import TILE, Geometry
+from ..trace.geometry import Geometry, tile_size
 
 
 def visibility_at(packed, ids, b1, b2, smooth, quiet=False):
@@ -16,8 +16,9 @@ def visibility_at(packed, ids, b1, b2, smooth, quiet=False):
     vis = np.zeros((len(ids), len(packed.lights)))
     hits = np.flatnonzero(ids >= 0)
     with progress_bar(len(hits), "shadow rays", unit="pt", quiet=quiet) as bar:
-        for first in range(0, len(hits), TILE):
-            index = hits[first:first + TILE]
+        tile = tile_size(len(packed.lights))
+        for first in range(0, len(hits), tile):
+            index = hits[first:first + tile]
             points, normals, _ = surface_arrays(ids[index], b1[index], b2[index], packed, smooth)
             vis[index] = geometry.visibility(points, normals, np.take(packed.face_normals, ids[index], axis=0),
                                               packed.lights)

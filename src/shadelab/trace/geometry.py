@@ -17,11 +17,18 @@ from . import rays as rk
 from . import shapes
 
 TILE = 1 << 17          # rays handled together (one progress step): fewer Python steps per image
+VIS_ENTRIES = 1 << 22   # (ray, light row) visibilities a tile holds at most (32 MB)
 THREADS = min(2, os.cpu_count() or 1)   # Embree queries run on this many threads
 SPLIT_AT = 4096         # rays below which a query is not worth splitting across threads
 MAX_CROSSINGS = 16      # transparent surfaces one shadow ray may pass through before it counts as blocked
 
 _pool = None
+
+
+def tile_size(light_rows):
+    """Rays per tile: TILE, or fewer where each ray holds the visibility of many light rows (an
+    area light of thousands of samples), so that a tile's arrays stay within VIS_ENTRIES."""
+    return max(1024, min(TILE, VIS_ENTRIES // max(1, light_rows)))
 
 
 class Hit(NamedTuple):

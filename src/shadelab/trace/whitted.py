@@ -15,7 +15,7 @@ from ..model import FACTORS, shade, term_count
 from ..packed import camera_frame
 from ..progress import progress_bar
 from . import rays as rk
-from .geometry import TILE, Geometry
+from .geometry import Geometry, tile_size
 
 
 class Rays(NamedTuple):
@@ -69,9 +69,10 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     acc = _Accumulators(pixels, packed.n_lights, aovs)
     background = np.asarray(background, dtype=np.float64)
     grid = _strata(samples)
+    tile = tile_size(max(len(rows) for rows in light_sets))
     with progress_bar(pixels, "ray tracing", quiet=quiet) as bar:
-        for first in range(0, pixels, TILE):
-            count = min(TILE, pixels - first)
+        for first in range(0, pixels, tile):
+            count = min(tile, pixels - first)
             for s in range(samples):
                 jitter = _jitter(grid, s, packed.seed, first, count) if samples > 1 else np.zeros((0, 2))
                 origins, dirs = np.empty((count, 3)), np.empty((count, 3))
