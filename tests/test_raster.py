@@ -1,5 +1,7 @@
 """The scan-line rasterizer: coverage, the z-buffer, clipping and perspective-correct attributes."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
@@ -152,3 +154,21 @@ def test_degenerate_and_non_finite_triangles_render_without_crashing():
 def test_empty_scene_is_the_background():
     scene = shadelab.Scene(render=shadelab.RenderSettings(width=8, height=4, background=[0.1, 0.2, 0.3]))
     assert_allclose(shadelab.render(scene), np.broadcast_to(np.float32([0.1, 0.2, 0.3]), (4, 8, 3)))
+
+
+def test_a_kept_visibility_buffer_is_shaded_again_and_a_foreign_one_refused():
+    from shadelab.rendering import visibility
+
+    scene = shadelab.Scene(render=shadelab.RenderSettings(width=40, height=30),
+                           lights=[shadelab.PointLight(position=[2, 2, 2])], objects=[shadelab.Sphere()])
+    packed = shadelab.pack(scene)
+    buffer = visibility(packed, 40, 30)
+    brighter = packed.with_lights([shadelab.PointLight(position=[2, 2, 2], intensity=2.0)], 0.1)
+    expected = shadelab.render(dataclasses.replace(scene, ambient=0.1,
+                                                   lights=[shadelab.PointLight(position=[2, 2, 2], intensity=2.0)]))
+    assert np.array_equal(shadelab.render(scene, packed=brighter, buffer=buffer), expected)
+    with pytest.raises(ValueError, match=r"^buffer: expected the visibility buffer of this packing at 20 x 30"):
+        shadelab.render(scene, packed=packed, buffer=buffer, width=20)
+    few = shadelab.pack(dataclasses.replace(scene, objects=[shadelab.Sphere(subdivisions=0)]))
+    with pytest.raises(ValueError, match=r"got one of 40 x 30 with triangle ids up to \d+"):
+        shadelab.render(scene, packed=few, buffer=buffer)

@@ -101,10 +101,11 @@ class PackedScene(NamedTuple):
         return self._replace(materials=table)
 
     def with_lights(self, lights, ambient):
-        """This packing with other scene lights and ambient intensity Ia."""
+        """This packing with other scene lights and ambient intensity Ia (RGB, or one number)."""
         lights = tuple(lights)
+        ambient = np.array(np.broadcast_to(np.asarray(ambient, dtype=np.float64), (3,)))
         return self._replace(lights=light_table(lights, self.seed), n_lights=len(lights), sources=lights,
-                             ambient=np.asarray(ambient, dtype=np.float64))
+                             ambient=ambient)
 
     def with_camera(self, camera):
         return self._replace(camera=camera)

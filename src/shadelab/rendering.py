@@ -58,8 +58,12 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     from .model import surface_arrays
     from .raster import SHADERS, rasterize, sample_points
 
-    if buffer is None or buffer.ids.shape != (height, width):
+    if buffer is None:
         buffer = rasterize(packed, width, height)
+    elif buffer.ids.shape != (height, width) or (buffer.ids.size and buffer.ids.max() >= len(packed.triangles)):
+        raise ValueError(f"buffer: expected the visibility buffer of this packing at {width} x {height} "
+                         f"(rendering.visibility(packed, {width}, {height})), got one of "
+                         f"{buffer.ids.shape[1]} x {buffer.ids.shape[0]} with triangle ids up to {buffer.ids.max()}")
     vis = None
     if shadows and len(packed.lights):
         from .raster.shadows import visibility_at
