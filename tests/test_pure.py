@@ -182,6 +182,17 @@ def test_rasterize(camera):
     assert_array_equal(np.isinf(compiled.depth), ~covered)
 
 
+def test_face_normals():
+    rng = np.random.default_rng(3)
+    triangles = rng.normal(size=(40, 3, 3))
+    triangles[7] = [[0, 0, 0], [1, 1, 1], [2, 2, 2]]            # degenerate: a zero normal
+    same(vec.face_normals(triangles), pure.vec.face_normals(triangles))
+    expected = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    length = np.linalg.norm(expected, axis=1, keepdims=True)
+    assert_allclose(vec.face_normals(triangles), np.divide(expected, length, out=np.zeros_like(expected),
+                                                           where=length > 0), atol=1e-15)
+
+
 def test_rasterize_past_255_triangles_with_clipped_quads():
     """Counts and offsets of more than 255 triangles, many split in two by the near plane:
     the uncompiled source must not wrap its small-integer sums where C does not."""

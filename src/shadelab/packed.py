@@ -19,9 +19,8 @@ import numpy as np
 from .scene.camera import Camera
 from .scene.lights import DirectionalLight, Light, LineLight, PointLight, SphereLight, SpotLight
 from .scene.material import SPECULAR_MODELS, Material
-from .scene.mesh import face_normals
 from .scene.objects import Plane, Sphere
-from .vec import unit
+from .vec import face_normals, unit
 
 # Columns of a light row.
 KIND = 0

@@ -8,7 +8,7 @@ lights) is the one exception, named for what a user means by it: the direction t
 travels.
 
 The one-point helpers take and return C 3-tuples (``vec3``) inside compiled loops; ``unit`` is
-the (..., 3) NumPy form of ``normalize``.
+the (..., 3) NumPy form of ``normalize``, ``face_normals`` the unit normals of triangles.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import cython
 import numpy as np
 from cython.cimports.libc.math import sqrt
+from cython.parallel import prange
 
 if not cython.compiled:
     vec3 = tuple
@@ -55,6 +56,26 @@ def normalize(a: vec3) -> vec3:
     if length == 0.0:
         return (0.0, 0.0, 0.0)
     return (a[0] / length, a[1] / length, a[2] / length)
+
+
+def _face_normals(triangles: cython.double[:, :, ::1], normals: cython.double[:, ::1]):
+    t: cython.Py_ssize_t
+    n: vec3
+    for t in prange(triangles.shape[0], nogil=True):
+        n = normalize(cross((triangles[t, 1, 0] - triangles[t, 0, 0], triangles[t, 1, 1] - triangles[t, 0, 1],
+                             triangles[t, 1, 2] - triangles[t, 0, 2]),
+                            (triangles[t, 2, 0] - triangles[t, 0, 0], triangles[t, 2, 1] - triangles[t, 0, 1],
+                             triangles[t, 2, 2] - triangles[t, 0, 2])))
+        normals[t, 0], normals[t, 1], normals[t, 2] = n[0], n[1], n[2]
+
+
+def face_normals(triangles):
+    """(T, 3, 3) triangle corners, counter-clockwise seen from outside -> (T, 3) unit face
+    normals (v1 - v0) x (v2 - v0) / |...|; degenerate triangles get zero."""
+    triangles = np.ascontiguousarray(triangles, dtype=np.float64).reshape(-1, 3, 3)
+    normals = np.empty((len(triangles), 3))
+    _face_normals(triangles, normals)
+    return normals
 
 
 def unit(vectors):

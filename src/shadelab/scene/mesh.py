@@ -73,15 +73,6 @@ def icosphere(subdivisions):
     return vertices, faces
 
 
-def face_normals(triangles):
-    """(T, 3, 3) triangle corners -> (T, 3) unit face normals; degenerate triangles get zero."""
-    a, b = triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
-    normals = np.empty_like(a)
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):       # (a x b)_i, written out: np.cross is 3x slower
-        np.subtract(a[:, j] * b[:, k], a[:, k] * b[:, j], out=normals[:, i])
-    return unit(normals)
-
-
 def vertex_normals(vertices, faces):
     """(V, 3), (F, 3) -> (V, 3): each vertex's area-weighted mean of its faces' normals.
 
