@@ -2,6 +2,5 @@
 ctypedef (double, double, double) vec3
 
 cdef double dot(vec3 a, vec3 b) noexcept nogil
-cdef vec3 sub(vec3 a, vec3 b) noexcept nogil
 cdef vec3 cross(vec3 a, vec3 b) noexcept nogil
 cdef vec3 normalize(vec3 a) noexcept nogil

@@ -34,14 +34,6 @@ def dot(a: vec3, b: vec3) -> cython.double:
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def sub(a: vec3, b: vec3) -> vec3:
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-@cython.cfunc
-@cython.exceptval(check=False)
-@cython.inline
-@cython.nogil
 def cross(a: vec3, b: vec3) -> vec3:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
