@@ -10,7 +10,7 @@ BAD_INPUTS = [
     ("[render\nwidth = 3",
      "scene.toml: invalid TOML: Expected ']' at the end of a table declaration (at line 1, column 8)"),
     ("[rendr]\nwidth = 3",
-     "scene.toml: rendr: unknown key (expected one of render, camera, ambient, lights, materials, objects)"),
+     "scene.toml: rendr: unknown key (expected one of render, radiosity, camera, ambient, lights, materials, objects)"),
     ("[ambient]\nintensty = 0.5", "scene.toml: ambient.intensty: unknown key (expected one of intensity)"),
     ('[render]\nwidth = "big"', 'scene.toml: render.width: expected a whole number, got the string "big"'),
     ("[render]\nwidth = 3.5", "scene.toml: render.width: expected a whole number, got 3.5"),

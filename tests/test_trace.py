@@ -323,8 +323,8 @@ def test_cli_renders_with_the_ray_tracer_and_its_options(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("options, message", [
-    (["--samples", "0"], "--samples: must be between 1 and 1024, got 0"),
-    (["--samples", "-5"], "--samples: must be between 1 and 1024, got -5"),
+    (["--samples", "0"], "--samples: must be between 1 and 65536, got 0"),
+    (["--samples", "-5"], "--samples: must be between 1 and 65536, got -5"),
     (["--max-depth", "65"], "--max-depth: must be between 0 and 64, got 65"),
 ])
 def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message):

@@ -18,7 +18,7 @@ _HOMES = {
     "DirectionalLight": "scene.lights", "LineLight": "scene.lights", "PointLight": "scene.lights",
     "SphereLight": "scene.lights", "SpotLight": "scene.lights",
     "Mesh": "scene.mesh", "load_mesh": "scene.mesh",
-    "RenderSettings": "scene.scene", "Scene": "scene.scene",
+    "RenderSettings": "scene.scene", "RadiositySettings": "scene.scene", "Scene": "scene.scene",
     "dump_scene": "scene.file", "load_scene": "scene.file", "parse_scene": "scene.file",
     "PackedScene": "packed", "pack": "packed",
     "Image": "image", "save_image": "image",

@@ -20,6 +20,7 @@ from .scene.camera import Camera
 from .scene.lights import DirectionalLight, Light, LineLight, PointLight, SphereLight, SpotLight
 from .scene.material import SPECULAR_MODELS, Material
 from .scene.objects import Plane, Sphere
+from .scene.scene import TRACERS
 from .vec import face_normals, unit
 
 # Columns of a light row.
@@ -111,10 +112,10 @@ class PackedScene(NamedTuple):
 
 
 def packing(scene, renderer=None, seed=None):
-    """What ``pack`` decides besides the objects, lights and materials: (exact, seed). The ray
-    tracer (``renderer``, default the scene's) gets its spheres and planes exact; area lights
-    are sampled with ``seed`` (default: the scene's render seed)."""
-    return (renderer or scene.render.renderer) == "raytrace", scene.render.seed if seed is None else seed
+    """What ``pack`` decides besides the objects, lights and materials: (exact, seed). The
+    renderers that follow rays (``renderer``, default the scene's) get their spheres and
+    planes exact; area lights are sampled with ``seed`` (default: the scene's render seed)."""
+    return (renderer or scene.render.renderer) in TRACERS, scene.render.seed if seed is None else seed
 
 
 def pack(scene, renderer=None, seed=None):

@@ -370,7 +370,7 @@ FIELD_LOOK = {
     "ka": ("ka", "ambient reflection coefficient", "number", *_slider("ka"), 0.01),
     "kd": ("kd", "diffuse reflection coefficient", "number", *_slider("kd"), 0.01),
     "ks": ("ks", "specular reflection coefficient", "number", *_slider("ks"), 0.01),
-    "ki": ("ki", "intrinsic (emitted) intensity", "number", *_slider("ki"), 0.01),
+    "ki": ("ki", "intrinsic (emitted) intensity", "number", *_slider("ki", 20.0), 0.01),
     "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "number", *_slider("n", 200), 1),
     "kr": ("kr", "mirror reflection (ray tracer)", "number", *_slider("kr"), 0.01),
     "kt": ("kt", "transmission (ray tracer)", "number", *_slider("kt"), 0.01),

@@ -18,9 +18,9 @@ from .fields import SceneError
 from .lights import LIGHT_TYPES
 from .material import Material
 from .objects import OBJECT_TYPES, MeshObject
-from .scene import RenderSettings, Scene
+from .scene import RadiositySettings, RenderSettings, Scene
 
-TOP_LEVEL = ("render", "camera", "ambient", "lights", "materials", "objects")
+TOP_LEVEL = ("render", "radiosity", "camera", "ambient", "lights", "materials", "objects")
 NOT_IN_FILES = {"mesh"}   # constructor arguments only Python code can give
 
 
@@ -53,6 +53,7 @@ def parse_scene(text, source="<string>", base=".", mesh_path=None):
 def _scene(data, base, mesh_path):
     check_known_keys(data, TOP_LEVEL, None)
     render = _build(RenderSettings, _table(data, "render"), "render")
+    radiosity = _build(RadiositySettings, _table(data, "radiosity"), "radiosity")
     camera = _build(Camera, _table(data, "camera"), "camera")
     ambient = data.get("ambient", {"intensity": 0.0})
     if not isinstance(ambient, dict):
@@ -68,7 +69,7 @@ def _scene(data, base, mesh_path):
         if table.get("type") == "mesh" and isinstance(table.get("path"), str):
             table["path"] = str(mesh_path(base, table["path"], f"objects[{i}].path"))
         objects.append(_typed(OBJECT_TYPES, table, f"objects[{i}]"))
-    return Scene(render=render, camera=camera, ambient=ambient.get("intensity", 0.0),
+    return Scene(render=render, radiosity=radiosity, camera=camera, ambient=ambient.get("intensity", 0.0),
                  lights=lights, materials=materials, objects=objects)
 
 
@@ -136,7 +137,8 @@ def check_known_keys(table, names, where):
 def dump_scene(scene):
     """The TOML text of ``scene``; ``load_scene`` of it renders the same image."""
     materials = dict(scene.materials)
-    lines = [_section("render", _values(scene.render)), _section("camera", _values(scene.camera)),
+    lines = [_section("render", _values(scene.render)), _section("radiosity", _values(scene.radiosity)),
+             _section("camera", _values(scene.camera)),
              _section("ambient", {"intensity": scene.ambient})]
     kinds = {cls: name for name, cls in LIGHT_TYPES.items()}
     for light in scene.lights:

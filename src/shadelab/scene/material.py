@@ -12,7 +12,7 @@ from .fields import SceneError, choice, number, rgb
 
 SPECULAR_MODELS = ("phong", "blinn")
 # (low, high) of each number; None is unbounded above.
-BOUNDS = {"ki": (0.0, 1.0), "ka": (0.0, 1.0), "kd": (0.0, 1.0), "ks": (0.0, 1.0), "n": (0.0, None),
+BOUNDS = {"ki": (0.0, None), "ka": (0.0, 1.0), "kd": (0.0, 1.0), "ks": (0.0, 1.0), "n": (0.0, None),
           "kr": (0.0, 1.0), "kt": (0.0, 1.0), "ior": (0.0, None)}
 
 
@@ -21,7 +21,8 @@ class Material:
     """Surface coefficients (lecture 9.2 and 9.3).
 
     ``color`` is Od and ``specular_color`` Os, each a scalar or [r, g, b] in [0, 1]; ``ki`` the
-    intrinsic intensity, ``ka``, ``kd``, ``ks`` the ambient, diffuse and specular coefficients in
+    intrinsic intensity (any value >= 0: the path tracer and radiosity take ki Od as the
+    radiance a surface emits, and an emitter is usually far brighter than 1), ``ka``, ``kd``, ``ks`` the ambient, diffuse and specular coefficients in
     [0, 1], ``n`` the specular exponent (n >= 0). ``specular = "blinn"`` uses (N.H)^n instead of
     the lecture's (R.V)^n. ``kr`` and ``kt`` weight mirror reflection and transmission (ray
     tracer); ``ior`` is the index of refraction.

@@ -1,6 +1,7 @@
 """The scene's object kinds. Each one tessellates to a Mesh in its own frame; ``transform``
-places it: p_world = T Rz Ry Rx S p (scale, then rotations about x, y, z in degrees, then
-translation).
+places it in the object's own frame: p_world = c + T + Rz Ry Rx S (p - c), with c the object's
+pivot (its ``center``, a plane's ``point``, the origin of a mesh's file): scaled, then turned
+about x, y, z (degrees) about its own centre, then translated.
 """
 
 import math
@@ -37,16 +38,22 @@ class SceneObject:
         if np.any(self.scale == 0):
             raise SceneError("must not be 0 in any axis (the object would be flat)", "scale")
 
+    def pivot(self):
+        """(3,) the point that ``rotate`` and ``scale`` keep fixed: the object's own centre."""
+        return getattr(self, "center", np.zeros(3))
+
     def transform(self):
-        """(4, 4) float: object space -> world space."""
+        """(4, 4) float: object space -> world space, p_world = c + T + Rz Ry Rx S (p - c)."""
         rx, ry, rz = np.radians(self.rotate)
         cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
         rot_x = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
         rot_y = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
         rot_z = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
         matrix = np.eye(4)
-        matrix[:3, :3] = rot_z @ rot_y @ rot_x @ np.diag(self.scale)
-        matrix[:3, 3] = self.translate
+        linear = rot_z @ rot_y @ rot_x @ np.diag(self.scale)
+        pivot = self.pivot()
+        matrix[:3, :3] = linear
+        matrix[:3, 3] = pivot + self.translate - linear @ pivot
         return matrix
 
     def tessellate(self):
@@ -104,6 +111,9 @@ class Plane(SceneObject):
         else:
             self.size = np.full(2, number(self.size, "size", 0.0, low_open=True))
         self.subdivisions = integer(self.subdivisions, "subdivisions", 1, 1024)
+
+    def pivot(self):
+        return self.point
 
     def axes(self):
         """(u, v, n): unit in-plane axes and the unit normal, u x v = n."""

@@ -9,15 +9,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .camera import Camera
-from .fields import SceneError, boolean, choice, integer, rgb
+from .fields import SceneError, boolean, choice, integer, number, rgb
 from .lights import Light
 from .objects import SceneObject
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 GAMMAS = ("linear", "srgb")
-RENDERERS = ("raster", "raytrace")
+RENDERERS = ("raster", "raytrace", "pathtrace", "radiosity")
+TRACERS = ("raytrace", "pathtrace")     # the renderers that follow rays (spheres and planes exact)
 MAX_DEPTH = 64        # bounces of reflection and refraction
-MAX_SAMPLES = 1024    # rays per pixel
+MAX_SAMPLES = 1 << 16  # rays (paths) per pixel
+MAX_HEMICUBE = 1024    # pixels on a side of the hemicube's top face
 
 
 @dataclass(kw_only=True)
@@ -32,6 +34,11 @@ class RenderSettings:
     pixel (1 = through the pixel centre; more are jittered within strata, seeded by ``seed``).
     ``shadows`` switches shadow rays on or off in either renderer; left out, the ray tracer
     casts them and the rasterizer does not.
+
+    ``renderer = "pathtrace"`` computes diffuse inter-reflection by Monte Carlo: ``samples``
+    paths per pixel, light reaching the eye after at most ``max_depth`` + 1 reflections or
+    refractions. ``renderer = "radiosity"`` solves it on patches (see RadiositySettings). In
+    both, a surface emits radiance ki Od and Ia is the radiance of the environment.
 
     Scene file::
 
@@ -75,7 +82,33 @@ class RenderSettings:
         """Whether a render with ``renderer`` (default: this one) casts shadow rays:
         ``shadows``, or when that is left out, the renderer's default."""
         renderer = renderer or self.renderer
-        return renderer == "raytrace" if self.shadows is None else self.shadows
+        return renderer != "raster" if self.shadows is None else self.shadows
+
+
+@dataclass(kw_only=True)
+class RadiositySettings:
+    """Classical radiosity (``renderer = "radiosity"``): surfaces split into patches no larger
+    than ``patch_size`` scene units on a side (None: 1/32 of the scene's bounding-box
+    diagonal), form factors from hemicubes of ``hemicube`` x ``hemicube`` pixels on the top
+    face, progressive refinement until the unshot power is below ``tolerance`` of the emitted.
+
+    Scene file::
+
+        [radiosity]
+        patch_size = 0.1
+        hemicube = 128
+        tolerance = 1e-3
+    """
+
+    patch_size: float | None = None
+    hemicube: int = 128
+    tolerance: float = 1e-3
+
+    def __post_init__(self):
+        if self.patch_size is not None:
+            self.patch_size = number(self.patch_size, "patch_size", 0.0, low_open=True)
+        self.hemicube = integer(self.hemicube, "hemicube", 8, MAX_HEMICUBE)
+        self.tolerance = number(self.tolerance, "tolerance", 0.0, 1.0, low_open=True)
 
 
 @dataclass(kw_only=True)
@@ -87,6 +120,7 @@ class Scene:
     """
 
     render: RenderSettings = field(default_factory=RenderSettings)
+    radiosity: RadiositySettings = field(default_factory=RadiositySettings)
     camera: Camera = field(default_factory=Camera)
     ambient: np.ndarray = 0.0
     lights: list = field(default_factory=list)
