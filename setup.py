@@ -21,6 +21,7 @@ COMPILED = [
     "shadelab.raster.modes",
     "shadelab.trace.shapes",
     "shadelab.trace.rays",
+    "shadelab.trace.paths",
 ]
 
 

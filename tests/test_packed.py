@@ -57,8 +57,16 @@ def test_each_sample_pass_draws_the_area_lights_afresh():
     assert np.array_equal(first[point], packed.lights[point]), "a point light has nothing to draw"
     assert not np.array_equal(first[~point, pk.POS:pk.POS + 3], packed.lights[~point, pk.POS:pk.POS + 3])
     assert not np.array_equal(first, second)
-    stride = len(scene.lights)
-    assert np.array_equal(first, pk.light_table(scene.lights, packed.seed + stride))
+    assert np.array_equal(first, pk.light_table(scene.lights, packed.seed, 1))
+
+
+def test_no_two_seeds_or_passes_share_an_area_light_draw():
+    scene = scene_of()
+    area = pk.pack(scene).lights[:, pk.OWNER] != 0        # light 0 is a point light
+    draws = [pk.pack(scene, seed=seed).light_pass(s)[area, pk.POS:pk.POS + 3] for seed in range(4) for s in range(4)]
+    for i, a in enumerate(draws):
+        for b in draws[i + 1:]:
+            assert not np.any(np.all(a == b, axis=1)), "a sample point repeats across seeds or passes"
 
 
 def test_light_rows_pack_degrees_into_cosines_and_area_lights_into_points():

@@ -89,10 +89,10 @@ class PackedScene(NamedTuple):
 
     def light_pass(self, s):
         """(K, LIGHT_COLUMNS): the light rows of sample pass s (pass 0 is ``lights``); each pass
-        draws the area lights' sample points anew, seeded by (seed, s)."""
+        draws the area lights' sample points anew, seeded by (seed, s, light)."""
         if s == 0:
             return self.lights
-        return light_table(self.sources, self.seed + s * max(1, len(self.sources)))
+        return light_table(self.sources, self.seed, s)
 
     def with_material(self, name, material):
         """This packing with material ``name`` changed to ``material`` (no geometry repacked)."""
@@ -190,7 +190,8 @@ def material_row(material):
 
 def light_rows(light, seed=0):
     """(S, LIGHT_COLUMNS) float64: one light as S rows (OWNER left 0); S is 1 but for area
-    lights, whose ``samples`` point rows each carry IL / samples."""
+    lights, whose ``samples`` point rows each carry IL / samples, drawn with ``seed`` (a
+    number or a sequence of numbers, as NumPy's generators take)."""
     if isinstance(light, DirectionalLight):
         return _row(DIRECTIONAL, light.intensity, direction=unit(light.direction))[None]
     if isinstance(light, SpotLight):
@@ -206,14 +207,15 @@ def light_rows(light, seed=0):
     raise TypeError(f"not a light: {light!r}")
 
 
-def light_table(lights, seed=0):
-    """(K, LIGHT_COLUMNS): the rows of every light in order, light j's area samples drawn
-    with seed + j, OWNER set to j."""
+def light_table(lights, seed=0, s=0):
+    """(K, LIGHT_COLUMNS): the rows of every light in order, OWNER set to j; light j's area
+    samples of pass s are drawn with the seed sequence (seed, s, j), so that no two seeds,
+    passes or lights share a draw."""
     table = [np.zeros((0, LIGHT_COLUMNS))]
     for owner, light in enumerate(lights):
         if not isinstance(light, Light):
             raise TypeError(f"not a light: {light!r}")
-        rows = light_rows(light, seed + owner)
+        rows = light_rows(light, (seed, s, owner))
         rows[:, OWNER] = owner
         table.append(rows)
     return np.concatenate(table)
