@@ -22,6 +22,8 @@ COMPILED = [
     "shadelab.trace.shapes",
     "shadelab.trace.rays",
     "shadelab.trace.paths",
+    "shadelab.radiosity.hemicube",
+    "shadelab.radiosity.solve",
 ]
 
 

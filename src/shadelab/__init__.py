@@ -9,7 +9,13 @@ The names below load on first use, so ``import shadelab`` costs little more than
 """
 
 import importlib
+import os
 import sys
+
+# The kernels' OpenMP workers sleep between parallel loops instead of spinning (unless the
+# environment says otherwise): spinning takes a core from Embree's threads and the Python code
+# between the loops, and on a busy machine a spinning worker waits for a core at every loop.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 _HOMES = {
     "Box": "scene.objects", "Cylinder": "scene.objects", "MeshObject": "scene.objects", "Plane": "scene.objects",

@@ -15,11 +15,12 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from .scene.fields import SceneError  # noqa: E402 (after the environment it reads)
+from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
-            "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray tracer), "
-            "or all")
+            "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray and path "
+            "tracers), indirect, variance and albedo (path tracer), or all")
 
 
 def main(argv=None):
@@ -30,12 +31,12 @@ def main(argv=None):
     render = commands.add_parser("render", help="render a scene file to an image")
     render.add_argument("scene", help="the scene file (TOML)")
     render.add_argument("-o", "--output", default=None, help="the image to write (default: SCENE.png)")
-    render.add_argument("--shading", choices=("flat", "gouraud", "phong"), help="override [render] shading")
+    render.add_argument("--shading", choices=SHADING_MODES, help="override [render] shading")
     render.add_argument("--width", type=int, help="override [render] width")
     render.add_argument("--height", type=int, help="override [render] height")
-    render.add_argument("--renderer", choices=("raster", "raytrace"), help="override [render] renderer")
-    render.add_argument("--samples", type=int, help="override [render] samples (rays per pixel, ray tracer)")
-    render.add_argument("--max-depth", type=int, help="override [render] max_depth (bounces, ray tracer)")
+    render.add_argument("--renderer", choices=RENDERERS, help="override [render] renderer")
+    render.add_argument("--samples", type=int, help="override [render] samples (rays or paths per pixel)")
+    render.add_argument("--max-depth", type=int, help="override [render] max_depth (bounces)")
     render.add_argument("--shadows", action=argparse.BooleanOptionalAction, default=None,
                         help="cast shadows or not (default: [render] shadows, else on when ray tracing)")
     render.add_argument("--aov", default="", help=AOV_HELP)
@@ -75,14 +76,10 @@ def _tune_process():
     tracer allocates and frees the arrays of each tile and bounce, and the rasterizer those of
     each frame, and by default each freed block is unmapped or trimmed and the next tile or
     frame faults the same pages in again (some 10^5 page faults, a quarter of a 1920x1080 ray
-    trace on a 2-core machine, a fifth of a rasterized frame). And the kernels' OpenMP
-    workers sleep between parallel loops instead of spinning (unless OMP_WAIT_POLICY says
-    otherwise): spinning takes a core from the Embree threads and the Python code between
-    the loops, a third more CPU time for the same image. (OpenMP reads its environment when
-    the first kernel module loads, so this runs before the renderer is imported.)"""
+    trace on a 2-core machine, a fifth of a rasterized frame). (The package itself has the
+    kernels' OpenMP workers sleep between loops.)"""
     import ctypes
 
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         libc = ctypes.CDLL("libc.so.6")
     except OSError:
@@ -103,8 +100,8 @@ def _render(args):
     scene = load_scene(args.scene)
     output = Path(args.output) if args.output else Path(args.scene).with_suffix(".png")
     for name, value in (("--width", args.width), ("--height", args.height)):
-        if value is not None and not 1 <= value <= 16384:
-            raise SceneError(f"must be between 1 and 16384, got {value}", name)
+        if value is not None:
+            integer(value, name, 1, MAX_SIZE)
     for name, value, high in (("--samples", args.samples, MAX_SAMPLES), ("--max-depth", args.max_depth, MAX_DEPTH)):
         if value is not None:
             integer(value, name, 1 if name == "--samples" else 0, high)

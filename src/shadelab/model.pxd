@@ -11,6 +11,8 @@ cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT
 cdef double INF
 
 cpdef Py_ssize_t diffuse_slot(Py_ssize_t j) noexcept nogil
+cpdef vec3 emitted(double[:, ::1] materials, Py_ssize_t m) noexcept nogil
+cpdef vec3 albedo(double[:, ::1] materials, Py_ssize_t m) noexcept nogil
 cdef vec3 reflect(vec3 A, vec3 N) noexcept nogil
 cdef incident_t incident(double[:, ::1] lights, Py_ssize_t i, vec3 p) noexcept nogil
 cdef surface_t surface_point(Py_ssize_t t, double b1, double b2, bint smooth, double[:, :, ::1] triangles,

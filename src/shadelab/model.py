@@ -19,6 +19,14 @@ the point p = b0 v0 + b1 v1 + b2 v2 with the face normal or, ``smooth``, the ren
 interpolated vertex normal; V points from p to the eye (-forward under an orthographic camera);
 on a two-sided triangle seen from behind N is turned towards the viewer.
 
+Inter-reflection (the path tracer and radiosity) extends the model by the light other surfaces
+send, which the ambient term Ia ka Od stands in for:
+
+    I = ki Od + sum over lights (...) + kd Od (1/pi) integral over the hemisphere of I_in(w) max(N.w, 0) dw
+
+so a surface emits radiance ``emitted`` = ki Od and reflects diffusely with albedo ``albedo`` =
+kd Od (its BRDF kd Od / pi); kr and kt weigh the mirror and refracted rays as in the ray tracer.
+
 ``shade_point`` evaluates the equation at one point inside a compiled loop; ``shade`` applies it
 to arrays of points and ``shade_hits`` to hit records. Every renderer and every shading mode
 calls one of these, and nothing else computes ka, kd, ks, n or R.V.
@@ -115,6 +123,29 @@ def reflect_arrays(A, N):
     R = np.empty_like(A)
     _reflect_many(A, N, R)
     return R
+
+
+@cython.ccall
+@cython.exceptval(check=False)
+@cython.nogil
+def emitted(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
+    """The radiance that a surface of material row m emits, on both sides: ki Od (RGB)."""
+    ki: cython.double = materials[m, KI]
+    return ki * materials[m, OD], ki * materials[m, OD + 1], ki * materials[m, OD + 2]
+
+
+@cython.ccall
+@cython.exceptval(check=False)
+@cython.nogil
+def albedo(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
+    """The diffuse albedo of material row m: kd Od (RGB), its BRDF being kd Od / pi."""
+    kd: cython.double = materials[m, KD]
+    return kd * materials[m, OD], kd * materials[m, OD + 1], kd * materials[m, OD + 2]
+
+
+def albedo_arrays(materials, ids):
+    """(P, 3): ``albedo`` of the material rows ids (P,), as arrays."""
+    return materials[ids, KD, None] * materials[ids, OD:OD + 3]
 
 
 @cython.cfunc

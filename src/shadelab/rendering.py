@@ -1,12 +1,14 @@
 """``render``: a Scene in, a float image (and, on request, each term of the model) out."""
 
+import warnings
+
 import numpy as np
 
 from .image import Image
 from .model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot
 from .packed import pack
-from .scene.fields import integer
-from .scene.scene import MAX_DEPTH, MAX_SAMPLES
+from .scene.fields import boolean, choice, integer
+from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MODES, TRACERS
 
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
@@ -23,27 +25,35 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     tracer's terms are those of the surfaces the primary rays hit (shadows included), and
     two more complete its sum: ``reflected`` and ``transmitted``, what arrived along the
     mirror and the refracted rays; with several samples per pixel each AOV is their mean.
+    The path tracer's ``intrinsic`` is the emission seen at the primary hits and its
+    ``ambient`` the light that arrived there by the integral (what Ia ka Od stands for); it
+    adds ``indirect`` (the share of the image that came by the integral at any vertex),
+    ``variance`` (the sample variance of the paths of each pixel) and ``albedo`` (kd Od).
 
     ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth`` and
-    ``shadows`` override the scene's render settings; ``packed`` reuses the arrays of an
-    earlier ``pack(scene)`` (a packing for the ray tracer keeps spheres and planes exact; the
-    rasterizer repacks such a one). ``buffer``: the rasterizer's VisibilityBuffer of this
-    geometry, camera and size, from an earlier ``visibility(...)``, so that a change of
-    materials or lights shades it again without rasterizing. ``progress`` False keeps a long
-    render from drawing its progress bar on the terminal.
+    ``shadows`` override the scene's render settings, checked as the scene's keys are;
+    ``packed`` reuses the arrays of an earlier ``pack(scene)`` (a packing for the ray tracer
+    keeps spheres and planes exact; the rasterizer repacks such a one). ``buffer``: the
+    rasterizer's VisibilityBuffer of this geometry, camera and size, from an earlier
+    ``visibility(...)``, so that a change of materials or lights shades it again without
+    rasterizing. ``progress`` False keeps a long render from drawing its progress bar on the
+    terminal.
     """
     settings = scene.render
-    mode = shading or settings.shading
-    width, height = width or settings.width, height or settings.height
-    renderer = renderer or settings.renderer
-    shadows = settings.casts_shadows(renderer) if shadows is None else shadows
-    traced = renderer == "raytrace"
-    if packed is None or (packed.exact and not traced and (len(packed.spheres) or len(packed.planes))):
+    renderer = choice(settings.renderer if renderer is None else renderer, "renderer", RENDERERS)
+    mode = choice(settings.shading if shading is None else shading, "shading", SHADING_MODES)
+    width = integer(settings.width if width is None else width, "width", 1, MAX_SIZE)
+    height = integer(settings.height if height is None else height, "height", 1, MAX_SIZE)
+    samples = integer(settings.samples if samples is None else samples, "samples", 1, MAX_SAMPLES)
+    max_depth = integer(settings.max_depth if max_depth is None else max_depth, "max_depth", 0, MAX_DEPTH)
+    shadows = settings.casts_shadows(renderer) if shadows is None else boolean(shadows, "shadows")
+    exact = renderer in TRACERS
+    if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
         packed = pack(scene, renderer)
-    if traced:
-        return _ray_traced(packed, aovs, width, height, shadows, progress, settings,
-                           settings.samples if samples is None else samples,
-                           settings.max_depth if max_depth is None else max_depth)
+    if renderer == "raytrace":
+        return _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
+    if renderer == "pathtrace":
+        return _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
     return _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
 
 
@@ -86,8 +96,6 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
 def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth):
     from .trace import trace_image
 
-    samples = integer(samples, "samples", 1, MAX_SAMPLES)
-    max_depth = integer(max_depth, "max_depth", 0, MAX_DEPTH)
     traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
                          background=settings.background, aovs=aovs, quiet=not progress)
     image = Image(traced.color.reshape(height, width, 3), settings.gamma)
@@ -96,9 +104,35 @@ def _ray_traced(packed, aovs, width, height, shadows, progress, settings, sample
     shape = (height, width)
     out = _aovs(image, traced.terms, traced.factors, traced.factors.shape[1], traced.normal, traced.depth,
                 traced.coverage, shape)
-    out["reflected"] = traced.secondary[:, 0].reshape(shape + (3,)).astype(np.float32)
-    out["transmitted"] = traced.secondary[:, 1].reshape(shape + (3,)).astype(np.float32)
+    out.update(_images(shape, reflected=traced.secondary[:, 0], transmitted=traced.secondary[:, 1]))
     return image, out
+
+
+def _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth):
+    from .trace.pathtrace import PathTracer
+
+    tracer = PathTracer(packed, width, height, max_depth=max_depth, shadows=shadows,
+                        background=settings.background, aovs=aovs)
+    tracer.trace(samples, quiet=not progress)
+    traced = tracer.result()
+    if traced.bad:
+        y, x = divmod(traced.first_bad, width)
+        warnings.warn(f"{traced.bad} paths gave no finite light and were left out of the image "
+                      f"(the first at pixel x = {x}, y = {y})", RuntimeWarning, stacklevel=3)
+    image = Image(traced.color.reshape(height, width, 3), settings.gamma)
+    if not aovs:
+        return image
+    shape = (height, width)
+    out = _aovs(image, traced.terms, traced.factors, packed.n_lights, traced.normal, traced.depth, traced.coverage,
+                shape)
+    out.update(_images(shape, reflected=traced.secondary[:, 0], transmitted=traced.secondary[:, 1],
+                       indirect=traced.indirect, variance=traced.variance, albedo=traced.albedo))
+    return image, out
+
+
+def _images(shape, **parts):
+    """(H*W, 3) arrays as (H, W, 3) float32 AOVs."""
+    return {name: np.ascontiguousarray(part, dtype=np.float32).reshape(shape + (3,)) for name, part in parts.items()}
 
 
 def _aovs(image, terms, factors, n_lights, normals, depth, coverage, shape):

@@ -19,6 +19,7 @@ RENDERERS = ("raster", "raytrace", "pathtrace", "radiosity")
 TRACERS = ("raytrace", "pathtrace")     # the renderers that follow rays (spheres and planes exact)
 MAX_DEPTH = 64        # bounces of reflection and refraction
 MAX_SAMPLES = 1 << 16  # rays (paths) per pixel
+MAX_SIZE = 16384       # pixels on a side of an image
 MAX_HEMICUBE = 1024    # pixels on a side of the hemicube's top face
 
 
@@ -67,8 +68,8 @@ class RenderSettings:
     shadows: bool | None = None
 
     def __post_init__(self):
-        self.width = integer(self.width, "width", 1, 16384)
-        self.height = integer(self.height, "height", 1, 16384)
+        self.width = integer(self.width, "width", 1, MAX_SIZE)
+        self.height = integer(self.height, "height", 1, MAX_SIZE)
         self.shading = choice(self.shading, "shading", SHADING_MODES)
         self.background = rgb(self.background, "background")
         self.gamma = choice(self.gamma, "gamma", GAMMAS)

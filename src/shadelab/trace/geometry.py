@@ -131,6 +131,21 @@ class Geometry:
                                                            t_max[near])
         return vis
 
+    def blocked(self, origins, dirs, t_max):
+        """(n,) bool: whether anything, transparent or not, lies on each segment o + t d,
+        0 < t < t_max (float32 rays, as ``shadow_rays`` makes them)."""
+        count = len(origins)
+        t, prim = t_max.astype(np.float64), np.full(count, -1, np.int64)
+        shapes.intersect_shapes(origins.astype(np.float64), dirs.astype(np.float64), self.packed.spheres,
+                                self.packed.planes, self.n_triangles, t, prim)
+        hit = prim >= 0
+        if self.embree is not None:
+            index = np.flatnonzero(~hit)
+            near = index[self._near_triangles(origins[index], dirs[index], t_max[index])]
+            if near.size:
+                hit[near] = self._query(origins[near], dirs[near], t_max[near], "OCCLUDED") >= 0
+        return hit
+
     def _near_triangles(self, origins, dirs, t_max=None):
         """The indices of the rays (float64, or float32 with t_max) that pass through the
         bounding box of the triangles before t_max (None: no end)."""

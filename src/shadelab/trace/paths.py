@@ -1,0 +1,447 @@
+"""Paths of the path tracer, compiled: their random numbers, the bounce a path takes at a
+surface, emitters sampled by area, and the multiple-importance weights that join the two.
+
+Random numbers are a hash of (seed, pixel, sample, dimension): path (pixel, sample) draws its
+numbers from ``path_key`` and ``uniform``, whatever the tile, the order or the thread, so a
+seed fixes an image bit for bit. Dimensions 0 and 1 place the sample in its pixel; vertex v of
+the path (0 is the primary hit) takes the next DIMENSIONS.
+
+At a surface (model.py: emitted radiance ki Od, diffuse albedo kd Od, mirror kr, transmission
+kt) a path goes on along one lobe, chosen with probability proportional to its weight,
+w_d = kd mean(Od), w_r = kr, w_t = kt of total w = w_d + w_r + w_t:
+- diffuse: a cosine-weighted direction about N (pdf p_d cos / pi, p_d = w_d / w), the
+  throughput times kd Od / p_d;
+- mirror: R = reflect(V, N), the throughput times kr / p_r = w; transmission: Snell's law
+  through a closed surface (R on total internal reflection), straight through an open one,
+  times kt / p_t = w.
+From vertex ``ROULETTE_FROM`` on, Russian roulette ends a path with probability 1 - q,
+q = min(1, max channel of its throughput), and divides the survivors' throughput by q.
+
+Emitters (surfaces with ki Od > 0) are met two ways, weighted by the power heuristic so that
+together they count each path once: next-event estimation picks one with probability ``PICK``
+and a point on it uniformly by area (pdf in solid angle p_L = PICK / area d^2 / |cos_y|),
+weight p_L^2 / (p_L^2 + p_B^2); a diffuse bounce that hits one gets p_B^2 / (p_B^2 + p_L^2),
+p_B = p_d cos_x / pi. A path that arrives by a mirror or a refraction, or from the eye, counts
+its emission whole.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cython
+import numpy as np
+from cython.cimports.libc.math import cos, fabs, sin, sqrt
+from cython.cimports.shadelab.model import albedo, emitted, reflect
+from cython.cimports.shadelab.trace.rays import OFFSET, offset_origin, refract
+from cython.cimports.shadelab.vec import cross, dot, normalize, vec3
+from cython.parallel import prange
+
+from .. import packed as pk
+
+if not cython.compiled:
+    vec3 = tuple
+
+ROULETTE_FROM = 3       # the first vertex at which Russian roulette may end a path
+DIMENSIONS = 8          # random numbers per vertex: lobe, direction (2), emitter, its point (2), roulette, spare
+NONE, DIFFUSE, MIRROR, TRANSMITTED = 0, 1, 2, 3      # the lobe a path leaves a vertex by
+
+# Columns of an emitter row: a triangle (P, P + U, P + V), a rectangle (P + a U + b V, a, b in
+# [0, 1]) or a sphere (centre P, radius RADIUS); its area, the probability PICK of choosing it,
+# the running sum CDF of PICK up to it, its material row and its prim in the hit-record ids.
+EM_KIND, EM_P, EM_U, EM_V, EM_RADIUS, EM_AREA, EM_PICK, EM_CDF, EM_MATERIAL, EM_PRIM = 0, 1, 4, 7, 10, 11, 12, 13, 14, 15
+EMITTER_COLUMNS = 16
+TRIANGLE, RECTANGLE, SPHERE = 0, 1, 2          # values of EM_KIND
+
+_MASK = cython.declare(cython.ulonglong, 0xFFFFFFFFFFFFFFFF)
+_GOLDEN = cython.declare(cython.ulonglong, 0x9E3779B97F4A7C15)
+_MIX_A = cython.declare(cython.ulonglong, 0xBF58476D1CE4E5B9)
+_MIX_B = cython.declare(cython.ulonglong, 0x94D049BB133111EB)
+_UNIT = cython.declare(cython.double, 1.0 / 9007199254740992.0)      # 2^-53
+_PI = cython.declare(cython.double, math.pi)
+_DIMS = cython.declare(cython.int, DIMENSIONS)
+_NONE = cython.declare(cython.schar, NONE)
+_DIFFUSE = cython.declare(cython.schar, DIFFUSE)
+_MIRROR = cython.declare(cython.schar, MIRROR)
+_TRANSMITTED = cython.declare(cython.schar, TRANSMITTED)
+_KR = cython.declare(cython.Py_ssize_t, pk.KR)
+_KT = cython.declare(cython.Py_ssize_t, pk.KT)
+_IOR = cython.declare(cython.Py_ssize_t, pk.IOR)
+_ROULETTE = cython.declare(cython.int, ROULETTE_FROM)
+_SPHERE = cython.declare(cython.int, SPHERE)
+_RECTANGLE = cython.declare(cython.int, RECTANGLE)
+_EM_P = cython.declare(cython.Py_ssize_t, EM_P)
+_EM_U = cython.declare(cython.Py_ssize_t, EM_U)
+_EM_V = cython.declare(cython.Py_ssize_t, EM_V)
+_EM_RADIUS = cython.declare(cython.Py_ssize_t, EM_RADIUS)
+_EM_AREA = cython.declare(cython.Py_ssize_t, EM_AREA)
+_EM_PICK = cython.declare(cython.Py_ssize_t, EM_PICK)
+_EM_CDF = cython.declare(cython.Py_ssize_t, EM_CDF)
+_EM_MATERIAL = cython.declare(cython.Py_ssize_t, EM_MATERIAL)
+_EM_KIND = cython.declare(cython.Py_ssize_t, EM_KIND)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _mix(x: cython.ulonglong) -> cython.ulonglong:
+    """SplitMix64's finalizer: a bijection of 64-bit words whose output bits all depend on
+    every input bit."""
+    x = ((x ^ (x >> 30)) * _MIX_A) & _MASK
+    x = ((x ^ (x >> 27)) * _MIX_B) & _MASK
+    return x ^ (x >> 31)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _key(seed: cython.ulonglong, pixel: cython.ulonglong, sample: cython.ulonglong) -> cython.ulonglong:
+    return _mix((_mix((_mix((seed + _GOLDEN) & _MASK) ^ pixel) & _MASK) + sample * _GOLDEN) & _MASK)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _uniform(key: cython.ulonglong, dim: cython.int) -> cython.double:
+    """A number in [0, 1) for dimension dim of the path with ``key``."""
+    key = cython.cast(cython.ulonglong, key)        # (uncompiled: a NumPy word to a Python int)
+    return (_mix((key + cython.cast(cython.ulonglong, dim + 1) * _GOLDEN) & _MASK) >> 11) * _UNIT
+
+
+def uniforms(seed, pixel, sample, dims):
+    """(D,): the numbers in [0, 1) of dimensions 0 .. dims - 1 of path (pixel, sample)."""
+    key: cython.ulonglong = _key(seed, pixel, sample)
+    return [_uniform(key, d) for d in range(dims)]
+
+
+def path_keys(seed: cython.ulonglong, sample: cython.ulonglong, pixels: cython.longlong[::1],
+              keys: cython.ulonglong[::1], jitter: cython.double[:, ::1]):
+    """The key of path (pixel, sample) of each of ``pixels`` (P,), and its place in its pixel,
+    jitter (P, 2) uniform in [0, 1)^2 (a box filter)."""
+    k: cython.Py_ssize_t
+    for k in prange(pixels.shape[0], nogil=True):
+        keys[k] = _key(seed, cython.cast(cython.ulonglong, pixels[k]), sample)
+        jitter[k, 0] = _uniform(keys[k], 0)
+        jitter[k, 1] = _uniform(keys[k], 1)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _lobes(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
+    """(w_d, w_r, w_t): the weights of the diffuse, mirror and transmitted lobes of row m."""
+    a: vec3 = albedo(materials, m)
+    return (a[0] + a[1] + a[2]) / 3.0, materials[m, _KR], materials[m, _KT]
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _power_heuristic(chosen: cython.double, other: cython.double) -> cython.double:
+    return chosen * chosen / (chosen * chosen + other * other)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _cosine_direction(N: vec3, u1: cython.double, u2: cython.double) -> vec3:
+    """A direction about the unit N with pdf cos(theta) / pi (Malley: a uniform point on the
+    disc, lifted to the hemisphere)."""
+    helper: vec3 = (1.0, 0.0, 0.0) if fabs(N[0]) < 0.5 else (0.0, 1.0, 0.0)
+    a: vec3 = normalize(cross(helper, N))
+    b: vec3 = cross(N, a)
+    r: cython.double = sqrt(u1)
+    phi: cython.double = 2.0 * _PI * u2
+    x: cython.double = r * cos(phi)
+    y: cython.double = r * sin(phi)
+    z: cython.double = sqrt(max(0.0, 1.0 - u1))
+    return (x * a[0] + y * b[0] + z * N[0], x * a[1] + y * b[1] + z * N[1], x * a[2] + y * b[2] + z * N[2])
+
+
+def scatter(keys: cython.ulonglong[::1], vertex: cython.int, points: cython.double[:, ::1],
+            normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
+            open_surface: cython.uchar[::1], material_ids: cython.longlong[::1], materials: cython.double[:, ::1],
+            throughput: cython.double[:, ::1], origins: cython.double[:, ::1], dirs: cython.double[:, ::1],
+            pdfs: cython.double[::1], lobes: cython.schar[::1]):
+    """The next ray of each path at its hit (surface arrays as ``Geometry.surfaces`` gives
+    them): origins, unit dirs (P, 3), throughput updated in place, pdfs (P,) the p_d cos / pi
+    of a diffuse bounce (0 for a mirror or refraction), lobes (P,) the lobe taken (NONE where
+    the path ends: no lobe, or Russian roulette)."""
+    k: cython.Py_ssize_t
+    m: cython.Py_ssize_t
+    key: cython.ulonglong
+    w: vec3
+    a: vec3
+    N: vec3
+    V: vec3
+    d: vec3
+    bent: tuple[vec3, cython.bint]
+    total: cython.double
+    u: cython.double
+    q: cython.double
+    scale: cython.double
+    base: cython.int = 2 + vertex * _DIMS
+    for k in prange(keys.shape[0], nogil=True):
+        m = material_ids[k]
+        w = _lobes(materials, m)
+        total = w[0] + w[1] + w[2]
+        pdfs[k] = 0.0
+        if total <= 0.0:
+            lobes[k] = _NONE
+            continue
+        key = keys[k]
+        N = (normals[k, 0], normals[k, 1], normals[k, 2])
+        V = (views[k, 0], views[k, 1], views[k, 2])
+        u = _uniform(key, base) * total
+        if u < w[0]:
+            d = _cosine_direction(N, _uniform(key, base + 1), _uniform(key, base + 2))
+            a = albedo(materials, m)
+            scale = total / w[0]
+            throughput[k, 0] *= a[0] * scale
+            throughput[k, 1] *= a[1] * scale
+            throughput[k, 2] *= a[2] * scale
+            pdfs[k] = w[0] / total * max(dot(N, d), 0.0) / _PI
+            lobes[k] = _DIFFUSE
+        else:
+            if u < w[0] + w[1]:
+                d = reflect(V, N)
+                lobes[k] = _MIRROR
+            else:
+                d = (-V[0], -V[1], -V[2])
+                if not open_surface[k]:
+                    if geometric[k, 0] * V[0] + geometric[k, 1] * V[1] + geometric[k, 2] * V[2] > 0.0:
+                        bent = refract(V, N, 1.0 / materials[m, _IOR])      # entering
+                    else:
+                        bent = refract(V, N, materials[m, _IOR])
+                    d = bent[0]
+                lobes[k] = _TRANSMITTED
+            throughput[k, 0] *= total
+            throughput[k, 1] *= total
+            throughput[k, 2] *= total
+        if vertex >= _ROULETTE:
+            q = min(1.0, max(throughput[k, 0], throughput[k, 1], throughput[k, 2]))
+            if q < 1.0:
+                if _uniform(key, base + 6) >= q:
+                    lobes[k] = _NONE
+                    continue
+                throughput[k, 0] /= q
+                throughput[k, 1] /= q
+                throughput[k, 2] /= q
+        a = offset_origin((points[k, 0], points[k, 1], points[k, 2]),
+                          (geometric[k, 0], geometric[k, 1], geometric[k, 2]), d)
+        origins[k, 0], origins[k, 1], origins[k, 2] = a[0], a[1], a[2]
+        dirs[k, 0], dirs[k, 1], dirs[k, 2] = d[0], d[1], d[2]
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _pick(emitters: cython.double[:, ::1], u: cython.double) -> cython.Py_ssize_t:
+    """The emitter whose CDF interval holds u (binary search)."""
+    low: cython.Py_ssize_t = 0
+    high: cython.Py_ssize_t = emitters.shape[0] - 1
+    middle: cython.Py_ssize_t
+    while low < high:
+        middle = (low + high) // 2
+        if emitters[middle, _EM_CDF] <= u:
+            low = middle + 1
+        else:
+            high = middle
+    return low
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cython.double,
+                   u2: cython.double) -> tuple[vec3, vec3]:
+    """A point uniform over emitter e's area and the unit normal there."""
+    kind: cython.int = cython.cast(cython.int, emitters[e, _EM_KIND])
+    a: cython.double
+    b: cython.double
+    z: cython.double
+    ring: cython.double
+    n: vec3
+    p: vec3
+    if kind == _SPHERE:
+        z = 1.0 - 2.0 * u1
+        ring = sqrt(max(0.0, 1.0 - z * z))
+        n = (ring * cos(2.0 * _PI * u2), ring * sin(2.0 * _PI * u2), z)
+        p = (emitters[e, _EM_P] + emitters[e, _EM_RADIUS] * n[0], emitters[e, _EM_P + 1] + emitters[e, _EM_RADIUS] * n[1],
+             emitters[e, _EM_P + 2] + emitters[e, _EM_RADIUS] * n[2])
+        return p, n
+    if kind == _RECTANGLE:
+        a, b = u1, u2
+    else:
+        a = sqrt(u1)                 # uniform in the triangle: (1 - a) P0 + a (1 - u2) P1 + a u2 P2
+        a, b = a * (1.0 - u2), a * u2
+    p = (emitters[e, _EM_P] + a * emitters[e, _EM_U] + b * emitters[e, _EM_V],
+         emitters[e, _EM_P + 1] + a * emitters[e, _EM_U + 1] + b * emitters[e, _EM_V + 1],
+         emitters[e, _EM_P + 2] + a * emitters[e, _EM_U + 2] + b * emitters[e, _EM_V + 2])
+    n = normalize(cross((emitters[e, _EM_U], emitters[e, _EM_U + 1], emitters[e, _EM_U + 2]),
+                        (emitters[e, _EM_V], emitters[e, _EM_V + 1], emitters[e, _EM_V + 2])))
+    return p, n
+
+
+def sample_emitters(keys: cython.ulonglong[::1], vertex: cython.int, points: cython.double[:, ::1],
+                    normals: cython.double[:, ::1], geometric: cython.double[:, ::1],
+                    material_ids: cython.longlong[::1], materials: cython.double[:, ::1],
+                    throughput: cython.double[:, ::1], emitters: cython.double[:, ::1],
+                    origins: cython.float[:, ::1], dirs: cython.float[:, ::1], t_max: cython.float[::1],
+                    light: cython.double[:, ::1]):
+    """Next-event estimation: for each path at a diffuse surface, a point on an emitter, the
+    shadow ray towards it (origins, dirs (P, 3), t_max (P,) float32, t_max 0 where there is
+    none) and light (P, 3), what that point adds if the ray is not blocked: throughput kd Od / pi
+    Le cos_x / p_L, weighted by the power heuristic against the diffuse bounce."""
+    k: cython.Py_ssize_t
+    m: cython.Py_ssize_t
+    e: cython.Py_ssize_t
+    key: cython.ulonglong
+    w: vec3
+    a: vec3
+    Le: vec3
+    N: vec3
+    p: vec3
+    o: vec3
+    L: vec3
+    sample: tuple[vec3, vec3]
+    total: cython.double
+    distance2: cython.double
+    distance: cython.double
+    cos_x: cython.double
+    cos_y: cython.double
+    p_light: cython.double
+    p_bounce: cython.double
+    scale: cython.double
+    margin: cython.double
+    base: cython.int = 2 + vertex * _DIMS
+    for k in prange(keys.shape[0], nogil=True):
+        t_max[k] = 0.0
+        light[k, 0], light[k, 1], light[k, 2] = 0.0, 0.0, 0.0
+        m = material_ids[k]
+        w = _lobes(materials, m)
+        if w[0] <= 0.0:
+            continue
+        total = w[0] + w[1] + w[2]
+        key = keys[k]
+        e = _pick(emitters, _uniform(key, base + 3))
+        sample = _emitter_point(emitters, e, _uniform(key, base + 4), _uniform(key, base + 5))
+        p = (points[k, 0], points[k, 1], points[k, 2])
+        L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
+        distance2 = dot(L, L)
+        if distance2 <= 0.0:
+            continue
+        distance = sqrt(distance2)
+        L = (L[0] / distance, L[1] / distance, L[2] / distance)
+        N = (normals[k, 0], normals[k, 1], normals[k, 2])
+        cos_x = dot(N, L)
+        cos_y = fabs(dot(sample[1], L))
+        if cos_x <= 0.0 or cos_y <= 0.0:
+            continue
+        o = offset_origin(p, (geometric[k, 0], geometric[k, 1], geometric[k, 2]), L)
+        margin = 2.0 * OFFSET * (1.0 + max(fabs(sample[0][0]), fabs(sample[0][1]), fabs(sample[0][2])))
+        if distance <= 2.0 * margin:
+            continue
+        p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
+        p_bounce = w[0] / total * cos_x / _PI
+        Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
+        a = albedo(materials, m)
+        scale = cos_x / (_PI * p_light) * _power_heuristic(p_light, p_bounce)
+        light[k, 0] = throughput[k, 0] * a[0] * Le[0] * scale
+        light[k, 1] = throughput[k, 1] * a[1] * Le[1] * scale
+        light[k, 2] = throughput[k, 2] * a[2] * Le[2] * scale
+        origins[k, 0], origins[k, 1], origins[k, 2] = o[0], o[1], o[2]
+        dirs[k, 0], dirs[k, 1], dirs[k, 2] = L[0], L[1], L[2]
+        t_max[k] = distance - margin
+
+
+def add_emission(prim: cython.longlong[::1], t: cython.double[::1], dirs: cython.double[:, ::1],
+                 geometric: cython.double[:, ::1], material_ids: cython.longlong[::1],
+                 materials: cython.double[:, ::1], pdfs: cython.double[::1], throughput: cython.double[:, ::1],
+                 emitter_of: cython.longlong[::1], emitters: cython.double[:, ::1], light: cython.double[:, ::1]):
+    """light (P, 3): what each hit (prim, t along dirs, as the closest hits give them) adds by
+    the radiance Le = ki Od its surface emits: throughput Le, times the power heuristic's
+    weight where the path arrived by a diffuse bounce of pdf ``pdfs`` > 0 (the bounce before
+    it; 0 for the eye, a mirror or a refraction: weight 1)."""
+    k: cython.Py_ssize_t
+    e: cython.Py_ssize_t
+    Le: vec3
+    weight: cython.double
+    cos_y: cython.double
+    p_light: cython.double
+    for k in prange(prim.shape[0], nogil=True):
+        Le = emitted(materials, material_ids[k])
+        light[k, 0], light[k, 1], light[k, 2] = 0.0, 0.0, 0.0
+        if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
+            continue
+        weight = 1.0
+        e = emitter_of[prim[k]]
+        if pdfs[k] > 0.0 and e >= 0:
+            cos_y = fabs(geometric[k, 0] * dirs[k, 0] + geometric[k, 1] * dirs[k, 1] + geometric[k, 2] * dirs[k, 2])
+            if cos_y > 0.0:
+                p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * t[k] * t[k] / cos_y
+                weight = _power_heuristic(pdfs[k], p_light)
+        light[k, 0] = throughput[k, 0] * Le[0] * weight
+        light[k, 1] = throughput[k, 1] * Le[1] * weight
+        light[k, 2] = throughput[k, 2] * Le[2] * weight
+
+
+def emitter_table(packed):
+    """(E, EMITTER_COLUMNS), (T + S + Q,) int64: a row for every surface of ``packed`` that
+    emits (ki Od > 0), picked with probability proportional to its power ki mean(Od) area, and
+    each hit-record prim's emitter row (-1 for none)."""
+    materials = packed.materials
+    power = materials[:, pk.KI] * materials[:, pk.OD:pk.OD + 3].mean(axis=1)
+    triangles, spheres, planes = packed.triangles, packed.spheres, packed.planes
+    n_triangles, n_spheres = len(triangles), len(spheres)
+    rows = []
+    lit = np.flatnonzero(power[packed.material_ids] > 0)
+    if lit.size:
+        corners = triangles[lit]
+        part = np.zeros((lit.size, EMITTER_COLUMNS))
+        part[:, EM_KIND] = TRIANGLE
+        part[:, EM_P:EM_P + 3] = corners[:, 0]
+        part[:, EM_U:EM_U + 3] = corners[:, 1] - corners[:, 0]
+        part[:, EM_V:EM_V + 3] = corners[:, 2] - corners[:, 0]
+        part[:, EM_AREA] = 0.5 * np.linalg.norm(np.cross(part[:, EM_U:EM_U + 3], part[:, EM_V:EM_V + 3]), axis=1)
+        part[:, EM_MATERIAL], part[:, EM_PRIM] = packed.material_ids[lit], lit
+        rows.append(part)
+    lit = np.flatnonzero(power[packed.sphere_material_ids] > 0)
+    if lit.size:
+        part = np.zeros((lit.size, EMITTER_COLUMNS))
+        part[:, EM_KIND] = SPHERE
+        part[:, EM_P:EM_P + 3] = spheres[lit, pk.CENTER:pk.CENTER + 3]
+        part[:, EM_RADIUS] = spheres[lit, pk.RADIUS]
+        part[:, EM_AREA] = 4 * np.pi * spheres[lit, pk.RADIUS] ** 2
+        part[:, EM_MATERIAL], part[:, EM_PRIM] = packed.sphere_material_ids[lit], n_triangles + lit
+        rows.append(part)
+    lit = np.flatnonzero(power[packed.plane_material_ids] > 0)
+    if lit.size:
+        # the edges back from the dual axes: e1 = A (f2 x n), e2 = A (n x f1), A = 1 / |f1 x f2|
+        normal, f1, f2 = (planes[lit, c:c + 3] for c in (pk.NORMAL, pk.AXIS_A, pk.AXIS_B))
+        area = 1.0 / np.linalg.norm(np.cross(f1, f2), axis=1)
+        part = np.zeros((lit.size, EMITTER_COLUMNS))
+        part[:, EM_KIND] = RECTANGLE
+        part[:, EM_P:EM_P + 3] = planes[lit, pk.CORNER:pk.CORNER + 3]
+        part[:, EM_U:EM_U + 3] = area[:, None] * np.cross(f2, normal)
+        part[:, EM_V:EM_V + 3] = area[:, None] * np.cross(normal, f1)
+        part[:, EM_AREA] = area
+        part[:, EM_MATERIAL], part[:, EM_PRIM] = packed.plane_material_ids[lit], n_triangles + n_spheres + lit
+        rows.append(part)
+    table = np.concatenate(rows) if rows else np.zeros((0, EMITTER_COLUMNS))
+    emitter_of = np.full(n_triangles + n_spheres + len(planes), -1, np.int64)
+    if len(table):
+        weight = power[table[:, EM_MATERIAL].astype(np.int64)] * table[:, EM_AREA]
+        table[:, EM_PICK] = weight / weight.sum()
+        table[:, EM_CDF] = np.cumsum(table[:, EM_PICK])
+        table[-1, EM_CDF] = 1.0
+        emitter_of[table[:, EM_PRIM].astype(np.int64)] = np.arange(len(table))
+    return np.ascontiguousarray(table), emitter_of

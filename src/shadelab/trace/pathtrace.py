@@ -1,0 +1,279 @@
+"""The path tracer: the lecture's model with the light other surfaces send computed, not
+approximated by the ambient term (model.py, "Inter-reflection"):
+
+    I(x) = ki Od + sum over lights vis fatt spot IL (kd Od max(N.L, 0) + ks Os max(R.V, 0)^n)
+         + kd Od (1/pi) integral of I_in(w) max(N.w, 0) dw + kr I(R) + kt I(T)
+
+estimated by ``samples`` random paths per pixel. At each vertex of a path, the scene's lights
+are shaded by ``model.shade`` with shadow rays, exactly as the ray tracer does (Ia = 0 and ki
+left to the emitters: the path brings both); emitters are sampled by area and met by the
+bounce, weighted against each other (``paths``); then the path goes on along one lobe.
+
+A secondary ray that leaves the scene sees the environment's radiance Ia; a primary ray sees
+the background. ``max_depth`` d bounds a path: light reaches the eye after at most d + 1
+reflections or refractions, so vertices 0 .. d are shaded and vertex d + 1 only adds what it
+emits.
+
+The wavefront goes as the ray tracer's: one sample pass over a tile of pixels at a time, every
+step one compiled call, one Embree query or a few NumPy operations over all its paths.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import packed as pk
+from ..model import AMBIENT, FACTORS, INTRINSIC, albedo_arrays, shade, term_count
+from ..packed import camera_frame
+from ..progress import progress_bar
+from . import paths
+from . import rays as rk
+from .geometry import Geometry, tile_size
+
+# What each part of a path's light counts as, beside the image (render's AOVs).
+INTEGRAL, REFLECTED, TRANSMITTED, INDIRECT = 0, 1, 2, 3
+PARTS = 4
+_PART_OF_LOBE = np.array([INTEGRAL, INTEGRAL, REFLECTED, TRANSMITTED])    # by paths.NONE, DIFFUSE, MIRROR, TRANSMITTED
+
+
+class PathTraced(NamedTuple):
+    """A path-traced image, flattened to (H*W, ...), each value the mean over the samples.
+
+    color (H*W, 3) float32; samples, the paths per pixel; bad, the paths whose light was not a
+    finite number (left out of the image), and first_bad, the first pixel of one (-1 if none).
+    With AOVs, else None: terms (H*W, T, 3) the model's terms at the primary hits, its AMBIENT
+    slot the light that arrived there by the integral and its INTRINSIC slot the emission seen
+    there; secondary (H*W, 2, 3) what arrived along the mirror and the refracted branches;
+    indirect (H*W, 3) the share of the image that came by the integral at any vertex; variance
+    (H*W, 3) the sample variance of the paths' light; factors (H*W, J, FACTORS), normal, albedo
+    (H*W, 3) (kd Od), depth (H*W,) (inf where no sample hit), coverage (H*W,).
+    """
+
+    color: np.ndarray
+    samples: int
+    bad: int
+    first_bad: int
+    terms: np.ndarray = None
+    secondary: np.ndarray = None
+    indirect: np.ndarray = None
+    variance: np.ndarray = None
+    factors: np.ndarray = None
+    normal: np.ndarray = None
+    albedo: np.ndarray = None
+    depth: np.ndarray = None
+    coverage: np.ndarray = None
+
+
+class PathTracer:
+    """Sums of path-traced samples over one image, which ``trace(count)`` extends by count
+    sample passes and ``result()`` reads, so that an image can refine progressively.
+
+    packed : from ``pack(scene, renderer="pathtrace")``, seen from packed.camera. ``max_depth``
+    d, ``shadows`` False to treat every light as visible, ``background`` (RGB) for the primary
+    rays that leave the scene; ``aovs`` to keep the parts of the light (see PathTraced).
+    """
+
+    def __init__(self, packed, width, height, *, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
+                 aovs=False, geometry=None):
+        self.packed, self.width, self.height = packed, width, height
+        self.max_depth, self.shadows, self.aovs = max_depth, shadows, aovs
+        self.background = np.asarray(background, dtype=np.float64)
+        self.geometry = geometry if geometry is not None else Geometry(packed)
+        self.frame = camera_frame(packed.camera, width, height)
+        # the lights are shaded by the model with Ia = 0 and no emission: the paths bring both
+        self.direct_materials = packed.materials.copy()
+        self.direct_materials[:, pk.KI] = 0.0
+        self.emitters, self.emitter_of = paths.emitter_table(packed)
+        self.samples, self.bad, self.first_bad = 0, 0, -1
+        pixels = width * height
+        self.sum, self.square = np.zeros((pixels, 3)), np.zeros((pixels, 3))
+        if aovs:
+            self.terms = np.zeros((pixels, term_count(packed.n_lights), 3))
+            self.parts = np.zeros((pixels, PARTS, 3))
+            self.factors = np.zeros((pixels, packed.n_lights, FACTORS))
+            self.normal, self.albedo = np.zeros((pixels, 3)), np.zeros((pixels, 3))
+            self.depth, self.hits = np.zeros(pixels), np.zeros(pixels)
+
+    def trace(self, count=1, quiet=True):
+        """Add ``count`` sample passes (each one path per pixel) to the sums."""
+        pixels = self.width * self.height
+        with progress_bar(count * pixels, "path tracing", quiet=quiet) as bar:
+            for s in range(self.samples, self.samples + count):
+                lights = self.packed.light_pass(s)
+                tile = tile_size(len(lights))
+                for first in range(0, pixels, tile):
+                    size = min(tile, pixels - first)
+                    self._trace_tile(s, first, size, lights)
+                    bar.update(size)
+                self.samples += 1
+
+    def result(self):
+        """The PathTraced of the samples so far."""
+        n = max(self.samples, 1)
+        mean = self.sum / n
+        color = mean.astype(np.float32)
+        if not self.aovs:
+            return PathTraced(color, self.samples, self.bad, self.first_bad)
+        variance = np.maximum(self.square - n * mean * mean, 0.0) / max(n - 1, 1)
+        length = np.linalg.norm(self.normal, axis=1, keepdims=True)
+        normal = np.divide(self.normal, length, out=np.zeros_like(self.normal), where=length > 0)
+        depth = np.divide(self.depth, self.hits, out=np.full_like(self.depth, np.inf), where=self.hits > 0)
+        hits = np.maximum(self.hits, 1)[:, None]
+        terms = self.terms / n
+        terms[:, AMBIENT] += self.parts[:, INTEGRAL] / n
+        return PathTraced(color, self.samples, self.bad, self.first_bad, terms,
+                          self.parts[:, REFLECTED:TRANSMITTED + 1] / n, self.parts[:, INDIRECT] / n,
+                          variance, self.factors / n, normal, self.albedo / hits, depth, self.hits / n)
+
+    def _trace_tile(self, s, first, size, lights):
+        """Sample pass s of pixels first .. first + size - 1: one path each, to the end."""
+        packed, geometry, aovs = self.packed, self.geometry, self.aovs
+        pixels = np.arange(first, first + size)
+        keys, jitter = np.empty(size, np.uint64), np.empty((size, 2))
+        paths.path_keys(packed.seed, s, pixels, keys, jitter)
+        origins, dirs = np.empty((size, 3)), np.empty((size, 3))
+        rk.primary_rays(first, self.width, self.height, jitter, self.frame, packed.camera.orthographic, origins, dirs)
+        tile = _Tile(size, packed.n_lights, aovs)
+        path = np.arange(size)                      # each ray's path, in the tile
+        throughput, pdfs = np.ones((size, 3)), np.zeros(size)
+        Ia = np.asarray(packed.ambient, dtype=np.float64)
+        sky = Ia.any()
+        for vertex in range(self.max_depth + 2):
+            hit = geometry.closest_hit(origins, dirs)
+            left = np.flatnonzero(hit.prim < 0)
+            if left.size:
+                tile.add(path[left], throughput[left] * (self.background if vertex == 0 else Ia), vertex, left,
+                         counted=vertex > 0)
+                keep = np.flatnonzero(hit.prim >= 0)
+                hit, path, keys = hit.take(keep), path[keep], keys[keep]
+                origins, dirs, throughput, pdfs = origins[keep], dirs[keep], throughput[keep], pdfs[keep]
+                tile.keep(keep)
+            if path.size == 0:
+                break
+            rays = _Rays(origins, dirs)
+            surface = geometry.surfaces(rays, hit)
+            light = np.empty((path.size, 3))
+            paths.add_emission(hit.prim, hit.t, dirs, surface.geometric, surface.material_ids, packed.materials, pdfs,
+                               throughput, self.emitter_of, self.emitters, light)
+            tile.add(path, light, vertex, slice(None), slot=INTRINSIC)
+            if vertex > self.max_depth:
+                break
+            if aovs and vertex == 0:
+                self._primary(pixels[path], surface)
+            if len(lights):
+                self._lights(tile, path, pixels[path], vertex, surface, lights, throughput)
+            if len(self.emitters):
+                self._emitters(tile, path, keys, vertex, surface, throughput)
+            if vertex == self.max_depth and not len(self.emitters) and not sky:
+                break                               # what lies beyond adds nothing
+            lobes = np.empty(path.size, np.int8)
+            paths.scatter(keys, vertex, surface.points, surface.normals, surface.views, surface.geometric,
+                          surface.open_surface.view(np.uint8), surface.material_ids, packed.materials, throughput,
+                          origins, dirs, pdfs, lobes)
+            tile.bounced(lobes, vertex)
+            keep = np.flatnonzero(lobes != paths.NONE)
+            path, keys, throughput, pdfs = path[keep], keys[keep], throughput[keep], pdfs[keep]
+            origins, dirs = origins[keep], dirs[keep]
+            tile.keep(keep)
+            if path.size == 0:
+                break
+        self._add_tile(pixels, tile)
+
+    def _lights(self, tile, path, pixels, vertex, surface, lights, throughput):
+        """The scene's lights at each path's vertex, shaded by the model, shadowed."""
+        packed = self.packed
+        vis = (self.geometry.visibility(surface.points, surface.normals, surface.geometric, lights)
+               if self.shadows else None)
+        primary = self.aovs and vertex == 0
+        terms, factors = shade(surface.points, surface.normals, surface.views, surface.material_ids,
+                               self.direct_materials, np.zeros(3), lights, packed.n_lights, vis=vis,
+                               split=primary, factors=primary)
+        if primary:
+            tile.terms[path] += terms
+            tile.add(path, throughput * terms.sum(axis=1), vertex, slice(None), slot=None)
+            self.factors[pixels] += factors
+        else:
+            tile.add(path, throughput * terms[:, 0], vertex, slice(None))
+
+    def _emitters(self, tile, path, keys, vertex, surface, throughput):
+        """Next-event estimation of the emitters at each path's vertex."""
+        count = path.size
+        origins, dirs = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
+        t_max, light = np.empty(count, np.float32), np.empty((count, 3))
+        paths.sample_emitters(keys, vertex, surface.points, surface.normals, surface.geometric, surface.material_ids,
+                              self.packed.materials, throughput, self.emitters, origins, dirs, t_max, light)
+        rows = np.flatnonzero(t_max > 0)
+        if rows.size:
+            free = rows[~self.geometry.blocked(origins[rows], dirs[rows], t_max[rows])]
+            tile.add(path[free], light[free], vertex, free, integral=True)
+
+    def _primary(self, pixels, surface):
+        """The geometric AOVs of primary hits."""
+        camera = self.packed.camera
+        self.normal[pixels] += surface.normals
+        # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
+        self.depth[pixels] += np.einsum("ij,j->i", surface.points - camera.position, camera.basis()[2])
+        self.albedo[pixels] += albedo_arrays(self.packed.materials, surface.material_ids)
+        self.hits[pixels] += 1
+
+    def _add_tile(self, pixels, tile):
+        light = tile.light
+        bad = ~np.isfinite(light).all(axis=1)
+        if bad.any():
+            if self.first_bad < 0:
+                self.first_bad = int(pixels[np.argmax(bad)])
+            self.bad += int(bad.sum())
+            light[bad] = 0.0
+        self.sum[pixels] += light
+        self.square[pixels] += light * light
+        if self.aovs:
+            tile.terms[bad], tile.parts[bad] = 0.0, 0.0
+            self.terms[pixels] += tile.terms
+            self.parts[pixels] += tile.parts
+
+
+class _Rays(NamedTuple):
+    origins: np.ndarray
+    dirs: np.ndarray
+
+
+class _Tile:
+    """The light of one tile's paths (one per pixel), and with AOVs its parts; the lobe each
+    path left its primary hit by, and whether it has taken a diffuse bounce yet, travel with
+    the rays (``keep`` follows them as paths end)."""
+
+    def __init__(self, size, n_lights, aovs):
+        self.aovs = aovs
+        self.light = np.zeros((size, 3))
+        if aovs:
+            self.terms = np.zeros((size, term_count(n_lights), 3))
+            self.parts = np.zeros((size, PARTS, 3))
+            self.first_lobe = np.zeros(size, np.int8)
+            self.diffused = np.zeros(size, bool)
+
+    def keep(self, index):
+        if self.aovs:
+            self.first_lobe, self.diffused = self.first_lobe[index], self.diffused[index]
+
+    def bounced(self, lobes, vertex):
+        if self.aovs:
+            if vertex == 0:
+                self.first_lobe = lobes.copy()
+            self.diffused |= lobes == paths.DIFFUSE
+
+    def add(self, path, light, vertex, rows, slot=AMBIENT, integral=False, counted=True):
+        """Add light (n, 3) to the paths ``path`` (n,), the rays ``rows`` of the current step.
+        At the primary vertex it goes to term ``slot`` (None: the caller keeps the terms), later
+        to the part of the lobe the path first took; ``integral``: it came by the integral."""
+        self.light[path] += light
+        if not self.aovs or not counted:
+            return
+        if vertex == 0:
+            if slot is not None:
+                self.terms[path, slot] += light
+            if integral:
+                self.parts[path, INDIRECT] += light
+            return
+        self.parts[path, _PART_OF_LOBE[self.first_lobe[rows]]] += light
+        through = self.diffused[rows] | integral
+        self.parts[path[through], INDIRECT] += light[through]
