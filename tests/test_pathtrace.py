@@ -4,6 +4,7 @@ and its checks."""
 
 import importlib
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,8 @@ from shadelab.trace import paths
 from shadelab.trace.pathtrace import PathTracer
 
 from pure import load_pure
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def furnace(rho, E, max_depth, samples=64, size=16, box=True):
@@ -220,3 +223,28 @@ def test_the_compiled_path_tracer_is_its_source():
             assert_allclose(a, b, rtol=1e-9, atol=1e-12)
         else:
             assert a == b
+
+
+def cornell(size=48, samples=4):
+    scene = shadelab.load_scene(EXAMPLES / "cornell_box.toml")
+    scene.render.width = scene.render.height = size
+    scene.render.samples = samples
+    return scene
+
+
+def test_denoising_brings_a_noisy_image_nearer_the_converged_one():
+    pytest.importorskip("pyoidn")
+    scene = cornell()
+    converged = shadelab.render(scene, samples=256, progress=False)
+    denoised, aovs = shadelab.render(scene, denoise=True, aovs=True, progress=False)
+    assert np.array_equal(aovs["noisy"], shadelab.render(scene, progress=False))
+    def error(image):
+        return np.mean((np.clip(image, 0, 1) - np.clip(converged, 0, 1)) ** 2)
+
+    assert error(denoised) < 0.5 * error(aovs["noisy"])
+
+
+def test_only_the_path_tracer_denoises():
+    with pytest.raises(shadelab.SceneError, match=r'^denoise: only the path tracer\'s images are denoised '
+                                                  r'\(the renderer is "raytrace"\)$'):
+        shadelab.render(lit_scene(), renderer="raytrace", denoise=True, progress=False)

@@ -20,7 +20,7 @@ from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
             "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray and path "
-            "tracers), indirect, variance and albedo (path tracer), or all")
+            "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all")
 
 
 def main(argv=None):
@@ -39,6 +39,8 @@ def main(argv=None):
     render.add_argument("--max-depth", type=int, help="override [render] max_depth (bounces)")
     render.add_argument("--shadows", action=argparse.BooleanOptionalAction, default=None,
                         help="cast shadows or not (default: [render] shadows, else on when ray tracing)")
+    render.add_argument("--denoise", action=argparse.BooleanOptionalAction, default=None,
+                        help="denoise a path-traced image with Intel Open Image Denoise (default: [render] denoise)")
     render.add_argument("--aov", default="", help=AOV_HELP)
     render.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     render.set_defaults(run=_render)
@@ -107,7 +109,8 @@ def _render(args):
             integer(value, name, 1 if name == "--samples" else 0, high)
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
     options = dict(shading=args.shading, width=args.width, height=args.height, renderer=args.renderer,
-                   samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, progress=not args.quiet)
+                   samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, denoise=args.denoise,
+                   progress=not args.quiet)
     if not names:
         save_image(render(scene, **options), output)
         written = [output]

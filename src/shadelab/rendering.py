@@ -7,12 +7,12 @@ import numpy as np
 from .image import Image
 from .model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot
 from .packed import pack
-from .scene.fields import boolean, choice, integer
+from .scene.fields import SceneError, boolean, choice, integer
 from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MODES, TRACERS
 
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
-           samples=None, max_depth=None, shadows=None, progress=True, buffer=None):
+           samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -28,10 +28,11 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     The path tracer's ``intrinsic`` is the emission seen at the primary hits and its
     ``ambient`` the light that arrived there by the integral (what Ia ka Od stands for); it
     adds ``indirect`` (the share of the image that came by the integral at any vertex),
-    ``variance`` (the sample variance of the paths of each pixel) and ``albedo`` (kd Od).
+    ``variance`` (the sample variance of the paths of each pixel) and ``albedo`` (kd Od);
+    with ``denoise`` its image is denoised (then ``noisy`` is the image before).
 
-    ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth`` and
-    ``shadows`` override the scene's render settings, checked as the scene's keys are;
+    ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth``, ``shadows``
+    and ``denoise`` override the scene's render settings, checked as the scene's keys are;
     ``packed`` reuses the arrays of an earlier ``pack(scene)`` (a packing for the ray tracer
     keeps spheres and planes exact; the rasterizer repacks such a one). ``buffer``: the
     rasterizer's VisibilityBuffer of this geometry, camera and size, from an earlier
@@ -47,13 +48,16 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     samples = integer(settings.samples if samples is None else samples, "samples", 1, MAX_SAMPLES)
     max_depth = integer(settings.max_depth if max_depth is None else max_depth, "max_depth", 0, MAX_DEPTH)
     shadows = settings.casts_shadows(renderer) if shadows is None else boolean(shadows, "shadows")
+    denoise = settings.denoise if denoise is None else boolean(denoise, "denoise")
+    if denoise and renderer != "pathtrace":
+        raise SceneError(f'only the path tracer\'s images are denoised (the renderer is "{renderer}")', "denoise")
     exact = renderer in TRACERS
     if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
         packed = pack(scene, renderer)
     if renderer == "raytrace":
         return _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
     if renderer == "pathtrace":
-        return _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
+        return _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise)
     return _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
 
 
@@ -108,25 +112,32 @@ def _ray_traced(packed, aovs, width, height, shadows, progress, settings, sample
     return image, out
 
 
-def _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth):
+def _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise):
     from .trace.pathtrace import PathTracer
 
     tracer = PathTracer(packed, width, height, max_depth=max_depth, shadows=shadows,
-                        background=settings.background, aovs=aovs)
+                        background=settings.background, aovs=aovs or denoise)
     tracer.trace(samples, quiet=not progress)
     traced = tracer.result()
     if traced.bad:
         y, x = divmod(traced.first_bad, width)
         warnings.warn(f"{traced.bad} paths gave no finite light and were left out of the image "
                       f"(the first at pixel x = {x}, y = {y})", RuntimeWarning, stacklevel=3)
-    image = Image(traced.color.reshape(height, width, 3), settings.gamma)
+    shape = (height, width)
+    color = traced.color.reshape(shape + (3,))
+    if denoise:
+        from .denoise import denoise as denoised
+
+        color = denoised(color, traced.albedo.reshape(shape + (3,)), traced.normal.reshape(shape + (3,)))
+    image = Image(color, settings.gamma)
     if not aovs:
         return image
-    shape = (height, width)
     out = _aovs(image, traced.terms, traced.factors, packed.n_lights, traced.normal, traced.depth, traced.coverage,
                 shape)
     out.update(_images(shape, reflected=traced.secondary[:, 0], transmitted=traced.secondary[:, 1],
                        indirect=traced.indirect, variance=traced.variance, albedo=traced.albedo))
+    if denoise:
+        out["noisy"] = np.ascontiguousarray(traced.color, dtype=np.float32).reshape(shape + (3,))
     return image, out
 
 

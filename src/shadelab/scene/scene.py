@@ -38,8 +38,10 @@ class RenderSettings:
 
     ``renderer = "pathtrace"`` computes diffuse inter-reflection by Monte Carlo: ``samples``
     paths per pixel, light reaching the eye after at most ``max_depth`` + 1 reflections or
-    refractions. ``renderer = "radiosity"`` solves it on patches (see RadiositySettings). In
-    both, a surface emits radiance ki Od and Ia is the radiance of the environment.
+    refractions (``denoise = true`` passes its image through Intel Open Image Denoise, the
+    ``denoise`` extra). ``renderer = "radiosity"`` solves it on patches (see
+    RadiositySettings). In both, a surface emits radiance ki Od and Ia is the radiance of the
+    environment.
 
     Scene file::
 
@@ -54,6 +56,7 @@ class RenderSettings:
         samples = 1
         seed = 0
         shadows = true
+        denoise = false
     """
 
     width: int = 640
@@ -66,6 +69,7 @@ class RenderSettings:
     samples: int = 1
     seed: int = 0
     shadows: bool | None = None
+    denoise: bool = False
 
     def __post_init__(self):
         self.width = integer(self.width, "width", 1, MAX_SIZE)
@@ -78,6 +82,7 @@ class RenderSettings:
         self.samples = integer(self.samples, "samples", 1, MAX_SAMPLES)
         self.seed = integer(self.seed, "seed", 0)
         self.shadows = None if self.shadows is None else boolean(self.shadows, "shadows")
+        self.denoise = boolean(self.denoise, "denoise")
 
     def casts_shadows(self, renderer=None):
         """Whether a render with ``renderer`` (default: this one) casts shadow rays:
