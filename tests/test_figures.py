@@ -72,7 +72,7 @@ def test_panels_of_one_geometry_share_a_packing_that_is_each_ones_own():
                 assert a.dtype == b.dtype and np.array_equal(a, b), name
             else:
                 assert _fingerprint(a) == _fingerprint(b), name
-        assert (buffer is None) == (panel.scene.render.renderer == "raytrace")
+        assert (buffer is None) == (panel.scene.render.renderer != "raster")
     assert len(geometries._entries) < len(panels) / 2
 
 

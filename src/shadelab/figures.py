@@ -14,20 +14,24 @@ from pathlib import Path
 
 import numpy as np
 
-from .image import aov_picture, contact_sheet, save_image, to_pil
+from .image import Image, aov_picture, contact_sheet, save_image, to_pil
 from .model import incident_arrays
 from .packed import light_rows, pack
 from .rendering import render, visibility
 from .scene.camera import Camera
 from .scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .scene.material import Material
-from .scene.objects import Plane, Sphere
-from .scene.scene import RenderSettings, Scene
+from .scene.objects import Box, Plane, Sphere
+from .scene.file import dump_scene
+from .scene.scene import RadiositySettings, RenderSettings, Scene
 from .threads import set_threads
 
 PANEL = (640, 300)
 SPHERE_X = (-1.2, 0.0, 1.2)
 LECTURE_LIGHT = dict(position=[2, 2, 2], intensity=0.8)
+
+
+GEOMETRIC_AOVS = ("normal", "depth", "coverage", "clipped")     # pictures of geometry, not of light
 
 
 @dataclass
@@ -36,14 +40,40 @@ class Panel:
     labels: list = field(default_factory=list)   # (world point, caption text)
     shading: str | None = None
     term: str | None = None                      # show this term of the model (an AOV) alone
+    minus: Scene | None = None                   # show 0.5 + gain (image - the image of this scene)
+    gain: float = 1.0
 
-    def image(self, packed=None, buffer=None):
-        """The panel's picture: its scene rendered, or the term it shows; ``packed`` and
-        ``buffer`` as for ``render``."""
+    def image(self, packed=None, buffer=None, renders=None):
+        """The panel's picture: its scene rendered, or the term it shows, or its difference;
+        ``packed`` and ``buffer`` as for ``render``; ``renders`` (a Renders) shares the
+        images of scenes that several panels show."""
+        renders = renders or Renders()
+        if self.minus is not None:
+            difference = renders.image(self.scene, packed=packed) - renders.image(self.minus)
+            return Image(0.5 + self.gain * difference, "linear")
         if self.term is None:
-            return render(self.scene, shading=self.shading, packed=packed, buffer=buffer)
-        _, terms = render(self.scene, shading=self.shading, aovs=True, packed=packed, buffer=buffer)
-        return aov_picture(terms[self.term], self.term)
+            return renders.image(self.scene, shading=self.shading, packed=packed, buffer=buffer)
+        _, terms = render(self.scene, shading=self.shading, aovs=True, packed=packed, buffer=buffer, progress=False)
+        picture = aov_picture(terms[self.term], self.term)
+        return picture if self.term in GEOMETRIC_AOVS else Image(picture, self.scene.render.gamma)
+
+
+class Renders:
+    """Each scene's image rendered once, however many panels (of however many figures) show
+    it, the scene known by its file's text; safe to share between threads (a second asker
+    waits for the first one's render)."""
+
+    def __init__(self):
+        self._images, self._lock = {}, threading.Lock()
+
+    def image(self, scene, shading=None, **options):
+        key = (dump_scene(scene), shading)
+        with self._lock:
+            entry = self._images.setdefault(key, {"lock": threading.Lock()})
+        with entry["lock"]:
+            if "image" not in entry:
+                entry["image"] = render(scene, shading=shading, progress=False, **options)
+        return entry["image"]
 
 
 @dataclass
@@ -263,6 +293,128 @@ def glass():
                                   floor=_checker_floor())])
 
 
+
+
+def panel_captions(panel):
+    """[(x_pixel, text)] for a panel: each caption under its point, or centred."""
+    settings = panel.scene.render
+    captions = []
+    for point, text in panel.labels:
+        if point is None:
+            captions.append((settings.width / 2, text))
+        else:
+            pixels, _ = panel.scene.camera.project(np.array([point], float), settings.width, settings.height)
+            captions.append((float(pixels[0, 0]), text))
+    return captions
+
+
+CORNELL_PANEL = (240, 240)
+CORNELL_LE, CORNELL_OPENING = 15.0, 0.5     # the ceiling light's radiance ki Od and side
+PATHS = 256                                 # paths per pixel of a converged path-traced panel
+RADIOSITY = RadiositySettings(patch_size=0.125, hemicube=96)
+
+
+def _cornell_box(renderer, samples=PATHS, Ia=0.0, radiosity=RADIOSITY):
+    """The Cornell box: a white room 2 x 2 x 2, red wall left, green right, two white blocks,
+    lit by an emissive quad of radiance CORNELL_LE set into the ceiling. For the local model
+    (``Ia`` > 0: the lecture's ambient term, ka = kd), the quad keeps its intrinsic glow and a
+    spot light at its centre stands in for the light it sends: a Lambertian quad of radiance
+    Le and area A sends Le A cos(theta) / d^2, which is a spot of IL = Le A / pi, exponent 1,
+    cutoff 90 with fatt = 1 / d^2 (and kd Od / pi the diffuse BRDF)."""
+    half, opening = 1.0, CORNELL_OPENING / 2
+    strip = half - opening
+
+    def matte(color, kd):
+        return Material(color=color, ka=kd if Ia else 0.0, kd=kd, ks=0)
+
+    materials = {"white": matte(1, 0.75), "red": matte([0.63, 0.065, 0.05], 1.0),
+                 "green": matte([0.14, 0.45, 0.091], 1.0),
+                 "light": Material(color=1, ki=CORNELL_LE, ka=0, kd=0, ks=0)}
+    down = [0, -1, 0]
+    objects = [Plane(point=[0, 0, 0], size=2, material="white"),
+               Plane(point=[0, 2, -(opening + strip / 2)], normal=down, size=[2, strip], material="white"),
+               Plane(point=[0, 2, opening + strip / 2], normal=down, size=[2, strip], material="white"),
+               Plane(point=[-(opening + strip / 2), 2, 0], normal=down, size=[strip, 2 * opening], material="white"),
+               Plane(point=[opening + strip / 2, 2, 0], normal=down, size=[strip, 2 * opening], material="white"),
+               Plane(point=[0, 1, -1], normal=[0, 0, 1], size=2, material="white"),
+               Plane(point=[-1, 1, 0], normal=[1, 0, 0], size=2, material="red"),
+               Plane(point=[1, 1, 0], normal=[-1, 0, 0], size=2, material="green"),
+               Plane(point=[0, 2, 0], normal=down, size=CORNELL_OPENING, material="light"),
+               Box(center=[-0.33, 0.6, -0.3], size=[0.6, 1.2, 0.6], rotate=[0, 17, 0], material="white"),
+               Box(center=[0.35, 0.3, 0.3], size=[0.6, 0.6, 0.6], rotate=[0, -17, 0], material="white")]
+    lights = []
+    if Ia:
+        lights = [SpotLight(position=[0, 1.999, 0], direction=down, cutoff=90, exponent=1, attenuation=[0, 0, 1],
+                            intensity=CORNELL_LE * CORNELL_OPENING ** 2 / np.pi)]
+    return Scene(render=RenderSettings(width=CORNELL_PANEL[0], height=CORNELL_PANEL[1], renderer=renderer,
+                                       samples=samples, max_depth=5, gamma="srgb", shading="gouraud"),
+                 radiosity=radiosity, camera=Camera(position=[0, 1, 3.9], look_at=[0, 1, 0], fov=38), ambient=Ia,
+                 lights=lights, materials=materials, objects=objects)
+
+
+CORNELL_IA = 0.15     # the local model's ambient intensity in the Cornell box
+
+
+def cornell_box():
+    local, radiosity, traced = (_cornell_box("raytrace", 4, Ia=CORNELL_IA), _cornell_box("radiosity"),
+                                _cornell_box("pathtrace"))
+    return Figure("The Cornell box, lit by the quad in its ceiling: the lecture's local model (a spot light "
+                  f"for the quad, and Ia ka Od with Ia = {CORNELL_IA} for all the light it sends around the room), "
+                  "radiosity and path tracing, which compute that light: red and green bleed onto the blocks, "
+                  "the ceiling is lit, the corners darken",
+                  [[Panel(local, [(None, f"local model: Ia ka Od, Ia = {CORNELL_IA}")]),
+                    Panel(radiosity, [(None, "radiosity (hemicube form factors)")]),
+                    Panel(traced, [(None, f"path traced, {PATHS} paths per pixel")]),
+                    Panel(traced, [(None, "path traced - local (grey: equal)")], minus=local)]])
+
+
+def ambient_term():
+    scene = _ambient_scene("pathtrace")
+    return Figure("What the ambient term stands for: the same environment of radiance Ia = 0.3, as the "
+                  "lecture's constant Ia ka Od (ka = kd) and as the light that arrives by the integral: it darkens "
+                  "where the environment is hidden (under the spheres, in the corner) and carries the wall's red",
+                  [[Panel(_ambient_scene("raytrace"), [(None, "Ia ka Od: the same everywhere")]),
+                    Panel(scene, [(None, "path traced")]),
+                    Panel(scene, [(None, "what came by the integral (ambient AOV)")], term="ambient")]])
+
+
+def _ambient_scene(renderer):
+    materials = {"floor": Material(color=[0.8, 0.78, 0.72], ka=0.8, kd=0.8, ks=0),
+                 "red": Material(color=[0.8, 0.1, 0.08], ka=0.9, kd=0.9, ks=0),
+                 "white": Material(color=1, ka=0.8, kd=0.8, ks=0),
+                 "blue": Material(color=[0.15, 0.3, 0.85], ka=0.8, kd=0.8, ks=0),
+                 "yellow": Material(color=[0.9, 0.75, 0.2], ka=0.8, kd=0.8, ks=0)}
+    objects = [Plane(point=[0, 0, 0], size=8, material="floor"),
+               Plane(point=[-1.8, 1, -0.5], normal=[1, 0, 0], size=[4, 2], material="red"),
+               Sphere(center=[-1.15, 0.5, 0], radius=0.5, material="white"),
+               Sphere(center=[0.4, 0.4, 0.6], radius=0.4, material="blue"),
+               Sphere(center=[1.3, 0.35, -0.4], radius=0.35, material="yellow"),
+               Box(center=[0.2, 0.45, -0.9], size=[0.9, 0.9, 0.9], rotate=[0, 30, 0], material="white")]
+    return Scene(render=RenderSettings(width=280, height=210, renderer=renderer, samples=PATHS if renderer ==
+                                       "pathtrace" else 4, max_depth=5, background=[0.3, 0.3, 0.3], gamma="srgb"),
+                 camera=Camera(position=[0, 1.6, 5.5], look_at=[0, 0.5, 0], fov=35), ambient=0.3,
+                 lights=[PointLight(position=[1.5, 3.5, 2], intensity=14, attenuation=[0, 0, 1])],
+                 materials=materials, objects=objects)
+
+
+def radiosity_shots():
+    shots = (1, 10, 100, None)
+    return Figure("Radiosity by progressive refinement: each shot sends the unshot light of the patch that holds "
+                  "the most to all the patches it sees (the form factors): first the quad's 32 patches, then the "
+                  "walls they lit, until what is left unshot is below a thousandth of the light emitted",
+                  [[Panel(_cornell_box("radiosity", radiosity=dataclasses.replace(RADIOSITY, max_shots=n)),
+                          [(None, f"{n} shot{'s' if n > 1 else ''}" if n else "converged")]) for n in shots]])
+
+
+def path_samples():
+    counts = (1, 16, PATHS)
+    return Figure("Path tracing converges as 1 / sqrt(paths): the same Cornell box with 1, 16 and "
+                  f"{PATHS} random paths per pixel (next-event estimation and cosine-weighted bounces, "
+                  "weighted against each other by the power heuristic)",
+                  [[Panel(_cornell_box("pathtrace", n), [(None, f"{n} path{'s' if n > 1 else ''} per pixel")])
+                    for n in counts]])
+
+
 FIGURES = {
     "slide08_ambient": slide08_ambient,
     "slide11_diffuse": slide11_diffuse,
@@ -277,20 +429,11 @@ FIGURES = {
     "shadows_soft": shadows_soft,
     "mirror": mirror,
     "glass": glass,
+    "cornell_box": cornell_box,
+    "ambient_term": ambient_term,
+    "radiosity_shots": radiosity_shots,
+    "path_samples": path_samples,
 }
-
-
-def panel_captions(panel):
-    """[(x_pixel, text)] for a panel: each caption under its point, or centred."""
-    settings = panel.scene.render
-    captions = []
-    for point, text in panel.labels:
-        if point is None:
-            captions.append((settings.width / 2, text))
-        else:
-            pixels, _ = panel.scene.camera.project(np.array([point], float), settings.width, settings.height)
-            captions.append((float(pixels[0, 0]), text))
-    return captions
 
 
 PANEL_THREADS = os.cpu_count() or 1      # panels rendered at once, each on one core
@@ -309,17 +452,18 @@ def write_figures(folder, names=None):
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     figures = [(name, FIGURES[name]()) for name in names or FIGURES]
-    geometries = Geometries()
+    geometries, renders = Geometries(), Renders()
 
     def panel_file(panel, path):
-        image = panel.image(*geometries.packing(panel.scene))
+        image = panel.image(*geometries.packing(panel.scene), renders=renders)
         picture = to_pil(image, getattr(image, "gamma", "linear"))
         return picture, save_image(picture, path)
 
     panels = [(name, r, c, panel) for name, figure in figures for r, row in enumerate(figure.rows)
               for c, panel in enumerate(row)]
-    # the ray-traced panels first: they take longest, and the others then even out the cores' ends
-    panels.sort(key=lambda job: job[3].scene.render.renderer != "raytrace")
+    # the traced panels first, the most paths first: they take longest, and the others then even
+    # out the cores' ends
+    panels.sort(key=lambda job: -_cost(job[3].scene))
     pool = ThreadPoolExecutor(PANEL_THREADS, initializer=set_threads, initargs=(1,),
                               thread_name_prefix="shadelab-figures")
     try:
@@ -344,6 +488,12 @@ def write_figures(folder, names=None):
     finally:
         pool.shutdown(cancel_futures=True)
     return written
+
+
+def _cost(scene):
+    """A panel's rough cost, to order the work."""
+    settings = scene.render
+    return {"raster": 0, "radiosity": 1, "raytrace": 2, "pathtrace": 8}[settings.renderer] * settings.samples
 
 
 class Geometries:

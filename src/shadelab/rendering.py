@@ -58,6 +58,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
         return _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
     if renderer == "pathtrace":
         return _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise)
+    if renderer == "radiosity":
+        return _radiosity(packed, scene.radiosity, aovs, width, height, mode, shadows, progress, settings)
     return _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
 
 
@@ -138,6 +140,32 @@ def _path_traced(packed, aovs, width, height, shadows, progress, settings, sampl
                        indirect=traced.indirect, variance=traced.variance, albedo=traced.albedo))
     if denoise:
         out["noisy"] = np.ascontiguousarray(traced.color, dtype=np.float32).reshape(shape + (3,))
+    return image, out
+
+
+def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, settings):
+    from .model import surface_arrays
+    from .radiosity import radiosity_render
+
+    shown = radiosity_render(packed, width, height, patch_size=options.patch_size, hemicube=options.hemicube,
+                             tolerance=options.tolerance, shading=mode, shadows=shadows,
+                             background=settings.background, max_shots=options.max_shots, quiet=not progress)
+    shape = (height, width)
+    image = Image(shown.color.reshape(shape + (3,)), settings.gamma)
+    if not aovs:
+        return image
+    buffer = shown.buffer
+    ids = buffer.ids.ravel()
+    covered = ids >= 0
+    points, normals, _ = surface_arrays(ids, buffer.b1.ravel(), buffer.b2.ravel(), shown.patches.packed(packed),
+                                        smooth=False)
+    camera = packed.camera
+    depth = np.where(covered, np.einsum("ij,j->i", points - camera.position, camera.basis()[2]), np.inf)
+    out = _images(shape, intrinsic=shown.intrinsic, ambient=shown.ambient, diffuse=shown.diffuse,
+                  specular=shown.specular, normal=normals)
+    out["depth"] = depth.reshape(shape).astype(np.float32)
+    out["coverage"] = covered.reshape(shape).astype(np.float32)
+    out["clipped"] = (np.asarray(image) > 1.0).any(axis=-1).astype(np.float32)
     return image, out
 
 

@@ -96,7 +96,8 @@ class RadiositySettings:
     """Classical radiosity (``renderer = "radiosity"``): surfaces split into patches no larger
     than ``patch_size`` scene units on a side (None: 1/32 of the scene's bounding-box
     diagonal), form factors from hemicubes of ``hemicube`` x ``hemicube`` pixels on the top
-    face, progressive refinement until the unshot power is below ``tolerance`` of the emitted.
+    face, progressive refinement until the unshot power is below ``tolerance`` of the emitted
+    (or, given ``max_shots``, after that many shots: the solution part of the way).
 
     Scene file::
 
@@ -104,17 +105,21 @@ class RadiositySettings:
         patch_size = 0.1
         hemicube = 128
         tolerance = 1e-3
+        max_shots = 100
     """
 
     patch_size: float | None = None
     hemicube: int = 128
     tolerance: float = 1e-3
+    max_shots: int | None = None
 
     def __post_init__(self):
         if self.patch_size is not None:
             self.patch_size = number(self.patch_size, "patch_size", 0.0, low_open=True)
         self.hemicube = integer(self.hemicube, "hemicube", 8, MAX_HEMICUBE)
         self.tolerance = number(self.tolerance, "tolerance", 0.0, 1.0, low_open=True)
+        if self.max_shots is not None:
+            self.max_shots = integer(self.max_shots, "max_shots", 0)
 
 
 @dataclass(kw_only=True)

@@ -133,11 +133,10 @@ class Geometry:
 
     def blocked(self, origins, dirs, t_max):
         """(n,) bool: whether anything, transparent or not, lies on each segment o + t d,
-        0 < t < t_max (float32 rays, as ``shadow_rays`` makes them)."""
+        0 < t < t_max (origins, dirs (n, 3), t_max (n,) float64)."""
         count = len(origins)
-        t, prim = t_max.astype(np.float64), np.full(count, -1, np.int64)
-        shapes.intersect_shapes(origins.astype(np.float64), dirs.astype(np.float64), self.packed.spheres,
-                                self.packed.planes, self.n_triangles, t, prim)
+        t, prim = t_max.copy(), np.full(count, -1, np.int64)
+        shapes.intersect_shapes(origins, dirs, self.packed.spheres, self.packed.planes, self.n_triangles, t, prim)
         hit = prim >= 0
         if self.embree is not None:
             index = np.flatnonzero(~hit)

@@ -32,7 +32,7 @@ import math
 import cython
 import numpy as np
 from cython.cimports.libc.math import cos, fabs, sin, sqrt
-from cython.cimports.shadelab.model import albedo, emitted, reflect
+from cython.cimports.shadelab.model import INTRINSIC_SLOT, albedo, emitted, reflect
 from cython.cimports.shadelab.trace.rays import OFFSET, offset_origin, refract
 from cython.cimports.shadelab.vec import cross, dot, normalize, vec3
 from cython.parallel import prange
@@ -45,6 +45,11 @@ if not cython.compiled:
 ROULETTE_FROM = 3       # the first vertex at which Russian roulette may end a path
 DIMENSIONS = 8          # random numbers per vertex: lobe, direction (2), emitter, its point (2), roulette, spare
 NONE, DIFFUSE, MIRROR, TRANSMITTED = 0, 1, 2, 3      # the lobe a path leaves a vertex by
+# The parts of a path's light beside the image (render's AOVs): beyond the primary hit, by the
+# lobe the path left it by (the integral's, the mirror's, the refraction's), and INDIRECT, all
+# that came by the integral at any vertex.
+INTEGRAL, REFLECTED, TRANSMITTED_PART, INDIRECT = 0, 1, 2, 3
+PARTS = 4
 
 # Columns of an emitter row: a triangle (P, P + U, P + V), a rectangle (P + a U + b V, a, b in
 # [0, 1]) or a sphere (centre P, radius RADIUS); its area, the probability PICK of choosing it,
@@ -61,6 +66,10 @@ _UNIT = cython.declare(cython.double, 1.0 / 9007199254740992.0)      # 2^-53
 _PI = cython.declare(cython.double, math.pi)
 _DIMS = cython.declare(cython.int, DIMENSIONS)
 _NONE = cython.declare(cython.schar, NONE)
+_INTEGRAL = cython.declare(cython.Py_ssize_t, INTEGRAL)
+_REFLECTED = cython.declare(cython.Py_ssize_t, REFLECTED)
+_TRANSMITTED_PART = cython.declare(cython.Py_ssize_t, TRANSMITTED_PART)
+_INDIRECT = cython.declare(cython.Py_ssize_t, INDIRECT)
 _DIFFUSE = cython.declare(cython.schar, DIFFUSE)
 _MIRROR = cython.declare(cython.schar, MIRROR)
 _TRANSMITTED = cython.declare(cython.schar, TRANSMITTED)
@@ -164,81 +173,6 @@ def _cosine_direction(N: vec3, u1: cython.double, u2: cython.double) -> vec3:
     return (x * a[0] + y * b[0] + z * N[0], x * a[1] + y * b[1] + z * N[1], x * a[2] + y * b[2] + z * N[2])
 
 
-def scatter(keys: cython.ulonglong[::1], vertex: cython.int, points: cython.double[:, ::1],
-            normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
-            open_surface: cython.uchar[::1], material_ids: cython.longlong[::1], materials: cython.double[:, ::1],
-            throughput: cython.double[:, ::1], origins: cython.double[:, ::1], dirs: cython.double[:, ::1],
-            pdfs: cython.double[::1], lobes: cython.schar[::1]):
-    """The next ray of each path at its hit (surface arrays as ``Geometry.surfaces`` gives
-    them): origins, unit dirs (P, 3), throughput updated in place, pdfs (P,) the p_d cos / pi
-    of a diffuse bounce (0 for a mirror or refraction), lobes (P,) the lobe taken (NONE where
-    the path ends: no lobe, or Russian roulette)."""
-    k: cython.Py_ssize_t
-    m: cython.Py_ssize_t
-    key: cython.ulonglong
-    w: vec3
-    a: vec3
-    N: vec3
-    V: vec3
-    d: vec3
-    bent: tuple[vec3, cython.bint]
-    total: cython.double
-    u: cython.double
-    q: cython.double
-    scale: cython.double
-    base: cython.int = 2 + vertex * _DIMS
-    for k in prange(keys.shape[0], nogil=True):
-        m = material_ids[k]
-        w = _lobes(materials, m)
-        total = w[0] + w[1] + w[2]
-        pdfs[k] = 0.0
-        if total <= 0.0:
-            lobes[k] = _NONE
-            continue
-        key = keys[k]
-        N = (normals[k, 0], normals[k, 1], normals[k, 2])
-        V = (views[k, 0], views[k, 1], views[k, 2])
-        u = _uniform(key, base) * total
-        if u < w[0]:
-            d = _cosine_direction(N, _uniform(key, base + 1), _uniform(key, base + 2))
-            a = albedo(materials, m)
-            scale = total / w[0]
-            throughput[k, 0] *= a[0] * scale
-            throughput[k, 1] *= a[1] * scale
-            throughput[k, 2] *= a[2] * scale
-            pdfs[k] = w[0] / total * max(dot(N, d), 0.0) / _PI
-            lobes[k] = _DIFFUSE
-        else:
-            if u < w[0] + w[1]:
-                d = reflect(V, N)
-                lobes[k] = _MIRROR
-            else:
-                d = (-V[0], -V[1], -V[2])
-                if not open_surface[k]:
-                    if geometric[k, 0] * V[0] + geometric[k, 1] * V[1] + geometric[k, 2] * V[2] > 0.0:
-                        bent = refract(V, N, 1.0 / materials[m, _IOR])      # entering
-                    else:
-                        bent = refract(V, N, materials[m, _IOR])
-                    d = bent[0]
-                lobes[k] = _TRANSMITTED
-            throughput[k, 0] *= total
-            throughput[k, 1] *= total
-            throughput[k, 2] *= total
-        if vertex >= _ROULETTE:
-            q = min(1.0, max(throughput[k, 0], throughput[k, 1], throughput[k, 2]))
-            if q < 1.0:
-                if _uniform(key, base + 6) >= q:
-                    lobes[k] = _NONE
-                    continue
-                throughput[k, 0] /= q
-                throughput[k, 1] /= q
-                throughput[k, 2] /= q
-        a = offset_origin((points[k, 0], points[k, 1], points[k, 2]),
-                          (geometric[k, 0], geometric[k, 1], geometric[k, 2]), d)
-        origins[k, 0], origins[k, 1], origins[k, 2] = a[0], a[1], a[2]
-        dirs[k, 0], dirs[k, 1], dirs[k, 2] = d[0], d[1], d[2]
-
-
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
@@ -291,17 +225,36 @@ def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cy
     return p, n
 
 
-def sample_emitters(keys: cython.ulonglong[::1], vertex: cython.int, points: cython.double[:, ::1],
-                    normals: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                    material_ids: cython.longlong[::1], materials: cython.double[:, ::1],
-                    throughput: cython.double[:, ::1], emitters: cython.double[:, ::1],
-                    origins: cython.float[:, ::1], dirs: cython.float[:, ::1], t_max: cython.float[::1],
-                    light: cython.double[:, ::1]):
-    """Next-event estimation: for each path at a diffuse surface, a point on an emitter, the
-    shadow ray towards it (origins, dirs (P, 3), t_max (P,) float32, t_max 0 where there is
-    none) and light (P, 3), what that point adds if the ray is not blocked: throughput kd Od / pi
-    Le cos_x / p_L, weighted by the power heuristic against the diffuse bounce."""
+def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], keys: cython.ulonglong[::1],
+         path: cython.longlong[::1], prim: cython.longlong[::1], t: cython.double[::1],
+         points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
+         geometric: cython.double[:, ::1], open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
+         materials: cython.double[:, ::1], emitters: cython.double[:, ::1], emitter_of: cython.longlong[::1],
+         throughput: cython.double[:, ::1], pdfs: cython.double[::1], origins: cython.double[:, ::1],
+         dirs: cython.double[:, ::1], lobes: cython.schar[::1], light: cython.double[:, ::1],
+         shadow_origins: cython.double[:, ::1], shadow_dirs: cython.double[:, ::1], shadow_t: cython.double[::1],
+         shadow_light: cython.double[:, ::1], terms: cython.double[:, :, ::1], parts: cython.double[:, :, ::1],
+         first_lobe: cython.schar[::1], diffused: cython.uchar[::1]):
+    """Vertex ``vertex`` of every path in flight: ray k (path[k] of the tile) came along
+    origins[k], dirs[k] and met prim[k] at t[k] (-1: it left the scene; the surface arrays as
+    ``Geometry.surfaces`` gives them).
+
+    - A ray that left the scene adds throughput sky (the background for the primary rays, Ia
+      for the others) to light[path[k]] and ends.
+    - A hit adds what its surface emits, weighted against next-event estimation where the
+      path arrived by a diffuse bounce of pdf pdfs[k] (the eye, a mirror or a refraction: 1).
+    - Unless ``last`` (the vertex past max_depth, which only adds what it sees), next-event
+      estimation of the emitters at a diffuse surface: a shadow ray (shadow_origins,
+      shadow_dirs, shadow_t; shadow_t 0 where none) and shadow_light, what it adds if nothing
+      blocks it; then the path goes on along one lobe (lobes[k]; NONE where it ends, always
+      when ``last``), origins, dirs, throughput and pdfs updated in place.
+
+    With the AOV arrays (terms (tile, T, 3), parts (tile, PARTS, 3) non-empty), the light
+    also goes to its part (see pathtrace), by first_lobe and diffused, which this vertex's
+    bounce updates.
+    """
     k: cython.Py_ssize_t
+    q: cython.Py_ssize_t
     m: cython.Py_ssize_t
     e: cython.Py_ssize_t
     key: cython.ulonglong
@@ -309,89 +262,161 @@ def sample_emitters(keys: cython.ulonglong[::1], vertex: cython.int, points: cyt
     a: vec3
     Le: vec3
     N: vec3
+    V: vec3
+    L: vec3
     p: vec3
     o: vec3
-    L: vec3
+    added: vec3
     sample: tuple[vec3, vec3]
+    bent: tuple[vec3, cython.bint]
     total: cython.double
-    distance2: cython.double
-    distance: cython.double
+    weight: cython.double
     cos_x: cython.double
     cos_y: cython.double
     p_light: cython.double
     p_bounce: cython.double
-    scale: cython.double
+    distance2: cython.double
+    distance: cython.double
     margin: cython.double
+    scale: cython.double
+    u: cython.double
+    survive: cython.double
     base: cython.int = 2 + vertex * _DIMS
-    for k in prange(keys.shape[0], nogil=True):
-        t_max[k] = 0.0
-        light[k, 0], light[k, 1], light[k, 2] = 0.0, 0.0, 0.0
+    split: cython.bint = parts.shape[0] > 0
+    for k in prange(prim.shape[0], nogil=True):
+        q = path[k]
+        shadow_t[k] = 0.0
+        lobes[k] = _NONE
+        if prim[k] < 0:
+            added = (throughput[k, 0] * sky[0], throughput[k, 1] * sky[1], throughput[k, 2] * sky[2])
+            light[q, 0] += added[0]
+            light[q, 1] += added[1]
+            light[q, 2] += added[2]
+            if split and vertex > 0:
+                _route(parts, q, first_lobe[k], diffused[k], added)
+            continue
         m = material_ids[k]
+        # what the surface emits, Le = ki Od
+        Le = emitted(materials, m)
+        if Le[0] != 0.0 or Le[1] != 0.0 or Le[2] != 0.0:
+            weight = 1.0
+            e = emitter_of[prim[k]]
+            if pdfs[k] > 0.0 and e >= 0:
+                cos_y = fabs(geometric[k, 0] * dirs[k, 0] + geometric[k, 1] * dirs[k, 1] + geometric[k, 2] * dirs[k, 2])
+                if cos_y > 0.0:
+                    p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * t[k] * t[k] / cos_y
+                    weight = _power_heuristic(pdfs[k], p_light)
+            added = (throughput[k, 0] * Le[0] * weight, throughput[k, 1] * Le[1] * weight,
+                     throughput[k, 2] * Le[2] * weight)
+            light[q, 0] += added[0]
+            light[q, 1] += added[1]
+            light[q, 2] += added[2]
+            if split:
+                if vertex == 0:
+                    terms[q, INTRINSIC_SLOT, 0] += added[0]
+                    terms[q, INTRINSIC_SLOT, 1] += added[1]
+                    terms[q, INTRINSIC_SLOT, 2] += added[2]
+                else:
+                    _route(parts, q, first_lobe[k], diffused[k], added)
+        if last:
+            continue
         w = _lobes(materials, m)
-        if w[0] <= 0.0:
-            continue
         total = w[0] + w[1] + w[2]
+        if total <= 0.0:
+            continue
         key = keys[k]
-        e = _pick(emitters, _uniform(key, base + 3))
-        sample = _emitter_point(emitters, e, _uniform(key, base + 4), _uniform(key, base + 5))
         p = (points[k, 0], points[k, 1], points[k, 2])
-        L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
-        distance2 = dot(L, L)
-        if distance2 <= 0.0:
-            continue
-        distance = sqrt(distance2)
-        L = (L[0] / distance, L[1] / distance, L[2] / distance)
         N = (normals[k, 0], normals[k, 1], normals[k, 2])
-        cos_x = dot(N, L)
-        cos_y = fabs(dot(sample[1], L))
-        if cos_x <= 0.0 or cos_y <= 0.0:
-            continue
+        V = (views[k, 0], views[k, 1], views[k, 2])
+        # next-event estimation of the emitters: a point on one, uniform over its area
+        if w[0] > 0.0 and emitters.shape[0] > 0:
+            e = _pick(emitters, _uniform(key, base + 3))
+            sample = _emitter_point(emitters, e, _uniform(key, base + 4), _uniform(key, base + 5))
+            L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
+            distance2 = dot(L, L)
+            distance = sqrt(distance2)
+            margin = 2.0 * OFFSET * (1.0 + max(fabs(sample[0][0]), fabs(sample[0][1]), fabs(sample[0][2])))
+            if distance > 2.0 * margin:
+                L = (L[0] / distance, L[1] / distance, L[2] / distance)
+                cos_x = dot(N, L)
+                cos_y = fabs(dot(sample[1], L))
+                if cos_x > 0.0 and cos_y > 0.0:
+                    p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
+                    p_bounce = w[0] / total * cos_x / _PI
+                    Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
+                    a = albedo(materials, m)
+                    # throughput (kd Od / pi) Le cos_x / p_light, weighted against the bounce
+                    scale = cos_x / (_PI * p_light) * _power_heuristic(p_light, p_bounce)
+                    shadow_light[k, 0] = throughput[k, 0] * a[0] * Le[0] * scale
+                    shadow_light[k, 1] = throughput[k, 1] * a[1] * Le[1] * scale
+                    shadow_light[k, 2] = throughput[k, 2] * a[2] * Le[2] * scale
+                    o = offset_origin(p, (geometric[k, 0], geometric[k, 1], geometric[k, 2]), L)
+                    shadow_origins[k, 0], shadow_origins[k, 1], shadow_origins[k, 2] = o[0], o[1], o[2]
+                    shadow_dirs[k, 0], shadow_dirs[k, 1], shadow_dirs[k, 2] = L[0], L[1], L[2]
+                    shadow_t[k] = distance - margin
+        # the bounce: one lobe, chosen by its weight
+        pdfs[k] = 0.0
+        u = _uniform(key, base) * total
+        if u < w[0]:
+            L = _cosine_direction(N, _uniform(key, base + 1), _uniform(key, base + 2))
+            a = albedo(materials, m)
+            scale = total / w[0]
+            throughput[k, 0] *= a[0] * scale
+            throughput[k, 1] *= a[1] * scale
+            throughput[k, 2] *= a[2] * scale
+            pdfs[k] = w[0] / total * max(dot(N, L), 0.0) / _PI
+            lobes[k] = _DIFFUSE
+        else:
+            if u < w[0] + w[1]:
+                L = reflect(V, N)
+                lobes[k] = _MIRROR
+            else:
+                L = (-V[0], -V[1], -V[2])
+                if not open_surface[k]:
+                    if geometric[k, 0] * V[0] + geometric[k, 1] * V[1] + geometric[k, 2] * V[2] > 0.0:
+                        bent = refract(V, N, 1.0 / materials[m, _IOR])      # entering
+                    else:
+                        bent = refract(V, N, materials[m, _IOR])
+                    L = bent[0]
+                lobes[k] = _TRANSMITTED
+            throughput[k, 0] *= total
+            throughput[k, 1] *= total
+            throughput[k, 2] *= total
+        if split:
+            if vertex == 0:
+                first_lobe[k] = lobes[k]
+            if lobes[k] == _DIFFUSE:
+                diffused[k] = True
+        if vertex >= _ROULETTE:
+            survive = min(1.0, max(throughput[k, 0], throughput[k, 1], throughput[k, 2]))
+            if survive < 1.0:
+                if _uniform(key, base + 6) >= survive:
+                    lobes[k] = _NONE
+                    continue
+                throughput[k, 0] /= survive
+                throughput[k, 1] /= survive
+                throughput[k, 2] /= survive
         o = offset_origin(p, (geometric[k, 0], geometric[k, 1], geometric[k, 2]), L)
-        margin = 2.0 * OFFSET * (1.0 + max(fabs(sample[0][0]), fabs(sample[0][1]), fabs(sample[0][2])))
-        if distance <= 2.0 * margin:
-            continue
-        p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
-        p_bounce = w[0] / total * cos_x / _PI
-        Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
-        a = albedo(materials, m)
-        scale = cos_x / (_PI * p_light) * _power_heuristic(p_light, p_bounce)
-        light[k, 0] = throughput[k, 0] * a[0] * Le[0] * scale
-        light[k, 1] = throughput[k, 1] * a[1] * Le[1] * scale
-        light[k, 2] = throughput[k, 2] * a[2] * Le[2] * scale
         origins[k, 0], origins[k, 1], origins[k, 2] = o[0], o[1], o[2]
         dirs[k, 0], dirs[k, 1], dirs[k, 2] = L[0], L[1], L[2]
-        t_max[k] = distance - margin
 
 
-def add_emission(prim: cython.longlong[::1], t: cython.double[::1], dirs: cython.double[:, ::1],
-                 geometric: cython.double[:, ::1], material_ids: cython.longlong[::1],
-                 materials: cython.double[:, ::1], pdfs: cython.double[::1], throughput: cython.double[:, ::1],
-                 emitter_of: cython.longlong[::1], emitters: cython.double[:, ::1], light: cython.double[:, ::1]):
-    """light (P, 3): what each hit (prim, t along dirs, as the closest hits give them) adds by
-    the radiance Le = ki Od its surface emits: throughput Le, times the power heuristic's
-    weight where the path arrived by a diffuse bounce of pdf ``pdfs`` > 0 (the bounce before
-    it; 0 for the eye, a mirror or a refraction: weight 1)."""
-    k: cython.Py_ssize_t
-    e: cython.Py_ssize_t
-    Le: vec3
-    weight: cython.double
-    cos_y: cython.double
-    p_light: cython.double
-    for k in prange(prim.shape[0], nogil=True):
-        Le = emitted(materials, material_ids[k])
-        light[k, 0], light[k, 1], light[k, 2] = 0.0, 0.0, 0.0
-        if Le[0] == 0.0 and Le[1] == 0.0 and Le[2] == 0.0:
-            continue
-        weight = 1.0
-        e = emitter_of[prim[k]]
-        if pdfs[k] > 0.0 and e >= 0:
-            cos_y = fabs(geometric[k, 0] * dirs[k, 0] + geometric[k, 1] * dirs[k, 1] + geometric[k, 2] * dirs[k, 2])
-            if cos_y > 0.0:
-                p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * t[k] * t[k] / cos_y
-                weight = _power_heuristic(pdfs[k], p_light)
-        light[k, 0] = throughput[k, 0] * Le[0] * weight
-        light[k, 1] = throughput[k, 1] * Le[1] * weight
-        light[k, 2] = throughput[k, 2] * Le[2] * weight
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _route(parts: cython.double[:, :, ::1], q: cython.Py_ssize_t, first: cython.schar, diffused: cython.uchar,
+           added: vec3) -> cython.void:
+    """Light that reached path q beyond its primary hit: to the part of the lobe it left that
+    hit by, and to INDIRECT if it has taken a diffuse bounce."""
+    part: cython.Py_ssize_t = _INTEGRAL if first == _DIFFUSE else (_REFLECTED if first == _MIRROR else _TRANSMITTED_PART)
+    parts[q, part, 0] += added[0]
+    parts[q, part, 1] += added[1]
+    parts[q, part, 2] += added[2]
+    if diffused:
+        parts[q, _INDIRECT, 0] += added[0]
+        parts[q, _INDIRECT, 1] += added[1]
+        parts[q, _INDIRECT, 2] += added[2]
 
 
 def emitter_table(packed):

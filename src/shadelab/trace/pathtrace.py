@@ -23,17 +23,15 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import packed as pk
-from ..model import AMBIENT, FACTORS, INTRINSIC, albedo_arrays, shade, term_count
+from ..model import AMBIENT, FACTORS, albedo_arrays, shade, term_count
 from ..packed import camera_frame
 from ..progress import progress_bar
 from . import paths
 from . import rays as rk
-from .geometry import Geometry, tile_size
+from .geometry import Geometry, Surface, tile_size
 
-# What each part of a path's light counts as, beside the image (render's AOVs).
-INTEGRAL, REFLECTED, TRANSMITTED, INDIRECT = 0, 1, 2, 3
-PARTS = 4
-_PART_OF_LOBE = np.array([INTEGRAL, INTEGRAL, REFLECTED, TRANSMITTED])    # by paths.NONE, DIFFUSE, MIRROR, TRANSMITTED
+# the part of a path's light by the lobe it left its primary hit by (paths.NONE .. TRANSMITTED)
+_PART_OF_LOBE = np.array([paths.INTEGRAL, paths.INTEGRAL, paths.REFLECTED, paths.TRANSMITTED_PART])
 
 
 class PathTraced(NamedTuple):
@@ -89,7 +87,7 @@ class PathTracer:
         self.sum, self.square = np.zeros((pixels, 3)), np.zeros((pixels, 3))
         if aovs:
             self.terms = np.zeros((pixels, term_count(packed.n_lights), 3))
-            self.parts = np.zeros((pixels, PARTS, 3))
+            self.parts = np.zeros((pixels, paths.PARTS, 3))
             self.factors = np.zeros((pixels, packed.n_lights, FACTORS))
             self.normal, self.albedo = np.zeros((pixels, 3)), np.zeros((pixels, 3))
             self.depth, self.hits = np.zeros(pixels), np.zeros(pixels)
@@ -120,14 +118,14 @@ class PathTracer:
         depth = np.divide(self.depth, self.hits, out=np.full_like(self.depth, np.inf), where=self.hits > 0)
         hits = np.maximum(self.hits, 1)[:, None]
         terms = self.terms / n
-        terms[:, AMBIENT] += self.parts[:, INTEGRAL] / n
+        terms[:, AMBIENT] += self.parts[:, paths.INTEGRAL] / n
         return PathTraced(color, self.samples, self.bad, self.first_bad, terms,
-                          self.parts[:, REFLECTED:TRANSMITTED + 1] / n, self.parts[:, INDIRECT] / n,
+                          self.parts[:, paths.REFLECTED:paths.TRANSMITTED_PART + 1] / n, self.parts[:, paths.INDIRECT] / n,
                           variance, self.factors / n, normal, self.albedo / hits, depth, self.hits / n)
 
     def _trace_tile(self, s, first, size, lights):
         """Sample pass s of pixels first .. first + size - 1: one path each, to the end."""
-        packed, geometry, aovs = self.packed, self.geometry, self.aovs
+        packed, geometry, aovs, max_depth = self.packed, self.geometry, self.aovs, self.max_depth
         pixels = np.arange(first, first + size)
         keys, jitter = np.empty(size, np.uint64), np.empty((size, 2))
         paths.path_keys(packed.seed, s, pixels, keys, jitter)
@@ -137,50 +135,46 @@ class PathTracer:
         path = np.arange(size)                      # each ray's path, in the tile
         throughput, pdfs = np.ones((size, 3)), np.zeros(size)
         Ia = np.asarray(packed.ambient, dtype=np.float64)
-        sky = Ia.any()
-        for vertex in range(self.max_depth + 2):
+        emitters = len(self.emitters) > 0
+        for vertex in range(max_depth + 2):
+            last = vertex > max_depth
             hit = geometry.closest_hit(origins, dirs)
-            left = np.flatnonzero(hit.prim < 0)
-            if left.size:
-                tile.add(path[left], throughput[left] * (self.background if vertex == 0 else Ia), vertex, left,
-                         counted=vertex > 0)
-                keep = np.flatnonzero(hit.prim >= 0)
-                hit, path, keys = hit.take(keep), path[keep], keys[keep]
-                origins, dirs, throughput, pdfs = origins[keep], dirs[keep], throughput[keep], pdfs[keep]
-                tile.keep(keep)
-            if path.size == 0:
-                break
-            rays = _Rays(origins, dirs)
-            surface = geometry.surfaces(rays, hit)
-            light = np.empty((path.size, 3))
-            paths.add_emission(hit.prim, hit.t, dirs, surface.geometric, surface.material_ids, packed.materials, pdfs,
-                               throughput, self.emitter_of, self.emitters, light)
-            tile.add(path, light, vertex, slice(None), slot=INTRINSIC)
-            if vertex > self.max_depth:
-                break
-            if aovs and vertex == 0:
-                self._primary(pixels[path], surface)
-            if len(lights):
-                self._lights(tile, path, pixels[path], vertex, surface, lights, throughput)
-            if len(self.emitters):
-                self._emitters(tile, path, keys, vertex, surface, throughput)
-            if vertex == self.max_depth and not len(self.emitters) and not sky:
+            surface = geometry.surfaces(_Rays(origins, dirs), hit)
+            if not last and (len(lights) or (aovs and vertex == 0)):
+                hits = np.flatnonzero(hit.prim >= 0)
+                at = surface if hits.size == path.size else Surface(*(np.take(a, hits, axis=0) for a in surface))
+                if aovs and vertex == 0:
+                    self._primary(pixels[hits], at)
+                if len(lights):
+                    self._lights(tile, path[hits], hits, vertex, at, lights, throughput[hits], first)
+            count = path.size
+            lobes, shadow_t = np.empty(count, np.int8), np.empty(count)
+            shadow_origins, shadow_dirs, shadow_light = np.empty((count, 3)), np.empty((count, 3)), np.empty((count, 3))
+            paths.step(vertex, last, self.background if vertex == 0 else Ia, keys, path, hit.prim, hit.t,
+                       surface.points, surface.normals, surface.views, surface.geometric,
+                       surface.open_surface.view(np.uint8), surface.material_ids, packed.materials, self.emitters,
+                       self.emitter_of, throughput, pdfs, origins, dirs, lobes, tile.light, shadow_origins,
+                       shadow_dirs, shadow_t, shadow_light, tile.terms, tile.parts, tile.first_lobe,
+                       tile.diffused.view(np.uint8))
+            if emitters and not last:
+                rows = np.flatnonzero(shadow_t > 0)
+                if rows.size:
+                    free = rows[~geometry.blocked(shadow_origins[rows], shadow_dirs[rows], shadow_t[rows])]
+                    tile.add(path[free], shadow_light[free], vertex, free, integral=True)
+            if last or (vertex == max_depth and not emitters and not Ia.any()):
                 break                               # what lies beyond adds nothing
-            lobes = np.empty(path.size, np.int8)
-            paths.scatter(keys, vertex, surface.points, surface.normals, surface.views, surface.geometric,
-                          surface.open_surface.view(np.uint8), surface.material_ids, packed.materials, throughput,
-                          origins, dirs, pdfs, lobes)
-            tile.bounced(lobes, vertex)
             keep = np.flatnonzero(lobes != paths.NONE)
-            path, keys, throughput, pdfs = path[keep], keys[keep], throughput[keep], pdfs[keep]
-            origins, dirs = origins[keep], dirs[keep]
-            tile.keep(keep)
-            if path.size == 0:
+            if keep.size == 0:
                 break
+            if keep.size < count:
+                path, keys, throughput, pdfs = path[keep], keys[keep], throughput[keep], pdfs[keep]
+                origins, dirs = origins[keep], dirs[keep]
+                tile.keep(keep)
         self._add_tile(pixels, tile)
 
-    def _lights(self, tile, path, pixels, vertex, surface, lights, throughput):
-        """The scene's lights at each path's vertex, shaded by the model, shadowed."""
+    def _lights(self, tile, path, rows, vertex, surface, lights, throughput, first):
+        """The scene's lights at the paths' vertices (the rays ``rows`` of this step),
+        shaded by the model, shadowed; the tile starts at pixel ``first``."""
         packed = self.packed
         vis = (self.geometry.visibility(surface.points, surface.normals, surface.geometric, lights)
                if self.shadows else None)
@@ -190,22 +184,10 @@ class PathTracer:
                                split=primary, factors=primary)
         if primary:
             tile.terms[path] += terms
-            tile.add(path, throughput * terms.sum(axis=1), vertex, slice(None), slot=None)
-            self.factors[pixels] += factors
+            tile.add(path, throughput * terms.sum(axis=1), vertex, rows, slot=None)
+            self.factors[first + path] += factors
         else:
-            tile.add(path, throughput * terms[:, 0], vertex, slice(None))
-
-    def _emitters(self, tile, path, keys, vertex, surface, throughput):
-        """Next-event estimation of the emitters at each path's vertex."""
-        count = path.size
-        origins, dirs = np.empty((count, 3), np.float32), np.empty((count, 3), np.float32)
-        t_max, light = np.empty(count, np.float32), np.empty((count, 3))
-        paths.sample_emitters(keys, vertex, surface.points, surface.normals, surface.geometric, surface.material_ids,
-                              self.packed.materials, throughput, self.emitters, origins, dirs, t_max, light)
-        rows = np.flatnonzero(t_max > 0)
-        if rows.size:
-            free = rows[~self.geometry.blocked(origins[rows], dirs[rows], t_max[rows])]
-            tile.add(path[free], light[free], vertex, free, integral=True)
+            tile.add(path, throughput * terms[:, 0], vertex, rows)
 
     def _primary(self, pixels, surface):
         """The geometric AOVs of primary hits."""
@@ -238,42 +220,35 @@ class _Rays(NamedTuple):
 
 
 class _Tile:
-    """The light of one tile's paths (one per pixel), and with AOVs its parts; the lobe each
-    path left its primary hit by, and whether it has taken a diffuse bounce yet, travel with
-    the rays (``keep`` follows them as paths end)."""
+    """The light of one tile's paths (one per pixel), and with AOVs its terms at the primary
+    hits and its parts (paths.PARTS); the lobe each ray's path left its primary hit by and
+    whether it has taken a diffuse bounce travel with the rays (``keep`` follows them)."""
 
     def __init__(self, size, n_lights, aovs):
         self.aovs = aovs
         self.light = np.zeros((size, 3))
-        if aovs:
-            self.terms = np.zeros((size, term_count(n_lights), 3))
-            self.parts = np.zeros((size, PARTS, 3))
-            self.first_lobe = np.zeros(size, np.int8)
-            self.diffused = np.zeros(size, bool)
+        count = size if aovs else 0
+        self.terms = np.zeros((count, term_count(n_lights), 3))
+        self.parts = np.zeros((count, paths.PARTS, 3))
+        self.first_lobe, self.diffused = np.zeros(count, np.int8), np.zeros(count, bool)
 
     def keep(self, index):
         if self.aovs:
             self.first_lobe, self.diffused = self.first_lobe[index], self.diffused[index]
 
-    def bounced(self, lobes, vertex):
-        if self.aovs:
-            if vertex == 0:
-                self.first_lobe = lobes.copy()
-            self.diffused |= lobes == paths.DIFFUSE
-
-    def add(self, path, light, vertex, rows, slot=AMBIENT, integral=False, counted=True):
-        """Add light (n, 3) to the paths ``path`` (n,), the rays ``rows`` of the current step.
-        At the primary vertex it goes to term ``slot`` (None: the caller keeps the terms), later
+    def add(self, path, light, vertex, rows, slot=AMBIENT, integral=False):
+        """Add light (n, 3) to the paths ``path`` (n,), the rays ``rows`` of this step. At
+        the primary vertex it goes to term ``slot`` (None: the caller keeps the terms), later
         to the part of the lobe the path first took; ``integral``: it came by the integral."""
         self.light[path] += light
-        if not self.aovs or not counted:
+        if not self.aovs:
             return
         if vertex == 0:
             if slot is not None:
                 self.terms[path, slot] += light
             if integral:
-                self.parts[path, INDIRECT] += light
+                self.parts[path, paths.INDIRECT] += light
             return
         self.parts[path, _PART_OF_LOBE[self.first_lobe[rows]]] += light
         through = self.diffused[rows] | integral
-        self.parts[path[through], INDIRECT] += light[through]
+        self.parts[path[through], paths.INDIRECT] += light[through]
