@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 import shadelab
@@ -248,3 +250,10 @@ def test_only_the_path_tracer_denoises():
     with pytest.raises(shadelab.SceneError, match=r'^denoise: only the path tracer\'s images are denoised '
                                                   r'\(the renderer is "raytrace"\)$'):
         shadelab.render(lit_scene(), renderer="raytrace", denoise=True, progress=False)
+
+
+@settings(max_examples=12, deadline=None)
+@given(rho=st.floats(0.05, 0.9), E=st.floats(0.01, 5.0), max_depth=st.integers(0, 4))
+def test_any_furnace_sums_its_reflections(rho, E, max_depth):
+    image = shadelab.render(furnace(rho, E, max_depth, samples=16, size=12), progress=False)
+    assert_allclose(image.mean(), E * (1 - rho ** (max_depth + 2)) / (1 - rho), rtol=0.03)
