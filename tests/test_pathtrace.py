@@ -257,3 +257,18 @@ def test_only_the_path_tracer_denoises():
 def test_any_furnace_sums_its_reflections(rho, E, max_depth):
     image = shadelab.render(furnace(rho, E, max_depth, samples=16, size=12), progress=False)
     assert_allclose(image.mean(), E * (1 - rho ** (max_depth + 2)) / (1 - rho), rtol=0.03)
+
+
+def test_a_pixels_first_2_to_the_k_samples_are_stratified_in_each_pair_of_dimensions():
+    """The first 16 samples of a pixel put one point in each box of every elementary 16-box
+    grid (16 x 1, 8 x 2, 4 x 4, 2 x 8, 1 x 16) of its jitter and of the first vertices' pairs."""
+    for pixel in (0, 12345):
+        numbers = np.array([paths.uniforms(7, pixel, s, 2 + paths.QMC_VERTICES * paths.DIMENSIONS)
+                            for s in range(16)])
+        for pair in range(0, numbers.shape[1], 2):
+            x, y = numbers[:, pair], numbers[:, pair + 1]
+            for columns in (1, 2, 4, 8, 16):
+                boxes = (x * columns).astype(int) * (16 // columns) + (y * (16 // columns)).astype(int)
+                assert len(set(boxes)) == 16, (pixel, pair, columns)
+    other = np.array([paths.uniforms(7, 1, s, 2) for s in range(16)])
+    assert not np.allclose(other, np.array([paths.uniforms(7, 0, s, 2) for s in range(16)])), "pixels differ"

@@ -1,10 +1,14 @@
 """Paths of the path tracer, compiled: their random numbers, the bounce a path takes at a
 surface, emitters sampled by area, and the multiple-importance weights that join the two.
 
-Random numbers are a hash of (seed, pixel, sample, dimension): path (pixel, sample) draws its
-numbers from ``path_key`` and ``uniform``, whatever the tile, the order or the thread, so a
-seed fixes an image bit for bit. Dimensions 0 and 1 place the sample in its pixel; vertex v of
-the path (0 is the primary hit) takes the next DIMENSIONS.
+The numbers a path draws depend on (seed, pixel, sample, dimension) alone, whatever the tile,
+the order or the thread, so a seed fixes an image bit for bit. Dimensions 0 and 1 place the
+sample in its pixel; vertex v of the path (0 is the primary hit) takes the next DIMENSIONS.
+Those of the pixel and of the first QMC_VERTICES vertices are stratified across the samples
+of a pixel: each pair of dimensions is Sobol's (0, 2)-sequence at the sample's index, shuffled
+and scrambled by nested uniform (Owen) scrambling seeded by the pixel and the pair (Burley
+2020), so that the first 2^k samples of every pixel fall one in each of 2^k equal boxes of
+every such pair, while pixels and pairs stay independent. The others are a hash.
 
 At a surface (model.py: emitted radiance ki Od, diffuse albedo kd Od, mirror kr, transmission
 kt) a path goes on along one lobe, chosen with probability proportional to its weight,
@@ -43,7 +47,8 @@ if not cython.compiled:
     vec3 = tuple
 
 ROULETTE_FROM = 3       # the first vertex at which Russian roulette may end a path
-DIMENSIONS = 8          # random numbers per vertex: lobe, direction (2), emitter, its point (2), roulette, spare
+DIMENSIONS = 8          # numbers per vertex: direction (2), emitter point (2), lobe, emitter, roulette, spare
+QMC_VERTICES = 2        # the vertices whose numbers are stratified across a pixel's samples
 NONE, DIFFUSE, MIRROR, TRANSMITTED = 0, 1, 2, 3      # the lobe a path leaves a vertex by
 # The parts of a path's light beside the image (render's AOVs): beyond the primary hit, by the
 # lobe the path left it by (the integral's, the mirror's, the refraction's), and INDIRECT, all
@@ -63,8 +68,15 @@ _GOLDEN = cython.declare(cython.ulonglong, 0x9E3779B97F4A7C15)
 _MIX_A = cython.declare(cython.ulonglong, 0xBF58476D1CE4E5B9)
 _MIX_B = cython.declare(cython.ulonglong, 0x94D049BB133111EB)
 _UNIT = cython.declare(cython.double, 1.0 / 9007199254740992.0)      # 2^-53
+_UNIT32 = cython.declare(cython.double, 1.0 / 4294967296.0)          # 2^-32
+_MASK32 = cython.declare(cython.uint, 0xFFFFFFFF)
+_LK_A = cython.declare(cython.uint, 0x6C50B47C)
+_LK_B = cython.declare(cython.uint, 0xB82F1E52)
+_LK_C = cython.declare(cython.uint, 0xC7AFE638)
+_LK_D = cython.declare(cython.uint, 0x8D22F6E6)
 _PI = cython.declare(cython.double, math.pi)
 _DIMS = cython.declare(cython.int, DIMENSIONS)
+_QMC = cython.declare(cython.int, 2 + QMC_VERTICES * DIMENSIONS)
 _NONE = cython.declare(cython.schar, NONE)
 _INTEGRAL = cython.declare(cython.Py_ssize_t, INTEGRAL)
 _REFLECTED = cython.declare(cython.Py_ssize_t, REFLECTED)
@@ -106,35 +118,92 @@ def _mix(x: cython.ulonglong) -> cython.ulonglong:
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _key(seed: cython.ulonglong, pixel: cython.ulonglong, sample: cython.ulonglong) -> cython.ulonglong:
-    return _mix((_mix((_mix((seed + _GOLDEN) & _MASK) ^ pixel) & _MASK) + sample * _GOLDEN) & _MASK)
+def _key(seed: cython.ulonglong, pixel: cython.ulonglong) -> cython.ulonglong:
+    return _mix((_mix((seed + _GOLDEN) & _MASK) ^ pixel) & _MASK)
 
 
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _uniform(key: cython.ulonglong, dim: cython.int) -> cython.double:
-    """A number in [0, 1) for dimension dim of the path with ``key``."""
+def _reverse(x: cython.uint) -> cython.uint:
+    """x's 32 bits in reverse order."""
+    x = ((x >> 1) & 0x55555555) | ((x & 0x55555555) << 1)
+    x = ((x >> 2) & 0x33333333) | ((x & 0x33333333) << 2)
+    x = ((x >> 4) & 0x0F0F0F0F) | ((x & 0x0F0F0F0F) << 4)
+    x = ((x >> 8) & 0x00FF00FF) | ((x & 0x00FF00FF) << 8)
+    return ((x >> 16) | (x << 16)) & _MASK32
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _owen(x: cython.uint, seed: cython.uint) -> cython.uint:
+    """x's bits scrambled from the top down, each flip depending on the bits above it only
+    (nested uniform scrambling, by Laine and Karras's hash as Burley 2020 gives it)."""
+    x = _reverse(x)
+    x = (x + seed) & _MASK32
+    x ^= (x * _LK_A) & _MASK32
+    x ^= (x * _LK_B) & _MASK32
+    x ^= (x * _LK_C) & _MASK32
+    x ^= (x * _LK_D) & _MASK32
+    return _reverse(x)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _sobol(i: cython.uint, component: cython.int) -> cython.uint:
+    """Point i of Sobol's (0, 2)-sequence: component 0 (van der Corput's radical inverse) or 1."""
+    if component == 0:
+        return _reverse(i)
+    v: cython.uint = 0x80000000
+    r: cython.uint = 0
+    while i:
+        if i & 1:
+            r ^= v
+        i >>= 1
+        v ^= v >> 1
+    return r
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _uniform(key: cython.ulonglong, sample: cython.uint, dim: cython.int) -> cython.double:
+    """A number in [0, 1): dimension dim of sample ``sample`` of the pixel with ``key``."""
+    pair: cython.uint
+    index: cython.uint
     key = cython.cast(cython.ulonglong, key)        # (uncompiled: a NumPy word to a Python int)
+    if dim < _QMC:
+        pair = cython.cast(cython.uint, _mix((key + cython.cast(cython.ulonglong, (dim >> 1) + 1) * _GOLDEN) & _MASK)
+                           & _MASK32)
+        index = _owen(sample, pair)
+        pair = cython.cast(cython.uint, _mix((key ^ cython.cast(cython.ulonglong, dim + 1) * _MIX_A) & _MASK)
+                           & _MASK32)
+        return _owen(_sobol(index, dim & 1), pair) * _UNIT32
+    key = _mix((key ^ (cython.cast(cython.ulonglong, sample) * _MIX_B) & _MASK) & _MASK)
     return (_mix((key + cython.cast(cython.ulonglong, dim + 1) * _GOLDEN) & _MASK) >> 11) * _UNIT
 
 
 def uniforms(seed, pixel, sample, dims):
     """(D,): the numbers in [0, 1) of dimensions 0 .. dims - 1 of path (pixel, sample)."""
-    key: cython.ulonglong = _key(seed, pixel, sample)
-    return [_uniform(key, d) for d in range(dims)]
+    key: cython.ulonglong = _key(seed, pixel)
+    return [_uniform(key, sample, d) for d in range(dims)]
 
 
-def path_keys(seed: cython.ulonglong, sample: cython.ulonglong, pixels: cython.longlong[::1],
+def path_keys(seed: cython.ulonglong, sample: cython.uint, pixels: cython.longlong[::1],
               keys: cython.ulonglong[::1], jitter: cython.double[:, ::1]):
-    """The key of path (pixel, sample) of each of ``pixels`` (P,), and its place in its pixel,
-    jitter (P, 2) uniform in [0, 1)^2 (a box filter)."""
+    """The key of each of ``pixels`` (P,), and the place of its sample ``sample`` in it,
+    jitter (P, 2) in [0, 1)^2 (a box filter)."""
     k: cython.Py_ssize_t
     for k in prange(pixels.shape[0], nogil=True):
-        keys[k] = _key(seed, cython.cast(cython.ulonglong, pixels[k]), sample)
-        jitter[k, 0] = _uniform(keys[k], 0)
-        jitter[k, 1] = _uniform(keys[k], 1)
+        keys[k] = _key(seed, cython.cast(cython.ulonglong, pixels[k]))
+        jitter[k, 0] = _uniform(keys[k], sample, 0)
+        jitter[k, 1] = _uniform(keys[k], sample, 1)
 
 
 @cython.cfunc
@@ -225,7 +294,8 @@ def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cy
     return p, n
 
 
-def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], keys: cython.ulonglong[::1],
+def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], sample_index: cython.uint,
+         keys: cython.ulonglong[::1],
          path: cython.longlong[::1], prim: cython.longlong[::1], t: cython.double[::1],
          points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
          geometric: cython.double[:, ::1], open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
@@ -235,7 +305,8 @@ def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], keys: c
          shadow_origins: cython.double[:, ::1], shadow_dirs: cython.double[:, ::1], shadow_t: cython.double[::1],
          shadow_light: cython.double[:, ::1], terms: cython.double[:, :, ::1], parts: cython.double[:, :, ::1],
          first_lobe: cython.schar[::1], diffused: cython.uchar[::1]):
-    """Vertex ``vertex`` of every path in flight: ray k (path[k] of the tile) came along
+    """Vertex ``vertex`` of every path in flight, all of sample ``sample_index`` of their
+    pixels (keys): ray k (path[k] of the tile) came along
     origins[k], dirs[k] and met prim[k] at t[k] (-1: it left the scene; the surface arrays as
     ``Geometry.surfaces`` gives them).
 
@@ -330,8 +401,9 @@ def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], keys: c
         V = (views[k, 0], views[k, 1], views[k, 2])
         # next-event estimation of the emitters: a point on one, uniform over its area
         if w[0] > 0.0 and emitters.shape[0] > 0:
-            e = _pick(emitters, _uniform(key, base + 3))
-            sample = _emitter_point(emitters, e, _uniform(key, base + 4), _uniform(key, base + 5))
+            e = _pick(emitters, _uniform(key, sample_index, base + 5))
+            sample = _emitter_point(emitters, e, _uniform(key, sample_index, base + 2),
+                                    _uniform(key, sample_index, base + 3))
             L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
             distance2 = dot(L, L)
             distance = sqrt(distance2)
@@ -356,9 +428,9 @@ def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], keys: c
                     shadow_t[k] = distance - margin
         # the bounce: one lobe, chosen by its weight
         pdfs[k] = 0.0
-        u = _uniform(key, base) * total
+        u = _uniform(key, sample_index, base + 4) * total
         if u < w[0]:
-            L = _cosine_direction(N, _uniform(key, base + 1), _uniform(key, base + 2))
+            L = _cosine_direction(N, _uniform(key, sample_index, base), _uniform(key, sample_index, base + 1))
             a = albedo(materials, m)
             scale = total / w[0]
             throughput[k, 0] *= a[0] * scale
@@ -390,7 +462,7 @@ def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], keys: c
         if vertex >= _ROULETTE:
             survive = min(1.0, max(throughput[k, 0], throughput[k, 1], throughput[k, 2]))
             if survive < 1.0:
-                if _uniform(key, base + 6) >= survive:
+                if _uniform(key, sample_index, base + 6) >= survive:
                     lobes[k] = _NONE
                     continue
                 throughput[k, 0] /= survive

@@ -150,7 +150,7 @@ class PathTracer:
             count = path.size
             lobes, shadow_t = np.empty(count, np.int8), np.empty(count)
             shadow_origins, shadow_dirs, shadow_light = np.empty((count, 3)), np.empty((count, 3)), np.empty((count, 3))
-            paths.step(vertex, last, self.background if vertex == 0 else Ia, keys, path, hit.prim, hit.t,
+            paths.step(vertex, last, self.background if vertex == 0 else Ia, s, keys, path, hit.prim, hit.t,
                        surface.points, surface.normals, surface.views, surface.geometric,
                        surface.open_surface.view(np.uint8), surface.material_ids, packed.materials, self.emitters,
                        self.emitter_of, throughput, pdfs, origins, dirs, lobes, tile.light, shadow_origins,

@@ -1,0 +1,488 @@
+"""Form factors by the hemicube (Cohen and Greenberg 1985): for each patch, five z-buffer
+renders of every other patch from its centre, each pixel keeping the nearest patch's id.
+
+The form factor F_ij is the share of the light leaving patch i that reaches patch j (for a
+small patch i: the share of its cosine-weighted hemisphere that j fills). Patch i's frame has
+its centre c as origin, its unit normal N as z and two unit axes u, v in its plane as x, y.
+Around c stands the half of a cube of side 2: the top face z = 1 (|x|, |y| <= 1) of
+2h x 2h pixels and four side faces x = +-1, y = +-1 (0 <= z <= 1) of 2h x h pixels,
+2h = ``hemicube`` rounded up to an even number. A pixel of area dA centred at (x, y, 1) on
+the top face, or at (1, y, z) on a side face, covers the delta form factor
+
+    top:   dF = dA / (pi (x^2 + y^2 + 1)^2)        side:  dF = z dA / (pi (y^2 + z^2 + 1)^2)
+
+(over the whole hemicube these sum to 1; the discrete sums are scaled to exactly 1), so F_ij
+is the sum of dF over the pixels where j is nearest, and sky_i the sum over the pixels that
+see nothing: the share of the hemisphere open to the environment. Each row: sum_j F_ij + sky_i = 1.
+
+For patch i every other patch is taken into its frame once and dropped when it lies wholly on
+or behind i's plane (z <= NEAR times the scene's diagonal: i's own plane included). Back faces
+are not culled: a hemicube pixel sees the first surface in its direction, whichever side of
+it faces the patch, as a ray would. (From outside a closed object its front faces hide its
+back faces; a patch inside one, such as a floor patch under a block, sees the block's inner
+sides and not the room through them.) Each face then takes the patch into its own view (depth d
+along the face's axis, image coordinates a / d, b / d), drops it when its three corners lie
+outside one plane of the face's pyramid, clips it against the near plane d >= NEAR times the
+diagonal (leaving a triangle or a quadrilateral, drawn as one or two triangles) and
+scan-converts it: a pixel is covered when its centre lies inside, or on a left or top edge
+(as in the camera's rasterizer, so patches sharing an edge leave no pixel between them), and
+keeps the patch of the largest 1/d, which is linear across the face.
+
+The rows are computed in parallel over patches, each thread with its own z-buffer, in
+batches (one progress step each). The matrix is stored transposed, ``FT[j, i] = F_ij``, so
+that the solver reads what a shot from j gives every patch from one contiguous row.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import cython
+import numpy as np
+from cython.parallel import prange, threadid
+
+from ..progress import progress_bar
+
+FACES = cython.declare(cython.Py_ssize_t, 5)
+NEAR = 1e-6          # the near plane and the patch's own plane, in units of the scene's diagonal
+BATCH = 256          # patches per progress step
+BLOCK = 32           # patches per block of ``FormFactors.blocks``
+
+# a point in one face's view: depth d along the face's axis, image coordinates a, b
+view3 = cython.typedef(tuple[cython.double, cython.double, cython.double])
+# a projected corner: pixel column X, row Y and Q = 1 / d
+pixel3 = cython.typedef(tuple[cython.double, cython.double, cython.double])
+
+
+class FormFactors(NamedTuple):
+    """The hemicube's result for n patches: FT (n, n) float32 with FT[j, i] = F_ij; sky
+    (n,) float64, the share of each patch's hemisphere that sees no patch; blocks
+    (n, ceil(n / BLOCK)) uint8, whether row j of FT has a nonzero entry among patches
+    b BLOCK .. (b + 1) BLOCK - 1 (the shots skip the others)."""
+
+    FT: np.ndarray
+    sky: np.ndarray
+    blocks: np.ndarray
+
+    @property
+    def F(self):
+        """(n, n) float32 view: F[i, j] = F_ij, the form factor from patch i to patch j."""
+        return self.FT.T
+
+
+def form_factor_bytes(n, hemicube=128):
+    """Bytes that computing the form factors of n patches holds at most: the FormFactors
+    and, per thread, the patches in the frame of the patch at hand and its z-buffer."""
+    h = (int(hemicube) + 1) // 2
+    per_thread = n * (9 * 8 + 4 + 8) + 12 * h * h * (4 + 8)
+    return 4 * n * n + 8 * n + n * -(-n // BLOCK) + team_size() * per_thread
+
+
+def form_factors(patches, hemicube=128, quiet=True):
+    """The FormFactors of ``patches`` (a ``patches.Patches``) by hemicubes of ``hemicube``
+    pixels on a side of the top face; a progress bar on the terminal unless ``quiet``."""
+    n = len(patches.areas)
+    h = (int(hemicube) + 1) // 2
+    dff = delta_form_factors(h)
+    F, sky = np.zeros((n, n), np.float32), np.zeros(n)
+    threads = team_size()
+    local, candidates = np.empty((threads, n, 9)), np.empty((threads, n), np.int32)
+    ids, depth, row = np.empty((threads, len(dff)), np.int32), np.empty((threads, len(dff))), np.zeros((threads, n))
+    u, v = tangents(patches.normals)
+    near = NEAR * max(patches.diagonal, 1e-300)
+    with progress_bar(n, "form factors", unit="patch", quiet=quiet) as bar:
+        for first in range(0, n, BATCH):
+            last = min(n, first + BATCH)
+            _hemicube_rows(first, last, patches.corners, patches.centers, patches.normals, u, v, h, dff, near, threads,
+                           F, sky, local, candidates, ids, depth, row)
+            bar.update(last - first)
+    _transpose(F)
+    blocks = np.zeros((n, -(-n // BLOCK)), np.uint8)
+    _mark_blocks(F, blocks, BLOCK)
+    return FormFactors(F, sky, blocks)
+
+
+def delta_form_factors(h):
+    """(12 h^2,) float64: the delta form factor of every pixel, the top face's 2h x 2h row by
+    row, then each side face's h x 2h (rows z, columns the face's in-plane axis), scaled to
+    sum to 1."""
+    across = (np.arange(2 * h) + 0.5) / h - 1.0           # x (or y) at the pixel centres
+    up = (np.arange(h) + 0.5) / h                         # z on a side face
+    x, y = np.meshgrid(across, across, indexing="xy")
+    top = 1.0 / (math.pi * (x * x + y * y + 1.0) ** 2)
+    a, z = np.meshgrid(across, up, indexing="xy")
+    side = z / (math.pi * (a * a + z * z + 1.0) ** 2)
+    dff = np.concatenate([top.ravel()] + [side.ravel()] * 4) / (h * h)
+    return dff / dff.sum()
+
+
+def tangents(normals):
+    """(n, 3), (n, 3): unit u, v with (u, v, N) right-handed and orthonormal."""
+    normals = np.asarray(normals, dtype=np.float64)
+    helper = np.zeros_like(normals)
+    helper[np.arange(len(normals)), np.argmin(np.abs(normals), axis=1)] = 1.0
+    u = np.cross(helper, normals)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return np.ascontiguousarray(u), np.ascontiguousarray(np.cross(normals, u))
+
+
+def team_size():
+    """The threads a parallel loop of this module runs on (1 uncompiled)."""
+    seen = np.zeros(4096, np.uint8)
+    _mark_threads(seen)
+    return max(1, int(seen.sum()))
+
+
+def _mark_threads(seen: cython.uchar[::1]):
+    k: cython.Py_ssize_t
+    for k in prange(seen.shape[0], nogil=True, schedule="static", chunksize=1):
+        seen[threadid()] = 1
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _ceil(v: cython.double) -> cython.Py_ssize_t:
+    """The smallest integer >= v (v well inside the range of Py_ssize_t)."""
+    i: cython.Py_ssize_t = cython.cast(cython.Py_ssize_t, v)
+    return i + 1 if i < v else i
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _in_frame(i: cython.Py_ssize_t, corners: cython.double[:, :, ::1], centers: cython.double[:, ::1],
+              normals: cython.double[:, ::1], u: cython.double[:, ::1], v: cython.double[:, ::1], near: cython.double,
+              local: cython.double[:, :, ::1], candidates: cython.int[:, ::1],
+              tid: cython.Py_ssize_t) -> cython.Py_ssize_t:
+    """Every patch that patch i may see, in i's frame: their corners (x, y, z) * 3 into
+    local[tid, m] and their ids into candidates[tid, m], m counting up; returns the count."""
+    cx: cython.double = centers[i, 0]
+    cy: cython.double = centers[i, 1]
+    cz: cython.double = centers[i, 2]
+    m: cython.Py_ssize_t = 0
+    j: cython.Py_ssize_t
+    k: cython.Py_ssize_t
+    px: cython.double
+    py: cython.double
+    pz: cython.double
+    z: cython.double
+    above: cython.bint
+    for j in range(corners.shape[0]):
+        if j == i:
+            continue
+        above = False
+        for k in range(3):
+            px, py, pz = corners[j, k, 0] - cx, corners[j, k, 1] - cy, corners[j, k, 2] - cz
+            z = px * normals[i, 0] + py * normals[i, 1] + pz * normals[i, 2]
+            local[tid, m, 3 * k] = px * u[i, 0] + py * u[i, 1] + pz * u[i, 2]
+            local[tid, m, 3 * k + 1] = px * v[i, 0] + py * v[i, 1] + pz * v[i, 2]
+            local[tid, m, 3 * k + 2] = z
+            if z > near:
+                above = True
+        if above:
+            candidates[tid, m] = cython.cast(cython.int, j)
+            m += 1
+    return m
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _face_view(f: cython.Py_ssize_t, x: cython.double, y: cython.double, z: cython.double) -> view3:
+    """(d, a, b) of the point (x, y, z) in face f's view: f = 0 the top (d = z), 1 to 4 the
+    sides x = 1, x = -1, y = 1, y = -1 (b = z)."""
+    if f == 0:
+        return z, x, y
+    if f == 1:
+        return x, y, z
+    if f == 2:
+        return -x, -y, z
+    if f == 3:
+        return y, -x, z
+    return -y, x, z
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _outside(p: view3, low: cython.double, near: cython.double) -> cython.int:
+    """Bits of the face pyramid's planes p lies outside: a <= d, -a <= d, b <= d, b >= -low d
+    (low 1 on the top face, 0 on a side), and the near plane d >= near."""
+    code: cython.int = 0
+    if p[1] > p[0]:
+        code |= 1
+    if -p[1] > p[0]:
+        code |= 2
+    if p[2] > p[0]:
+        code |= 4
+    if -p[2] > low * p[0]:
+        code |= 8
+    if p[0] < near:
+        code |= 16
+    return code
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _view_corner(p0: view3, p1: view3, p2: view3, i: cython.Py_ssize_t) -> view3:
+    return p0 if i == 0 else (p1 if i == 1 else p2)
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _clipped(p0: view3, p1: view3, p2: view3, near: cython.double, k: cython.Py_ssize_t) -> view3:
+    """Vertex k of the triangle (p0, p1, p2) clipped against d >= near (Sutherland-Hodgman;
+    an edge's crossing is computed from its inside corner, as its neighbour computes it)."""
+    emitted: cython.Py_ssize_t = 0
+    i: cython.Py_ssize_t
+    pi: view3
+    pj: view3
+    pa: view3
+    pb: view3
+    di: cython.double
+    dj: cython.double
+    s: cython.double
+    for i in range(3):
+        pi, pj = _view_corner(p0, p1, p2, i), _view_corner(p0, p1, p2, (i + 1) % 3)
+        di, dj = pi[0] - near, pj[0] - near
+        if di >= 0.0:
+            if emitted == k:
+                return pi
+            emitted += 1
+        if (di >= 0.0) != (dj >= 0.0):
+            if emitted == k:
+                if di >= 0.0:
+                    pa, pb, s = pi, pj, di / (di - dj)
+                else:
+                    pa, pb, s = pj, pi, dj / (dj - di)
+                return near, pa[1] + s * (pb[1] - pa[1]), pa[2] + s * (pb[2] - pa[2])
+            emitted += 1
+    return near, 0.0, 0.0     # not reached: k is below the polygon's vertex count
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _project(p: view3, h: cython.Py_ssize_t, low: cython.double) -> pixel3:
+    """A point (d >= near) as pixel column X = (a / d + 1) h, row Y = (b / d + low) h, Q = 1 / d."""
+    q: cython.double = 1.0 / p[0]
+    return (p[1] * q + 1.0) * h, (p[2] * q + low) * h, q
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _below(s: pixel3, t: pixel3) -> cython.bint:
+    """Whether s comes after t top to bottom, ties left to right."""
+    return s[1] > t[1] or (s[1] == t[1] and s[0] > t[0])
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _edge_x(s: pixel3, t: pixel3, y: cython.double) -> cython.double:
+    """x where the edge from s to t (s above t) crosses row centre y."""
+    return s[0] + (y - s[1]) * (t[0] - s[0]) / (t[1] - s[1])
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _fill(p0: pixel3, p1: pixel3, p2: pixel3, j: cython.int, ids: cython.int[:, ::1], depth: cython.double[:, ::1],
+          tid: cython.Py_ssize_t, offset: cython.Py_ssize_t, rows: cython.Py_ssize_t,
+          cols: cython.Py_ssize_t) -> cython.void:
+    """Scan-convert the projected triangle (p0, p1, p2) of patch j into the face of rows x
+    cols pixels at ``offset`` of thread tid's buffers, keeping the largest Q per pixel."""
+    area: cython.double = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])
+    if area == 0.0:
+        return
+    q_dx: cython.double = ((p1[2] - p0[2]) * (p2[1] - p0[1]) - (p2[2] - p0[2]) * (p1[1] - p0[1])) / area
+    q_dy: cython.double = ((p2[2] - p0[2]) * (p1[0] - p0[0]) - (p1[2] - p0[2]) * (p2[0] - p0[0])) / area
+    o0: pixel3 = p0
+    o1: pixel3 = p1
+    o2: pixel3 = p2
+    if _below(o0, o1):
+        o0, o1 = o1, o0
+    if _below(o1, o2):
+        o1, o2 = o2, o1
+    if _below(o0, o1):
+        o0, o1 = o1, o0
+    first: cython.Py_ssize_t = max(0, _ceil(o0[1] - 0.5))
+    end: cython.Py_ssize_t = min(rows, _ceil(o2[1] - 0.5))
+    r: cython.Py_ssize_t
+    x: cython.Py_ssize_t
+    x_first: cython.Py_ssize_t
+    x_end: cython.Py_ssize_t
+    pixel: cython.Py_ssize_t
+    y: cython.double
+    x_long: cython.double
+    x_short: cython.double
+    q: cython.double
+    for r in range(first, end):
+        y = r + 0.5
+        x_long = _edge_x(o0, o2, y)
+        x_short = _edge_x(o0, o1, y) if y < o1[1] else _edge_x(o1, o2, y)
+        x_first = max(0, _ceil(min(x_long, x_short) - 0.5))
+        x_end = min(cols, _ceil(max(x_long, x_short) - 0.5))
+        if x_first >= x_end:
+            continue
+        q = o0[2] + q_dx * (x_first + 0.5 - o0[0]) + q_dy * (y - o0[1])
+        pixel = offset + r * cols + x_first
+        for x in range(x_first, x_end):
+            if q > depth[tid, pixel]:
+                depth[tid, pixel] = q
+                ids[tid, pixel] = j
+            q += q_dx
+            pixel += 1
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _pyramid(x: cython.double, y: cython.double, z: cython.double) -> cython.int:
+    """The face whose pyramid holds the point (x, y, z) (see ``_face_view``), -1 below the horizon."""
+    if z < 0.0:
+        return -1
+    if z >= abs(x) and z >= abs(y):
+        return 0
+    if abs(x) >= abs(y):
+        return 1 if x > 0.0 else 2
+    return 3 if y > 0.0 else 4
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _draw(f: cython.Py_ssize_t, c: cython.Py_ssize_t, h: cython.Py_ssize_t, near: cython.double,
+          local: cython.double[:, :, ::1], candidates: cython.int[:, ::1], ids: cython.int[:, ::1],
+          depth: cython.double[:, ::1], tid: cython.Py_ssize_t) -> cython.void:
+    """Draw candidate c of thread tid into hemicube face f."""
+    low: cython.double = 1.0 if f == 0 else 0.0
+    rows: cython.Py_ssize_t = 2 * h if f == 0 else h
+    offset: cython.Py_ssize_t = 0 if f == 0 else 4 * h * h + (f - 1) * 2 * h * h
+    j: cython.int = candidates[tid, c]
+    p0: view3 = _face_view(f, local[tid, c, 0], local[tid, c, 1], local[tid, c, 2])
+    p1: view3 = _face_view(f, local[tid, c, 3], local[tid, c, 4], local[tid, c, 5])
+    p2: view3 = _face_view(f, local[tid, c, 6], local[tid, c, 7], local[tid, c, 8])
+    code0: cython.int = _outside(p0, low, near)
+    code1: cython.int = _outside(p1, low, near)
+    code2: cython.int = _outside(p2, low, near)
+    inside: cython.Py_ssize_t
+    s0: pixel3
+    s2: pixel3
+    if code0 & code1 & code2:
+        return         # wholly outside one plane of the face's pyramid
+    if not ((code0 | code1 | code2) & 16):
+        _fill(_project(p0, h, low), _project(p1, h, low), _project(p2, h, low), j, ids, depth, tid, offset, rows,
+              2 * h)
+        return
+    inside = (0 if code0 & 16 else 1) + (0 if code1 & 16 else 1) + (0 if code2 & 16 else 1)
+    s0 = _project(_clipped(p0, p1, p2, near, 0), h, low)
+    s2 = _project(_clipped(p0, p1, p2, near, 2), h, low)
+    _fill(s0, _project(_clipped(p0, p1, p2, near, 1), h, low), s2, j, ids, depth, tid, offset, rows, 2 * h)
+    if inside == 2:       # a quadrilateral: the second triangle of its fan
+        _fill(s0, s2, _project(_clipped(p0, p1, p2, near, 3), h, low), j, ids, depth, tid, offset, rows, 2 * h)
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _render(m: cython.Py_ssize_t, h: cython.Py_ssize_t, near: cython.double, local: cython.double[:, :, ::1],
+            candidates: cython.int[:, ::1], ids: cython.int[:, ::1], depth: cython.double[:, ::1],
+            tid: cython.Py_ssize_t) -> cython.void:
+    """Draw the m candidates of thread tid into the hemicube: into the one face whose pyramid
+    holds all three corners (the pyramids are convex, so it holds the whole patch), else into
+    every face."""
+    c: cython.Py_ssize_t
+    f: cython.Py_ssize_t
+    face: cython.int
+    for c in range(m):
+        face = _pyramid(local[tid, c, 0], local[tid, c, 1], local[tid, c, 2])
+        if (face >= 0 and face == _pyramid(local[tid, c, 3], local[tid, c, 4], local[tid, c, 5])
+                and face == _pyramid(local[tid, c, 6], local[tid, c, 7], local[tid, c, 8])):
+            _draw(face, c, h, near, local, candidates, ids, depth, tid)
+        else:
+            for f in range(FACES):
+                _draw(f, c, h, near, local, candidates, ids, depth, tid)
+
+
+def _hemicube_rows(first: cython.Py_ssize_t, last: cython.Py_ssize_t, corners: cython.double[:, :, ::1],
+                   centers: cython.double[:, ::1], normals: cython.double[:, ::1], u: cython.double[:, ::1],
+                   v: cython.double[:, ::1], h: cython.Py_ssize_t, dff: cython.double[::1], near: cython.double,
+                   threads: cython.int, F: cython.float[:, ::1], sky: cython.double[::1],
+                   local: cython.double[:, :, ::1], candidates: cython.int[:, ::1], ids: cython.int[:, ::1],
+                   depth: cython.double[:, ::1], row: cython.double[:, ::1]):
+    """Rows first..last - 1 of F (n, n) and sky (n,), in parallel over patches; each thread
+    owns its slice of the scratch arrays local (T, n, 9), candidates (T, n), ids and depth
+    (T, 12 h^2) and row (T, n), zero on entry and on return."""
+    n: cython.Py_ssize_t = corners.shape[0]
+    pixels: cython.Py_ssize_t = dff.shape[0]
+    i: cython.Py_ssize_t
+    j: cython.Py_ssize_t
+    p: cython.Py_ssize_t
+    m: cython.Py_ssize_t
+    tid: cython.Py_ssize_t
+    open_sky: cython.double
+    for i in prange(first, last, nogil=True, schedule="dynamic", num_threads=threads):
+        tid = threadid()
+        m = _in_frame(i, corners, centers, normals, u, v, near, local, candidates, tid)
+        for p in range(pixels):
+            ids[tid, p] = -1
+            depth[tid, p] = 0.0
+        _render(m, h, near, local, candidates, ids, depth, tid)
+        open_sky = 0.0
+        for p in range(pixels):
+            j = ids[tid, p]
+            if j >= 0:
+                row[tid, j] += dff[p]
+            else:
+                open_sky = open_sky + dff[p]
+        sky[i] = open_sky
+        for j in range(n):
+            F[i, j] = cython.cast(cython.float, row[tid, j])
+            row[tid, j] = 0.0
+
+
+def _transpose(A: cython.float[:, ::1]):
+    """A (n, n) transposed in place, in blocks of 64 x 64 (each pair swapped by one thread)."""
+    n: cython.Py_ssize_t = A.shape[0]
+    blocks: cython.Py_ssize_t = (n + 63) // 64
+    bi: cython.Py_ssize_t
+    bj: cython.Py_ssize_t
+    i: cython.Py_ssize_t
+    j: cython.Py_ssize_t
+    t: cython.float
+    for bi in prange(blocks, nogil=True, schedule="dynamic"):
+        for bj in range(bi, blocks):
+            for i in range(bi * 64, min(n, bi * 64 + 64)):
+                for j in range(max(bj * 64, i + 1), min(n, bj * 64 + 64)):
+                    t = A[i, j]
+                    A[i, j] = A[j, i]
+                    A[j, i] = t
+
+
+def _mark_blocks(FT: cython.float[:, ::1], blocks: cython.uchar[:, ::1], block: cython.Py_ssize_t):
+    """blocks[j, b] = 1 where FT[j] has a nonzero entry in block b of ``block`` patches."""
+    j: cython.Py_ssize_t
+    i: cython.Py_ssize_t
+    for j in prange(FT.shape[0], nogil=True):
+        for i in range(FT.shape[1]):
+            if FT[j, i] != 0.0:
+                blocks[j, i // block] = 1

@@ -1,0 +1,115 @@
+"""``radiosity_render``: a packing in, the radiosity image and its parts out, with the
+geometry's patches and form factors kept between calls.
+
+The form factors depend on the geometry only, so they are kept for the last CACHED
+geometries, keyed by a digest of the packing's triangles and material ids and by the patch
+size and hemicube resolution: a change of a material, a light or the camera re-solves (or only
+re-displays) without computing them again, whether it comes as an edited PackedScene or as a
+scene packed anew.
+"""
+
+import hashlib
+import sys
+from collections import OrderedDict
+from typing import NamedTuple
+
+import numpy as np
+
+from .. import packed as pk
+from ..scene.fields import SceneError
+from ..scene.scene import MAX_HEMICUBE
+from .display import display
+from .hemicube import form_factors
+from .patches import split
+from .solve import opaque, solve
+
+CACHED = 2          # geometries whose form factors are kept
+
+_cache = OrderedDict()
+
+
+class RadiosityGeometry(NamedTuple):
+    """What one geometry keeps: its Patches, their FormFactors, the ray tracer's Geometry of
+    its triangles (opaque, for shadow rays; built on first use), and the arrays it was made
+    from (so a key reused by another packing is never mistaken for it)."""
+
+    patches: object
+    form_factors: object
+    shadow_geometry: list
+    triangles: np.ndarray
+    material_ids: np.ndarray
+
+    def shadows(self, packed):
+        """The opaque ``trace.Geometry`` of packed's triangles, built once."""
+        if not self.shadow_geometry:
+            from ..trace.geometry import Geometry
+
+            self.shadow_geometry.append(Geometry(opaque(packed)))
+        return self.shadow_geometry[0]
+
+
+class RadiosityRender(NamedTuple):
+    """color, intrinsic, diffuse, ambient, specular : (H*W, 3) float32 (see ``display``);
+    buffer : the VisibilityBuffer of the patches; solution : the Solution; patches : the Patches."""
+
+    color: np.ndarray
+    intrinsic: np.ndarray
+    diffuse: np.ndarray
+    ambient: np.ndarray
+    specular: np.ndarray
+    buffer: object
+    solution: object
+    patches: object
+
+
+def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True):
+    """The RadiosityGeometry of ``packed`` (triangles only), from the cache when it holds it."""
+    if not 8 <= int(hemicube) <= MAX_HEMICUBE:
+        raise SceneError(f"must be from 8 to {MAX_HEMICUBE}, got {hemicube}", "radiosity.hemicube")
+    key = (_digest(packed.triangles, packed.material_ids), patch_size, int(hemicube))
+    kept = _cache.get(key)
+    if kept is not None:
+        _cache.move_to_end(key)
+        return kept
+    if len(packed.spheres) or len(packed.planes):
+        raise ValueError('radiosity needs a packing of triangles only: pack(scene, "radiosity")')
+    patches = split(packed, patch_size)
+    kept = RadiosityGeometry(patches, form_factors(patches, hemicube, quiet), [], packed.triangles,
+                             packed.material_ids)
+    _cache[key] = kept
+    while len(_cache) > CACHED:
+        _cache.popitem(last=False)
+    return kept
+
+
+def clear_cache():
+    """Forget every kept geometry (and the memory its form factors hold)."""
+    _cache.clear()
+
+
+def _digest(*arrays):
+    """A key for arrays' contents (a geometry of 100,000 triangles hashes in a few ms)."""
+    digest = hashlib.blake2b(digest_size=16)
+    for array in arrays:
+        digest.update(str((array.dtype.str, array.shape)).encode())
+        digest.update(np.ascontiguousarray(array).data)
+    return digest.hexdigest()
+
+
+def radiosity_render(packed, width, height, *, patch_size=None, hemicube=128, tolerance=1e-3, shading="gouraud",
+                     shadows=True, background=(0.0, 0.0, 0.0), max_shots=None, quiet=True):
+    """Radiosity of ``packed`` (``pack(scene, "radiosity")``) seen from packed.camera at
+    width x height: patches no larger than ``patch_size``, form factors by hemicubes of
+    ``hemicube`` pixels (both kept for the next call), shot until converged to ``tolerance``
+    or ``max_shots``, displayed with ``shading`` ("gouraud", "flat"; "phong" is gouraud).
+    ``shadows``: shadow rays for the lights' direct terms. Returns a RadiosityRender; prints
+    one warning line to stderr, unless ``quiet``, when a material has kr or kt (ignored)."""
+    geometry = radiosity_geometry(packed, patch_size, hemicube, quiet)
+    patches = geometry.patches
+    used = np.unique(packed.material_ids[patches.source])
+    if not quiet and np.any(packed.materials[used][:, [pk.KR, pk.KT]] > 0.0):
+        print("shadelab: warning: radiosity ignores kr and kt (mirror reflection and transmission)", file=sys.stderr)
+    solution = solve(packed, patches, geometry.form_factors, tolerance, shadows,
+                     geometry.shadows(packed) if shadows and len(packed.lights) else None, max_shots)
+    shown = display(packed, patches, solution, width, height, shading, shadows, background, quiet=quiet)
+    return RadiosityRender(*shown, solution, patches)

@@ -1,0 +1,266 @@
+"""Radiosity against its closed forms: form factors of an enclosure, of two squares and their
+reciprocity, the furnace, a convex object under Ia or one light, the flat display, the kept
+form factors, the refusals, and the compiled kernels against their uncompiled source."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import shadelab
+from shadelab import radiosity
+from shadelab.radiosity import render as radiosity_cache
+from shadelab.scene.fields import SceneError
+
+from pure import load_pure
+
+PARALLEL = 0.19982       # unit squares facing each other at distance 1
+PERPENDICULAR = 0.20004  # unit squares at right angles sharing an edge
+
+
+def enclosure(material=None):
+    """A unit cube of six planes of ``material``, normals inwards."""
+    faces = [([0, -0.5, 0], [0, 1, 0]), ([0, 0.5, 0], [0, -1, 0]), ([-0.5, 0, 0], [1, 0, 0]),
+             ([0.5, 0, 0], [-1, 0, 0]), ([0, 0, -0.5], [0, 0, 1]), ([0, 0, 0.5], [0, 0, -1])]
+    return shadelab.Scene(camera=shadelab.Camera(position=[0, 0, 0.4], look_at=[0, 0, 0]),
+                          objects=[shadelab.Plane(point=p, normal=n, size=1, material=material) for p, n in faces])
+
+
+def two_squares(perpendicular):
+    if perpendicular:
+        squares = [shadelab.Plane(point=[0.5, 0, 0.5], normal=[0, 1, 0], size=1),
+                   shadelab.Plane(point=[0.5, 0.5, 0], normal=[0, 0, 1], size=1)]
+    else:
+        squares = [shadelab.Plane(point=[0, 0, 0], normal=[0, 0, 1], size=1),
+                   shadelab.Plane(point=[0, 0, 1], normal=[0, 0, -1], size=1)]
+    return shadelab.pack(shadelab.Scene(objects=squares), "radiosity")
+
+
+def geometry(packed, patch_size, hemicube):
+    patches = radiosity.split(packed, patch_size)
+    return patches, radiosity.form_factors(patches, hemicube)
+
+
+def test_rows_of_a_closed_enclosure_sum_to_one():
+    patches, ff = geometry(shadelab.pack(enclosure(), "radiosity"), 0.5, 48)
+    F = ff.F.astype(np.float64)
+    assert F.shape == (len(patches.areas),) * 2 == (6 * 2 * 9,) * 2
+    assert_allclose(F.sum(axis=1), 1.0, atol=1e-6)
+    assert_allclose(ff.sky, 0.0, atol=1e-12)
+    # no patch sees itself or the patches of its own face
+    face = patches.source // 2
+    assert np.all(F[face[:, None] == face[None, :]] == 0.0)
+
+
+@pytest.mark.parametrize("perpendicular, exact", [(False, PARALLEL), (True, PERPENDICULAR)],
+                         ids=["parallel", "perpendicular"])
+def test_two_squares_against_the_analytic_form_factor(perpendicular, exact):
+    """F from one square to the other: the area-weighted mean over its patches of their
+    patch-to-patch form factors to the other's, in both directions (reciprocity: equal areas)."""
+    patches, ff = geometry(two_squares(perpendicular), 0.2, 64)
+    F, A = ff.F.astype(np.float64), patches.areas
+    a = patches.source < 2
+    b = ~a
+    forward = (A[a, None] * F[np.ix_(a, b)]).sum() / A[a].sum()
+    backward = (A[b, None] * F[np.ix_(b, a)]).sum() / A[b].sum()
+    assert forward == pytest.approx(exact, rel=0.01)
+    assert backward == pytest.approx(exact, rel=0.01)
+    assert_allclose(F.sum(axis=1) + ff.sky, 1.0, atol=1e-6)
+
+
+def test_reciprocity_within_the_hemicube_error():
+    """A_i F_ij = A_j F_ji: patch by patch within the hemicube's aliasing (a patch covers some
+    tens of pixels), square by square to 1%."""
+    patches, ff = geometry(two_squares(False), 0.25, 64)
+    AF = patches.areas[:, None] * ff.F.astype(np.float64)
+    assert np.abs(AF - AF.T).sum() / AF.sum() < 0.15
+    a = patches.source < 2
+    assert AF[np.ix_(a, ~a)].sum() == pytest.approx(AF[np.ix_(~a, a)].sum(), rel=0.01)
+
+
+def test_the_furnace_converges_to_e_over_one_minus_rho():
+    """Inside a closed box whose every surface has kd Od = rho and ki Od = E, B = E / (1 - rho)."""
+    Od, E, kd = np.array([0.9, 0.6, 0.3]), 0.5, 0.8
+    scene = enclosure(shadelab.Material(color=Od, ki=E / Od.max(), kd=kd, ka=0, ks=0))
+    packed = shadelab.pack(scene, "radiosity")
+    patches, ff = geometry(packed, 0.25, 32)
+    tolerance = 1e-6
+    solution = radiosity.solve(packed, patches, ff, tolerance)
+    assert solution.converged
+    emitted, rho = E / Od.max() * Od, kd * Od
+    assert_allclose(solution.B, np.broadcast_to(emitted / (1 - rho), solution.B.shape), rtol=20 * tolerance)
+
+
+@pytest.mark.parametrize("obj", [shadelab.Box(size=[1, 2, 1.5], rotate=[10, 20, 30]),
+                                 shadelab.Sphere(radius=1, subdivisions=1)], ids=["box", "sphere"])
+def test_a_convex_object_under_ia_alone_is_kd_od_ia(obj):
+    Ia, Od, kd = np.array([0.2, 0.5, 0.8]), np.array([1.0, 0.7, 0.4]), 0.6
+    obj.material = shadelab.Material(color=Od, kd=kd, ka=0.3, ks=0.5)
+    scene = shadelab.Scene(ambient=Ia, objects=[obj])
+    packed = shadelab.pack(scene, "radiosity")
+    patches, ff = geometry(packed, 0.3, 32)
+    assert np.all(ff.F == 0.0)
+    assert_allclose(ff.sky, 1.0, atol=1e-12)
+    solution = radiosity.solve(packed, patches, ff)
+    assert_allclose(solution.B, np.broadcast_to(kd * Od * Ia, solution.B.shape), rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("shadows", [True, False])
+def test_a_convex_object_under_one_light_is_the_lectures_diffuse_term(shadows):
+    """No patch sees another: B = IL kd Od max(N.L, 0) fatt at every patch centre (Ia = 0)."""
+    IL, Od, kd, position = np.array([0.9, 0.8, 0.6]), np.array([0.3, 0.6, 1.0]), 0.7, np.array([2.0, 3.0, 1.5])
+    attenuation = np.array([0.2, 0.1, 0.05])
+    scene = shadelab.Scene(lights=[shadelab.PointLight(position=position, intensity=IL, attenuation=attenuation)],
+                           objects=[shadelab.Box(size=[1, 0.8, 1.2], rotate=[0, 30, 10],
+                                                 material=shadelab.Material(color=Od, kd=kd, ks=0.5, ka=0.4))])
+    packed = shadelab.pack(scene, "radiosity")
+    patches, ff = geometry(packed, 0.3, 32)
+    solution = radiosity.solve(packed, patches, ff, shadows=shadows)
+    towards = position - patches.centers
+    d = np.linalg.norm(towards, axis=1)
+    n_dot_l = np.maximum((patches.normals * towards).sum(axis=1) / d, 0.0)
+    fatt = np.minimum(1.0, 1.0 / (attenuation[0] + attenuation[1] * d + attenuation[2] * d * d))
+    expected = (fatt * n_dot_l)[:, None] * IL * kd * Od
+    assert np.count_nonzero(n_dot_l) > len(n_dot_l) // 4
+    assert_allclose(solution.B, expected, rtol=0, atol=1e-9)
+    assert_allclose(solution.direct, expected, rtol=0, atol=1e-9)
+
+
+def test_shadows_keep_the_direct_light_off_what_lies_behind_a_blocker():
+    scene = shadelab.Scene(lights=[shadelab.PointLight(position=[0, 3, 0], intensity=1)],
+                           objects=[shadelab.Plane(point=[0, 0, 0], normal=[0, 1, 0], size=4),
+                                    shadelab.Box(center=[0, 1.5, 0], size=[1, 0.2, 1])])
+    packed = shadelab.pack(scene, "radiosity")
+    patches, ff = geometry(packed, 0.5, 16)
+    floor = (patches.source < 2) & (np.abs(patches.centers[:, 0]) < 0.3) & (np.abs(patches.centers[:, 2]) < 0.3)
+    assert floor.any()
+    lit = radiosity.solve(packed, patches, ff, shadows=False)
+    shadowed = radiosity.solve(packed, patches, ff, shadows=True)
+    assert np.all(lit.direct[floor] > 0.01)
+    assert np.all(shadowed.direct[floor] == 0.0)
+
+
+def test_shots_can_be_taken_in_batches():
+    packed = shadelab.pack(enclosure(shadelab.Material(ki=1, kd=0.5, ks=0)), "radiosity")
+    patches, ff = geometry(packed, 0.5, 16)
+    solution = radiosity.solve(packed, patches, ff, 1e-4, max_shots=1)
+    assert solution.shots == 1 and not solution.converged
+    assert solution.advance(9).shots == 10
+    before = solution.unshot_power
+    solution.advance()
+    assert solution.converged and solution.unshot_power < before
+    assert solution.unshot_power <= 1e-4 * solution.source_power
+    taken = solution.shots
+    assert solution.advance(5).shots == taken          # nothing left to shoot
+    assert_allclose(solution.B, solution.E / (1 - 0.5), rtol=1e-3)
+
+
+def cornell_like():
+    """A floor, a red wall and a white block under an emissive square: some inter-reflection."""
+    return shadelab.Scene(
+        camera=shadelab.Camera(position=[0, 1.2, 3], look_at=[0, 0.3, 0], fov=50),
+        lights=[shadelab.PointLight(position=[0, 1, -1.5], intensity=0.5)],
+        materials={"white": shadelab.Material(kd=0.8, ks=0.4, n=10), "red": shadelab.Material(color=[1, 0.1, 0.1]),
+                   "lamp": shadelab.Material(ki=4, kd=0, ks=0)},
+        objects=[shadelab.Plane(point=[0, 0, 0], normal=[0, 1, 0], size=2, material="white"),
+                 shadelab.Plane(point=[-1, 0.5, 0], normal=[1, 0, 0], size=[1, 2], material="red"),
+                 shadelab.Plane(point=[0, 1.5, 0], normal=[0, -1, 0], size=0.5, material="lamp"),
+                 shadelab.Box(center=[0.3, 0.25, 0.2], size=[0.5, 0.5, 0.5], material="white")])
+
+
+@pytest.mark.parametrize("shading", ["flat", "gouraud"])
+def test_the_display_shows_the_radiosities_and_its_parts_add_up(shading):
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    shown = radiosity.radiosity_render(packed, 48, 40, patch_size=0.3, hemicube=32, shading=shading,
+                                       background=(0.1, 0.2, 0.3))
+    ids = shown.buffer.ids.reshape(-1)
+    covered = ids >= 0
+    assert 200 < covered.sum() < ids.size
+    parts = shown.intrinsic + shown.diffuse + shown.ambient + shown.specular
+    assert_allclose(parts[covered], shown.color[covered], rtol=1e-6, atol=1e-6)
+    assert_allclose(shown.color[~covered], np.broadcast_to([0.1, 0.2, 0.3], (np.count_nonzero(~covered), 3)))
+    assert np.all(shown.specular[covered] >= 0) and shown.specular.max() > 0.01
+    solution = shown.solution
+    if shading == "flat":
+        diffuse = shown.intrinsic + shown.diffuse + shown.ambient
+        assert_allclose(diffuse[covered], solution.B[ids[covered]], rtol=1e-6, atol=1e-7)
+        assert_allclose(shown.intrinsic[covered], solution.intrinsic[ids[covered]], rtol=1e-6, atol=1e-7)
+        assert_allclose(shown.ambient[covered], (solution.B - solution.E)[ids[covered]], rtol=1e-5, atol=1e-6)
+
+
+def test_gouraud_spreads_a_uniform_radiosity_unchanged():
+    scene = shadelab.Scene(ambient=0.5, camera=shadelab.Camera(position=[0.5, 2, 3]),
+                           objects=[shadelab.Box(size=[1, 1, 1], material=shadelab.Material(color=[1, 0.5, 0.2], ks=0))])
+    shown = radiosity.radiosity_render(shadelab.pack(scene, "radiosity"), 32, 32, patch_size=0.2, hemicube=16)
+    covered = shown.buffer.ids.reshape(-1) >= 0
+    assert_allclose(shown.color[covered], np.broadcast_to(0.6 * 0.5 * np.array([1, 0.5, 0.2]),
+                                                          (covered.sum(), 3)), rtol=0, atol=1e-6)
+
+
+def test_a_material_or_light_change_keeps_the_form_factors(monkeypatch):
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    radiosity.clear_cache()
+    first = radiosity.radiosity_render(packed, 24, 20, patch_size=0.3, hemicube=16)
+    computed = []
+    monkeypatch.setattr(radiosity_cache, "form_factors", lambda *args: computed.append(args))
+    kept = radiosity.radiosity_geometry(packed, 0.3, 16)
+    redder = packed.with_material("white", shadelab.Material(color=[1, 0.3, 0.3], kd=0.8))
+    second = radiosity.radiosity_render(redder, 24, 20, patch_size=0.3, hemicube=16)
+    dimmer = packed.with_lights([], 0.2)
+    third = radiosity.radiosity_render(dimmer, 24, 20, patch_size=0.3, hemicube=16)
+    assert computed == []
+    assert radiosity.radiosity_geometry(redder, 0.3, 16) is kept is radiosity.radiosity_geometry(dimmer, 0.3, 16)
+    assert second.solution.form_factors is first.solution.form_factors is third.solution.form_factors
+    white = packed.material_ids[first.patches.source] == packed.material_rows["white"]
+    assert np.all(second.solution.B[white, 1] < first.solution.B[white, 1])
+    assert not np.allclose(third.solution.B, first.solution.B)
+    # another geometry is computed anew
+    radiosity.radiosity_geometry(packed, 0.4, 16)
+    assert len(computed) == 1
+    radiosity.clear_cache()
+
+
+def test_huge_patch_counts_and_hemicubes_are_refused_before_any_work():
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    with pytest.raises(SceneError, match="patches") as refused:
+        radiosity.radiosity_geometry(packed, 0.001, 16)
+    assert refused.value.field == "radiosity.patch_size"
+    with pytest.raises(SceneError) as refused:
+        radiosity.radiosity_geometry(packed, 0.3, 4096)
+    assert refused.value.field == "radiosity.hemicube"
+    assert radiosity.form_factor_bytes(10_000) > 4 * 10_000 ** 2
+
+
+def test_patches_split_every_triangle_uniformly():
+    packed = shadelab.pack(shadelab.Scene(objects=[shadelab.Box(size=[1, 2, 3])]), "radiosity")
+    patches = radiosity.split(packed, 0.5)
+    corners = patches.corners
+    sides = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2)
+    assert sides.max() <= 0.5 + 1e-12
+    assert patches.areas.sum() == pytest.approx(2 * (2 + 3 + 6))
+    for t in range(len(packed.triangles)):     # the patches of each triangle tile it: same normal, its area
+        own = patches.source == t
+        assert np.all(patches.normals[own] @ packed.face_normals[t] > 1 - 1e-12)
+    # a box's corners are shared within a face, never across faces
+    face_of_vertex = {}
+    for face, ids in zip(patches.source // 2, patches.vertex_ids):
+        for vertex in ids:
+            assert face_of_vertex.setdefault(vertex, face) == face
+    # each face a (k + 1) x (k + 1) grid, k = ceil(diagonal / 0.5): 5, 7 and 8 for the 1 x 2, 1 x 3, 2 x 3 faces
+    assert patches.n_vertices == 2 * (6 * 6 + 8 * 8 + 9 * 9)
+    # the default patch size is 1/32 of the diagonal
+    assert radiosity.split(packed).size == pytest.approx(np.sqrt(1 + 4 + 9) / 32)
+
+
+def test_the_compiled_kernels_match_their_source():
+    """The hemicube and the shooting loop give the same numbers uncompiled (tests/pure.py)."""
+    pure = load_pure()
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    patches = radiosity.split(packed, 0.6)
+    compiled = radiosity.form_factors(patches, 10)
+    uncompiled = pure.radiosity.form_factors(patches, 10)
+    assert np.array_equal(compiled.FT, uncompiled.FT) and np.array_equal(compiled.blocks, uncompiled.blocks)
+    assert_allclose(compiled.sky, uncompiled.sky, rtol=1e-12, atol=1e-12)
+    one = radiosity.solve(packed, patches, compiled, 1e-5)
+    other = pure.radiosity.solve(packed, patches, compiled, 1e-5)
+    assert one.shots == other.shots > len(patches.areas)
+    assert_allclose(one.B, other.B, rtol=1e-12, atol=1e-12)
