@@ -335,7 +335,8 @@ def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message)
     assert not (tmp_path / "out.png").exists()
 
 
-def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path):
+@pytest.mark.parametrize("renderer, label", [("raytrace", b"ray tracing"), ("pathtrace", b"path tracing")])
+def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path, renderer, label):
     """The signal comes once the render is under way (its progress bar is drawn on a terminal),
     into a render far too long to finish first; it must end with status 130, no traceback and
     no file. The limits only bound a hang: they do not time the machine."""
@@ -351,13 +352,13 @@ def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path):
     output = tmp_path / "slow.png"
     terminal, side = pty.openpty()
     fcntl.ioctl(side, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))    # a terminal 80 columns wide
-    process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "render", str(path), "-o", str(output)],
-                               stdout=subprocess.DEVNULL, stderr=side)
+    process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "render", str(path), "-o", str(output),
+                                "--renderer", renderer], stdout=subprocess.DEVNULL, stderr=side)
     os.close(side)
     shown = b""
     try:
         deadline = time.monotonic() + 300
-        while b"ray tracing" not in shown:
+        while label not in shown:
             ready, _, _ = select.select([terminal], [], [], max(0.0, deadline - time.monotonic()))
             assert ready and process.poll() is None, shown.decode(errors="replace")
             shown += os.read(terminal, 4096)
