@@ -178,3 +178,34 @@ def test_two_tabs_have_their_own_scene(page, browser, server):
     assert np.array_equal(shown(other), encode(shadelab.render(scene_with())))
     assert other.input_value('[data-field="materials.left.ks"] input[type=number]') == "0.8"
     context.close()
+
+
+def test_the_path_traced_picture_refines_and_an_edit_restarts_it(page):
+    page.select_option('[data-field="render.renderer"] select', label="pathtrace")
+    switched = page.evaluate("window.explorer.seq")
+
+    def samples_shown(after, at_least):
+        """The sample count on the page, once a frame for request ``after`` shows ``at_least``."""
+        page.wait_for_function("([after, n]) => { const s = window.explorer.last.main;"
+                               " return s.seq >= after && s.progress && !s.preview && s.progress.samples >= n; }",
+                               arg=[after, at_least], timeout=30000)
+        return int(page.inner_text("#progress").split()[0].replace(",", ""))
+
+    first = samples_shown(switched, 1)
+    later = samples_shown(switched, first + 4)
+    assert later > first and page.inner_text("#progress").endswith("samples of 256")
+    assert page.is_visible("#progress") and page.is_disabled("#compare"), "the path tracer has no shading modes"
+    assert page.is_hidden('[data-field="materials.left.ka"]'), "the integral computes what ka stood for"
+    seq = drag(page, "materials.left.kd", [0.5, 0.4, 0.3])
+    again = samples_shown(seq, 8)
+    counts = page.evaluate("""(after) => window.explorer.received.filter((h) => h.slot === "main" && h.seq >= after)
+                                  .map((h) => h.progress.samples)""", seq)
+    assert counts[0] == 1 and counts == sorted(counts) and again >= 8, f"the count starts again: {counts}"
+    page.fill('[data-field="render.samples"] input[type=number]', "24")
+    page.dispatch_event('[data-field="render.samples"] input[type=number]', "change")
+    seq = page.evaluate("window.explorer.seq")
+    page.wait_for_function("(after) => { const s = window.explorer.last.main;"
+                           " return s.seq >= after && s.progress.done; }", arg=seq, timeout=30000)
+    assert page.inner_text("#progress") == "24 samples", "it stops at the scene's samples"
+    assert np.array_equal(shown(page, after=seq), encode(shadelab.render(
+        scene_with(left=dict(kd=0.3)), renderer="pathtrace", samples=24)))

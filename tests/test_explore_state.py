@@ -13,7 +13,7 @@ from PIL import Image as PILImage
 import shadelab
 from shadelab.cli import main
 from shadelab.image import aov_picture
-from shadelab.explore import views
+from shadelab.explore import progressive, views
 from shadelab.explore.probe import probe
 from shadelab.explore.state import (Display, ExplorerState, controls, default_scene, named_materials,
                                     parse_message)
@@ -296,6 +296,170 @@ def test_the_ray_tracer_s_frames_are_what_render_gives(state):
     assert "materials.left.kr" not in {c["field"] for group in controls(state) for c in group["controls"]}
 
 
+# --- the renderers that refine: the path tracer and radiosity --------------------------------------
+
+def small_cornell(examples_dir, size=40, **render):
+    """The Cornell box at size x size, linear, with the render settings ``render``."""
+    scene = shadelab.load_scene(examples_dir / "cornell_box.toml")
+    settings = dict(width=size, height=size, gamma="linear", max_depth=3, **render)
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **settings))
+
+
+def refined(refinement, until=lambda r: r.done):
+    """(info, frames) of each step of ``refinement`` that shows frames, until ``until``."""
+    shown = []
+    while not until(refinement):
+        frames = refinement.step(lambda: False)
+        if frames:
+            shown.append((refinement.info(), frames))
+    return shown
+
+
+def rms(a, b):
+    return float(np.sqrt(np.mean((np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)) ** 2)))
+
+
+def test_the_path_traced_picture_refines_to_what_render_gives(examples_dir, tmp_path):
+    state = ExplorerState(small_cornell(examples_dir, samples=64), tmp_path)
+    snap = state.snapshot()
+    refinement = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
+    shown = refined(refinement)
+    first, _ = shown[0]
+    assert first["samples"] == 1 and shown[0][1][0].width == 40 // progressive.PREVIEW_SCALES[-1], \
+        "the first picture is one pass at a smaller size"
+    full = [(info["samples"], decoded(frames[0].png)) for info, frames in shown[1:]]
+    counts = [n for n, _ in full]
+    assert counts == sorted(set(counts)) and counts[0] == 1 and counts[-1] == 64, "the sample count grows to the target"
+    assert shown[-1][0]["done"]
+    reference = encode(shadelab.render(snap.scene, samples=256, progress=False))
+    errors = {n: rms(picture, reference) for n, picture in full}
+    assert errors[1] > errors[4] > errors[16] > errors[64], errors
+    assert np.array_equal(full[-1][1], encode(shadelab.render(snap.scene, progress=False))), \
+        "after n passes the picture is render(samples=n), bit for bit"
+
+
+def test_an_edit_restarts_the_path_tracer_and_a_material_edit_keeps_its_geometry(examples_dir, tmp_path):
+    state = ExplorerState(small_cornell(examples_dir, samples=64), tmp_path)
+    snap = state.snapshot()
+    before = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
+    refined(before, until=lambda r: r.samples >= 8)
+    for field, value, kept in (("materials.white.kd", 0.5, True), ("lights", None, True),
+                               ("camera.fov", 45, True), ("materials.white.kt", 0.2, False),
+                               ("objects[9].size", [0.5, 1.0, 0.5], False)):
+        if field == "lights":
+            state.handle({"op": "add_light"})
+        else:
+            state.set(field, value)
+        snap = state.snapshot()
+        packed = state.packed_arrays()
+        assert not before.continues(snap.scene, packed, snap.display), field
+        after = progressive.refinement(snap.scene, packed, snap.display, before)
+        shown = refined(after, until=lambda r: r.samples >= 2)
+        assert [info["samples"] for info, _ in shown] == [1, 2], f"{field}: the count starts again"
+        assert (after.geometry is before.geometry) is kept, f"{field}: Embree's scene built again: {not kept}"
+        assert np.array_equal(decoded(shown[-1][1][0].png), encode(shadelab.render(snap.scene, samples=2))), field
+        before = after
+
+
+def test_more_samples_go_on_refining_the_same_picture(examples_dir, tmp_path):
+    state = ExplorerState(small_cornell(examples_dir, samples=4), tmp_path)
+    snap = state.snapshot()
+    refinement = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
+    refined(refinement)
+    assert refinement.samples == 4 and refinement.done
+    state.set("render.samples", 8)
+    state.set("render.gamma", "srgb")
+    snap = state.snapshot()
+    assert refinement.continues(snap.scene, state.packed_arrays(), snap.display)
+    refinement.update(snap.scene, snap.display)
+    shown = refined(refinement)
+    assert shown[-1][0]["samples"] == 8
+    assert np.array_equal(decoded(shown[-1][1][0].png), encode(shadelab.render(snap.scene), "srgb"))
+    state.set("render.samples", 2)
+    snap = state.snapshot()
+    assert not refinement.continues(snap.scene, state.packed_arrays(), snap.display), "fewer samples start again"
+
+
+def test_a_term_view_of_the_path_tracer_is_what_render_aovs_gives(examples_dir, tmp_path):
+    state = ExplorerState(small_cornell(examples_dir, samples=2), tmp_path)
+    state.set_display(view="ambient")
+    snap = state.snapshot()
+    refinement = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
+    (_, (frame,)), = refined(refinement)[-1:]
+    _, aovs = shadelab.render(snap.scene, aovs=True)
+    assert aovs["ambient"].any(), "the light that came by the integral"
+    assert np.array_equal(decoded(frame.png), encode(aov_picture(aovs["ambient"], "ambient")))
+
+
+def test_the_path_traced_probe_sums_to_the_refined_pixel(examples_dir, tmp_path):
+    state = ExplorerState(small_cornell(examples_dir, samples=4), tmp_path)
+    snap = state.snapshot()
+    refinement = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
+    refined(refinement)
+    result = probe(snap.scene, state.packed_arrays(), 12, 30, refined=refinement)
+    json.dumps(result)
+    assert result["hit"] and result["refined"] == {"samples": 1}, "a pass of its own: this one keeps no AOVs"
+    assert {t["aov"] for t in result["terms"]} >= {"intrinsic", "ambient", "reflected", "transmitted"}
+    image = np.asarray(shadelab.render(snap.scene, samples=1))
+    assert np.allclose(result["sum"], image[30, 12], atol=1e-5) and np.allclose(result["pixel"], image[30, 12])
+    assert result["samples"][0]["where"] == "the primary ray's hit"
+
+
+def radiosity_box(examples_dir, tmp_path, size=32):
+    scene = small_cornell(examples_dir, size, renderer="radiosity", shading="gouraud")
+    return ExplorerState(dataclasses.replace(scene, radiosity=dataclasses.replace(scene.radiosity, patch_size=0.4)),
+                         tmp_path)
+
+
+def test_radiosity_shows_its_shots_as_they_converge(examples_dir, tmp_path, monkeypatch):
+    monkeypatch.setattr(progressive, "SLICE_S", 0.0)        # a slice of one batch: this small box converges fast
+    state = radiosity_box(examples_dir, tmp_path)
+    snap = state.snapshot()
+    refinement = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
+    assert "form factors" in refinement.note()
+    shown = refined(refinement)
+    shots = [info["shots"] for info, _ in shown]
+    assert len(shots) > 1 and shots == sorted(set(shots)), shots
+    assert shown[-1][0]["converged"] and not shown[0][0]["converged"]
+    assert np.array_equal(decoded(shown[-1][1][0].png), encode(shadelab.render(snap.scene, progress=False)))
+    state.set("materials.white.kd", 0.5)
+    snap = state.snapshot()
+    again = progressive.refinement(snap.scene, state.packed_arrays(), snap.display, refinement)
+    assert again.note() is not None
+    refined(again)
+    assert again.geometry is refinement.geometry, "a material edit solves again on the kept form factors"
+
+
+def test_each_renderer_shows_its_own_controls(state):
+    def fields():
+        return {c["field"] for group in controls(state) for c in group["controls"]}
+
+    tracer_only = {"materials.left.kr", "materials.left.kt", "materials.left.ior", "render.max_depth",
+                   "render.samples", "render.seed"}
+    assert not tracer_only & fields() and {"materials.left.ka", "render.shading"} <= fields()
+    state.set("render.renderer", "pathtrace")
+    assert tracer_only | {"render.denoise"} <= fields()
+    assert not {"materials.left.ka", "render.shading", "radiosity.hemicube"} & fields(), \
+        "the integral computes Ia ka Od"
+    assert state.scene.render.samples == 256, "the path tracer gets samples to refine to"
+    look = {c["field"]: c for group in controls(state) for c in group["controls"]}
+    assert look["render.samples"]["max"] == 4096 and look["materials.left.ki"]["max"] == 20
+    state.set("render.samples", 4096)
+    with pytest.raises(shadelab.SceneError, match="the explorer allows at most 4096"):
+        state.set("render.samples", 4097)
+    state.set("render.renderer", "radiosity")
+    groups = {group["title"]: group for group in controls(state)}
+    assert [c["field"] for c in groups["Radiosity"]["controls"]][:3] == \
+        ["radiosity.patch_size", "radiosity.hemicube", "radiosity.tolerance"]
+    assert "render.shading" in fields() and not tracer_only & fields()
+    state.set("radiosity.patch_size", 0.2)
+    state.set("radiosity.patch_size", None)
+    assert state.scene.radiosity.patch_size is None
+    state.set("render.renderer", "raytrace")
+    assert state.scene.render.samples == 16, "within the ray tracer's cap"
+    assert "Radiosity" not in {group["title"] for group in controls(state)}
+
+
 # --- the probe ---------------------------------------------------------------------------------
 
 def sphere_pixel(scene, index=0, offset=(0.15, 0.2, 0.45)):
@@ -444,6 +608,20 @@ def test_the_notebook_widgets_drive_the_same_state(tmp_path):
     assert len(explorer.images.children) == 4
 
 
+def test_the_notebook_refines_the_path_traced_picture(examples_dir, tmp_path):
+    pytest.importorskip("ipywidgets")
+    explorer = shadelab.explore(small_cornell(examples_dir, samples=8, renderer="pathtrace"), tmp_path)
+    explorer.wait(60)
+    (image,) = explorer.images.children
+    assert explorer.progress.value == "8 samples"
+    assert np.array_equal(decoded(image.children[1].value), encode(shadelab.render(explorer.state.scene)))
+    explorer.fields["materials.white.kd"].value = 0.5
+    explorer.wait(60)
+    (image,) = explorer.images.children
+    assert np.array_equal(decoded(image.children[1].value), encode(shadelab.render(explorer.state.scene)))
+    assert explorer.probe(12, 30)["refined"] == {"samples": 1}
+
+
 # --- the server ------------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -572,6 +750,30 @@ def test_a_page_that_leaves_mid_render_leaves_the_server_serving(server, capfd):
         header, pixels = page.frame(0)
         assert pixels.shape == (75, 160, 3)
     assert "Traceback" not in capfd.readouterr().err
+
+
+def test_the_server_refines_the_path_traced_picture_and_an_edit_restarts_it(server):
+    with Page(server) as page:
+        page.frame(0)
+        switched = page.send(op="set", field="render.renderer", value="pathtrace")
+
+        def counts(after, at_least):
+            """The sample counts of the frames for request ``after`` until one has ``at_least``."""
+            seen = []
+            page.receive(lambda kind, v: kind == "frame" and v[0]["seq"] >= after and not v[0]["preview"]
+                         and seen.append(v[0]["progress"]["samples"]) is None and seen[-1] >= at_least)
+            return seen
+
+        grown = counts(switched, 8)
+        assert grown[0] == 1 and grown == sorted(set(grown)), grown
+        assert page.frames[-1][0]["progress"] == {"renderer": "pathtrace", "samples": 8, "of": 256, "done": False}
+        edited = page.send(op="set", field="materials.left.kd", value=0.3)
+        assert counts(edited, 2)[0] == 1, "an edit starts the count again"
+        page.send(op="probe", x=40, y=30)
+        assert page.reply("probe")["renderer"] == "pathtrace"
+        page.send(op="set", field="render.renderer", value="raster")
+        header, _ = page.frame(page.seq)
+        assert "progress" not in header
 
 
 def test_the_server_refuses_other_sites(server):

@@ -2,7 +2,6 @@
 the same equation, so on the Cornell box they agree wherever the patches are small against
 the light's variation."""
 
-import numpy as np
 from numpy.testing import assert_allclose
 
 import shadelab

@@ -272,3 +272,27 @@ def test_a_pixels_first_2_to_the_k_samples_are_stratified_in_each_pair_of_dimens
                 assert len(set(boxes)) == 16, (pixel, pair, columns)
     other = np.array([paths.uniforms(7, 1, s, 2) for s in range(16)])
     assert not np.allclose(other, np.array([paths.uniforms(7, 0, s, 2) for s in range(16)])), "pixels differ"
+
+
+def test_a_geometry_takes_other_materials_without_building_its_shapes_again():
+    from shadelab.trace.geometry import Geometry
+
+    scene = lit_scene(max_depth=2, samples=2)
+    scene.objects.append(Box(center=[1.5, 0, 0], size=[0.6, 0.6, 0.6], material="m"))
+    packed = shadelab.pack(scene, "pathtrace")
+    glass = packed.with_material("m", Material(color=1, kd=0.1, kt=0.8))
+    shared = Geometry(packed).with_materials(glass)
+    assert shared.embree is not None and shared.packed is glass
+    a = PathTracer(glass, 40, 30, max_depth=2, geometry=shared)
+    b = PathTracer(glass, 40, 30, max_depth=2)
+    a.trace(2), b.trace(2)
+    assert np.array_equal(a.result().color, b.result().color)
+
+
+def test_a_stopped_tracer_says_so():
+    tracer = PathTracer(shadelab.pack(lit_scene(), "pathtrace"), 40, 30, max_depth=1, tile=256)
+    asked = []
+    tracer.trace(3, stop=lambda: len(asked) > 2 or asked.append(1))
+    assert tracer.stopped and tracer.samples == 0
+    with pytest.raises(RuntimeError, match="stopped in the middle of a pass"):
+        tracer.trace(1)

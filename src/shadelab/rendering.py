@@ -120,7 +120,12 @@ def _path_traced(packed, aovs, width, height, shadows, progress, settings, sampl
     tracer = PathTracer(packed, width, height, max_depth=max_depth, shadows=shadows,
                         background=settings.background, aovs=aovs or denoise)
     tracer.trace(samples, quiet=not progress)
-    traced = tracer.result()
+    return path_traced_image(tracer.result(), packed, width, height, settings, aovs, denoise)
+
+
+def path_traced_image(traced, packed, width, height, settings, aovs=False, denoise=False):
+    """A PathTraced (trace.pathtrace) as ``render`` returns it: the Image, with ``aovs`` and
+    the dict of AOVs, ``denoise``d (which needs the AOVs traced); warns of paths left out."""
     if traced.bad:
         y, x = divmod(traced.first_bad, width)
         warnings.warn(f"{traced.bad} paths gave no finite light and were left out of the image "
@@ -144,12 +149,20 @@ def _path_traced(packed, aovs, width, height, shadows, progress, settings, sampl
 
 
 def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, settings):
-    from .model import surface_arrays
     from .radiosity import radiosity_render
 
     shown = radiosity_render(packed, width, height, patch_size=options.patch_size, hemicube=options.hemicube,
                              tolerance=options.tolerance, shading=mode, shadows=shadows,
                              background=settings.background, max_shots=options.max_shots, quiet=not progress)
+    return radiosity_image(shown, shown.patches, packed, width, height, settings, aovs)
+
+
+def radiosity_image(shown, patches, packed, width, height, settings, aovs=False):
+    """A radiosity Display (or RadiosityRender) of the Patches of ``packed`` as ``render``
+    returns it: the Image, with ``aovs`` and the dict of AOVs (intrinsic, ambient, diffuse,
+    specular, normal, depth, coverage, clipped)."""
+    from .model import surface_arrays
+
     shape = (height, width)
     image = Image(shown.color.reshape(shape + (3,)), settings.gamma)
     if not aovs:
@@ -157,9 +170,10 @@ def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, se
     buffer = shown.buffer
     ids = buffer.ids.ravel()
     covered = ids >= 0
-    points, normals, _ = surface_arrays(ids, buffer.b1.ravel(), buffer.b2.ravel(), shown.patches.packed(packed),
+    points, normals, _ = surface_arrays(ids, buffer.b1.ravel(), buffer.b2.ravel(), patches.packed(packed),
                                         smooth=False)
     camera = packed.camera
+    # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
     depth = np.where(covered, np.einsum("ij,j->i", points - camera.position, camera.basis()[2]), np.inf)
     out = _images(shape, intrinsic=shown.intrinsic, ambient=shown.ambient, diffuse=shown.diffuse,
                   specular=shown.specular, normal=normals)

@@ -5,17 +5,23 @@
     shadelab.explore(shadelab.load_scene("scene.toml"))
 
 Each control sends its field's new value to ``ExplorerState.set`` when it is let go, and the
-image below is drawn again by ``views.frames``, exactly as the browser page draws it.
+image below is drawn again by ``views.frames``, exactly as the browser page draws it. The path
+tracer's and radiosity's pictures refine in a thread of their own (``progressive.py``) while
+the notebook goes on; an edit starts them again.
 """
+
+from concurrent.futures import ThreadPoolExecutor
 
 import ipywidgets as widgets
 import numpy as np
 
 from ..scene.fields import SceneError
 from ..scene.file import dump_scene
-from . import views
+from . import progressive, views
 from .probe import probe
 from .state import VIEWS, ExplorerState, controls, default_scene
+
+REFINING = ThreadPoolExecutor(max_workers=1, thread_name_prefix="shadelab-refine")   # one refinement at a time
 
 
 class Explorer(widgets.HBox):
@@ -31,20 +37,63 @@ class Explorer(widgets.HBox):
         self.view.observe(self._display, "value")
         self.compare.observe(self._display, "value")
         self.controls = widgets.VBox(layout=widgets.Layout(width="420px"))
-        picture = widgets.VBox([widgets.HBox([self.view, self.compare]), self.images, self.message])
+        self.progress = widgets.Label()
+        self.refinement, self.refining = None, None      # the Refinement shown, and its task
+        picture = widgets.VBox([widgets.HBox([self.view, self.compare, self.progress]), self.images, self.message])
         super().__init__([picture, self.controls])
         self._build()
         self.redraw()
 
     def redraw(self):
         snap = self.state.snapshot()
-        frames = views.frames(snap.scene, self.state.packed_arrays(), snap.display, buffers=snap.buffers)
+        packed = self.state.packed_arrays()
+        if snap.scene.render.renderer in progressive.PROGRESSIVE:
+            self.refinement = progressive.refinement(snap.scene, packed, snap.display, self.refinement)
+            self.refining = REFINING.submit(self._step, self.refinement)
+            return
+        self.refinement = None
+        self.progress.value = ""
+        self._show(views.frames(snap.scene, packed, snap.display, buffers=snap.buffers))
+
+    def wait(self, timeout=None):
+        """Wait until the refining picture is done (or replaced by an edit's)."""
+        while self.refining is not None:
+            task = self.refining
+            task.result(timeout)
+            if task is self.refining:
+                return
+
+    def _step(self, refinement):
+        """One slice of ``refinement`` in the REFINING thread (so a probe gets in between),
+        its frames shown, and the next slice queued, until it is done or replaced."""
+        def replaced():
+            return refinement is not self.refinement
+
+        if replaced():
+            return
+        try:
+            frames = refinement.step(replaced)
+        except SceneError as error:
+            self.message.value = f"<span style='color:#b00'>{error}</span>"
+            return
+        if frames and not replaced():
+            self._show(frames)
+            info = refinement.info()
+            self.progress.value = (f"{info['samples']} samples" if "samples" in info
+                                   else f"{info['shots']:,} shots" + (", converged" if info["converged"] else ""))
+        if not refinement.done:
+            self.refining = REFINING.submit(self._step, refinement)
+
+    def _show(self, frames):
+        width = str(self.state.scene.render.width)      # a first pass at a smaller size is shown as large
         self.images.children = [widgets.VBox([widgets.Label(frame.slot if len(frames) > 1 else ""),
-                                              widgets.Image(value=frame.png, format="png")]) for frame in frames]
+                                              widgets.Image(value=frame.png, format="png", width=width)])
+                                for frame in frames]
 
     def probe(self, x, y):
         """What made pixel (x, y): the probe's dict (see ``probe.probe``)."""
-        return probe(self.state.scene, self.state.packed_arrays(), x, y)
+        scene, packed, refinement = self.state.scene, self.state.packed_arrays(), self.refinement
+        return REFINING.submit(probe, scene, packed, x, y, refined=refinement).result()
 
     def scene_toml(self):
         """The current scene as a scene file's text (``shadelab render`` reproduces the image)."""
@@ -94,6 +143,9 @@ def _widget_for(control):
                                  continuous_update=False, **common)
     if kind == "choice":
         return widgets.Dropdown(options=control["options"], value=value, **common)
+    if kind == "optional":
+        return widgets.Text(value="" if value is None else str(value), placeholder="auto", continuous_update=False,
+                            **common)
     if kind == "bool":
         return widgets.Checkbox(value=value, **common)
     if kind == "colour":
@@ -115,6 +167,14 @@ def _widget_for(control):
 
 def _value_of(control, widget):
     kind = control["widget"]
+    if kind == "optional":
+        text = widget.value.strip()
+        if not text:
+            return None
+        try:
+            return int(text) if control["integer"] else float(text)
+        except ValueError:
+            return text                 # refused by the field's own check, with its message
     if kind == "colour":
         return _rgb(widget.value)
     if kind == "intensity":

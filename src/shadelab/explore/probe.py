@@ -6,7 +6,10 @@ from ``model.surface_arrays``, L and d from ``model.incident_arrays``, for each 
 shading mode evaluates the model (the pixel for Phong, the triangle's centroid for flat, its
 three corners for Gouraud, whose intensities the pixel interpolates with weights b0, b1, b2;
 each corner's terms come from ``model.shade``, with the renderer's shadow rays when it casts
-them). Under the ray tracer the point is found on the tessellated surface the rasterizer sees.
+them). Under the ray tracers the point is found on the tessellated surface the rasterizer sees.
+The path tracer's and radiosity's terms are those of the picture as the page's refinement has
+it (``progressive.py``): the path tracer's ambient term is the light that came by the integral,
+radiosity's the light of the other patches (B - E).
 """
 
 import numpy as np
@@ -21,20 +24,33 @@ from ..rendering import render
 from ..scene.fields import SceneError
 from ..scene.lights import LIGHT_TYPES
 from ..scene.material import SPECULAR_MODELS
-from .state import jsonable
+from .progressive import PROGRESSIVE, refinement
+from .state import Display, jsonable
+
+# The names of the terms, by renderer where they differ from the lecture's local model's.
+AMBIENT_TERM = {"pathtrace": "kd Od (1/\u03c0) \u222b I(w) (N\u00b7w) dw",
+                "radiosity": "\u03c1 \u03a3 F B (B \u2212 E)"}
 
 
-def probe(scene, packed, x, y, shading=None):
-    """A dict (JSON-ready) of what made pixel (x, y) of ``scene`` (row 0 at the top)."""
+def probe(scene, packed, x, y, shading=None, refined=None):
+    """A dict (JSON-ready) of what made pixel (x, y) of ``scene`` (row 0 at the top);
+    ``refined``: the page's progressive.Refinement of this scene, whose picture so far the
+    path tracer's and radiosity's terms come from."""
     settings = scene.render
     mode = shading or settings.shading
     for name, value, size in (("x", x, settings.width), ("y", y, settings.height)):
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < size:
             raise SceneError(f"expected a pixel between 0 and {size - 1}, got {value!r}", name)
-    image = render(scene, packed=packed, shading=mode, progress=False)
+    progressive = settings.renderer in PROGRESSIVE
+    if progressive:
+        image, aovs, count = (refined or refinement(scene, packed, Display())).rendered()
+    else:
+        image = render(scene, packed=packed, shading=mode, progress=False)
     pixel = np.asarray(image[y, x], dtype=np.float64)
     result = {"x": x, "y": y, "shading": mode, "pixel": pixel, "clipped": bool(np.any(pixel > 1)),
               "encoded": encode(pixel[None, None], settings.gamma)[0, 0], "Ia": packed.ambient}
+    if progressive:
+        result["refined"] = count
     geometry = pack(scene, "raster") if len(packed.spheres) or len(packed.planes) \
         else packed     # the ray tracer's exact spheres and planes: find the point on their tessellation
     buffer = rasterize(geometry, settings.width, settings.height)
@@ -43,25 +59,36 @@ def probe(scene, packed, x, y, shading=None):
     if t < 0:
         result["background"] = settings.background
         return jsonable(result)
-    _, aovs = render(scene, aovs=True, packed=packed, shading=mode, progress=False)
+    if not progressive:
+        _, aovs = render(scene, aovs=True, packed=packed, shading=mode, progress=False)
     kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
-    terms = [("ki Od", "intrinsic", None), ("Ia ka Od", "ambient", None)]
-    for j in range(packed.n_lights):
-        terms += [("fatt spot IL kd Od (N.L)", f"diffuse_{j}", j), ("fatt spot IL ks Os (R.V)^n", f"specular_{j}", j)]
+    terms = [("ki Od", "intrinsic", None), (AMBIENT_TERM.get(settings.renderer, "Ia ka Od"), "ambient", None)]
+    if "diffuse_0" in aovs or not packed.n_lights:
+        for j in range(packed.n_lights):
+            terms += [("fatt spot IL kd Od (N.L)", f"diffuse_{j}", j),
+                      ("fatt spot IL ks Os (R.V)^n", f"specular_{j}", j)]
+    else:                       # radiosity: the lights' terms summed
+        terms += [("\u03a3 fatt spot IL kd Od (N.L)", "diffuse", None),
+                  ("\u03a3 fatt spot IL ks Os (R.V)^n", "specular", None)]
     terms += [(name, aov, None) for name, aov in (("kr I(R)", "reflected"), ("kt I(T)", "transmitted")) if aov in aovs]
     result["terms"] = [{"name": name, "aov": aov, "light": j, "value": aovs[aov][y, x]} for name, aov, j in terms]
     result["sum"] = np.sum([aovs[aov][y, x].astype(np.float64) for _, aov, _ in terms], axis=0)
     result["lights"] = [{"light": j, "kind": kinds[type(light)], "IL": light.intensity,
                          **{name: float(aovs[f"{name}_{j}"][y, x]) for name in FACTOR_NAMES}}
-                        for j, light in enumerate(scene.lights)]
+                        for j, light in enumerate(scene.lights) if f"{FACTOR_NAMES[0]}_{j}" in aovs]
     m = int(geometry.material_ids[t])
     row = geometry.materials[m]
     names = [name for name, r in geometry.material_rows.items() if r == m]
     result["material"] = {"name": names[0] if len(names) == 1 else None, "Od": row[pk.OD:pk.OD + 3],
                           "Os": row[pk.OS:pk.OS + 3], "ki": row[pk.KI], "ka": row[pk.KA], "kd": row[pk.KD],
                           "ks": row[pk.KS], "n": row[pk.N_EXP], "specular": SPECULAR_MODELS[int(row[pk.MODEL])]}
-    traced = settings.renderer == "raytrace"
+    traced = settings.renderer in ("raytrace", "pathtrace")
     result["renderer"] = settings.renderer
+    if settings.renderer == "radiosity":          # B comes from the patches, not from a point's model
+        result["samples"] = []
+        return jsonable(result)
+    if settings.renderer == "pathtrace":          # the integral stands where Ia ka Od was
+        geometry = geometry._replace(ambient=np.zeros(3))
     result["samples"] = _samples(geometry, "phong" if traced else mode, t, float(buffer.b1[y, x]),
                                  float(buffer.b2[y, x]), settings.casts_shadows())
     if traced:

@@ -2,8 +2,10 @@
 
 The page sends JSON messages (``state.py`` lists the edits; ``probe``, ``scene_toml`` and
 ``png`` ask for a reply). The server answers in JSON (``scene``: the controls; ``error``;
-``probe``; ``toml``) and in binary frames: a 4-byte big-endian header length, the header (JSON:
-seq, slot, width, height, preview, ms) and the PNG.
+``probe``; ``toml``; ``status``: a line to show while a long step runs) and in binary frames: a
+4-byte big-endian header length, the header (JSON: seq, slot, width, height, full, preview, ms,
+and for a refining picture ``progress``: the renderer, its samples or shots so far, and whether
+it is done) and the PNG.
 
 Every page (tab) has its own ExplorerState. Rendering runs outside the event loop, in one worker
 thread that all pages share (the compiled kernels already use every core). Each page has one
@@ -11,6 +13,9 @@ pending slot: a render request overwrites the one before it that has not started
 latest state is rendered and a drag never builds a queue. While the hand moves, frames are
 rendered at half resolution, on one core, if a full one takes longer than ``PREVIEW_ABOVE_S``;
 the full frame follows as soon as the control is let go.
+
+The path tracer's and radiosity's pictures refine while nothing changes (``progressive.py``):
+the render loop goes on with slices of their refinement whenever no request is pending.
 """
 
 import asyncio
@@ -38,7 +43,7 @@ from ..scene.fields import SceneError
 from ..packed import pack
 from ..scene.file import dump_scene
 from ..threads import set_threads
-from . import views
+from . import progressive, views
 from .probe import probe
 from .state import (MAX_MESSAGE, PER_LIGHT, SPLIT_BY_LIGHT, Display, ExplorerState, controls, jsonable,
                     parse_message)
@@ -64,6 +69,7 @@ class Page:
         self.seq = 0                   # the seq of the latest message applied to the state
         self.shown = None              # (version, preview) of the last frames sent
         self.full_seconds = 0.0        # how long the last full-resolution frames took
+        self.refinement = None         # the progressive.Refinement of the picture refining now
         self.packing = False
         self.sending = asyncio.Lock()
         self.tasks = set()
@@ -132,11 +138,17 @@ class Page:
             if op == "scene_toml":
                 await self.send_json({"type": "toml", "seq": seq, "text": dump_scene(snap.scene)})
             elif op == "probe":
+                refinement = self.refinement_of(snap)
                 result = await in_pool(lambda: probe(snap.scene, packed_of(snap), message.get("x"), message.get("y"),
-                                                     message.get("shading")))
+                                                     message.get("shading"), refinement))
                 await self.send_json({"type": "probe", "seq": seq, **result})
             else:
-                frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), Display(), buffers=snap.buffers))
+                refinement = self.refinement_of(snap)
+                if refinement is not None:
+                    frames = await in_pool(lambda: refinement.download())
+                else:
+                    frames = await in_pool(lambda: views.frames(snap.scene, packed_of(snap), Display(),
+                                                                buffers=snap.buffers))
                 await self.send_frame(frames[0]._replace(slot="download"), seq, False, 0.0, snap.scene)
         except SceneError as error:
             await self.send_error(error, seq, message)
@@ -157,12 +169,20 @@ class Page:
 
     async def _render_loop(self):
         while True:
-            await self.wake.wait()
+            if self.pending is None and (self.refinement is None or self.refinement.done):
+                await self.wake.wait()
             self.wake.clear()
+            if self.pending is None:
+                await self.refine()
+                continue
             preview, self.pending = self.pending, None
             snap, seq = self.state.snapshot(), self.seq
             if snap.packed is None and self.packing:
                 continue                    # the packing message asks again when it is done
+            if snap.scene.render.renderer in progressive.PROGRESSIVE:
+                await self.start_refinement(snap, seq, bool(preview))
+                continue
+            self.refinement = None
             preview = bool(preview) and self.full_seconds > PREVIEW_ABOVE_S
             if self.shown == (snap.version, preview):
                 await self.send_json({"type": "current", "seq": seq})
@@ -186,6 +206,53 @@ class Page:
                 await self.send_frame(frame, seq, preview, elapsed, snap.scene)
             self.shown = (snap.version, preview)
 
+    async def start_refinement(self, snap, seq, held):
+        """Begin refining the snapshot's picture (or go on with the one refining, when the edit
+        left what it depends on as it was), and do its first slice."""
+        packed = snap.packed if snap.packed is not None else await in_pool(pack, snap.scene)
+        before = self.refinement
+        if before is not None and before.continues(snap.scene, packed, snap.display):
+            before.update(snap.scene, snap.display)
+        else:
+            self.refinement = progressive.refinement(snap.scene, packed, snap.display, before, held)
+            note = self.refinement.note()
+            if note is not None:
+                await self.send_json({"type": "status", "seq": seq, "text": note})
+        self.refinement.seq, self.refinement.version = seq, snap.version
+        self.shown = None
+        await self.refine()
+
+    async def refine(self):
+        """One slice of the refinement in progress, in the render thread, and the frames it gives."""
+        refinement = self.refinement
+
+        def work():
+            set_threads(None)
+            return refinement.step(lambda: self.pending is not None)
+
+        try:
+            frames = await in_pool(work)
+        except SceneError as error:
+            self.refinement = None
+            await self.send_error(error, refinement.seq, None)
+            return
+        except PageGone:
+            raise
+        except Exception as error:
+            self.refinement = None
+            traceback.print_exc()
+            await self.send_error(SceneError(f"internal error while rendering: {error}"), refinement.seq, None)
+            return
+        progress = refinement.info()
+        for frame in frames:
+            await self.send_frame(frame, refinement.seq, refinement.preview, refinement.elapsed, refinement.scene,
+                                  progress)
+
+    def refinement_of(self, snap):
+        """The page's refinement when it shows the snapshot ``snap``, else None."""
+        refinement = self.refinement
+        return refinement if refinement is not None and refinement.version == snap.version else None
+
     def spawn(self, coroutine):
         task = asyncio.create_task(coroutine)
         self.tasks.add(task)
@@ -194,6 +261,7 @@ class Page:
     async def send_scene(self):
         display = self.state.display
         await self.send_json({"type": "scene", "groups": controls(self.state), "files": self.state.scene_files(),
+                              "renderer": self.state.scene.render.renderer,
                               "display": {"view": display.view, "light": display.light, "compare": display.compare,
                                           "pair": list(display.pair), "gain": display.gain},
                               "lights": len(self.state.scene.lights), "per_light": list(PER_LIGHT),
@@ -206,10 +274,13 @@ class Page:
             reply["value"] = current_value(self.state, message.get("field"))
         await self.send_json(reply)
 
-    async def send_frame(self, frame, seq, preview, seconds, scene):
+    async def send_frame(self, frame, seq, preview, seconds, scene, progress=None):
         full = [scene.render.width, scene.render.height]
-        header = json.dumps({"seq": seq, "slot": frame.slot, "width": frame.width, "height": frame.height,
-                             "full": full, "preview": preview, "ms": round(seconds * 1000, 1)}).encode()
+        header = {"seq": seq, "slot": frame.slot, "width": frame.width, "height": frame.height,
+                  "full": full, "preview": preview, "ms": round(seconds * 1000, 1)}
+        if progress is not None:
+            header["progress"] = progress
+        header = json.dumps(header).encode()
         await self.send({"type": "websocket.send", "bytes": struct.pack(">I", len(header)) + header + frame.png})
 
     async def send_json(self, value):

@@ -40,8 +40,10 @@ from ..vec import unit
 
 # What a request may ask for: more would stall the page (and every other tab of the server).
 CAPS = {"width": 2048, "height": 2048, "samples": 64, "max_depth": 8, "depth": 8,
-        "subdivisions": 7, "segments": 2048, "tube_segments": 1024}
-CAPS_BY_KIND = {(Plane, "subdivisions"): 512, (RenderSettings, "samples"): 16}
+        "subdivisions": 7, "segments": 2048, "tube_segments": 1024, "hemicube": 512}
+CAPS_BY_KIND = {(Plane, "subdivisions"): 512}
+SAMPLE_CAPS = {"raytrace": 16, "pathtrace": 4096}       # render.samples by renderer (others: the ray tracer's)
+PATH_SAMPLES = 256      # paths per pixel the path tracer refines to, at least, when the page switches to it
 
 VIEWS = ("image", "ambient", "diffuse", "specular", "normal", *FACTOR_NAMES, "clipped", "depth")
 PER_LIGHT = FACTOR_NAMES                                      # views that need one light
@@ -50,7 +52,7 @@ GAINS = (1, 2, 4, 8, 16, 32)
 DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain")
 MAX_MESSAGE = 64 * 1024
 
-_PART = re.compile(r"^(lights|objects)\[(\d+)\]\.(\w+)$|^materials\.(.+)\.(\w+)$|^(render|camera)\.(\w+)$")
+_PART = re.compile(r"^(lights|objects)\[(\d+)\]\.(\w+)$|^materials\.(.+)\.(\w+)$|^(render|radiosity|camera)\.(\w+)$")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -144,13 +146,16 @@ class ExplorerState:
             return False
         match = _PART.match(field)
         if not match:
-            raise SceneError("unknown field (expected ambient.intensity, render.*, camera.*, materials.NAME.*, "
-                             "lights[J].*, objects[K].*)", field)
+            raise SceneError("unknown field (expected ambient.intensity, render.*, radiosity.*, camera.*, "
+                             "materials.NAME.*, lights[J].*, objects[K].*)", field)
         many, index, key, material, material_key, single, single_key = match.groups()
         if single:
             part = getattr(scene, single)
-            self._replace_scene(**{single: _rebuilt(part, single_key, value, single)})
-            return single_key == "renderer"             # the ray tracer's own controls come and go
+            new = _rebuilt(part, single_key, value, single)
+            if single_key == "renderer":
+                new = _samples_for(new)
+            self._replace_scene(**{single: new})
+            return single_key == "renderer"             # each renderer's own controls come and go
         if material is not None:
             if material not in scene.materials:
                 raise SceneError(f'no material named "{material}"', field)
@@ -315,17 +320,33 @@ def _choice(value, field, options):
     return value
 
 
-def _check_cap(kind, key, value, field):
-    cap = CAPS_BY_KIND.get((kind, key), CAPS.get(key))
+def _cap(part, key):
+    """The most the explorer allows for field ``key`` of ``part`` (None: no cap)."""
+    if isinstance(part, RenderSettings) and key == "samples":
+        return SAMPLE_CAPS.get(part.renderer, SAMPLE_CAPS["raytrace"])
+    return CAPS_BY_KIND.get((type(part), key), CAPS.get(key))
+
+
+def _check_cap(part, key, value, field):
+    cap = _cap(part, key)
     if cap is not None and isinstance(value, (int, float)) and not isinstance(value, bool) and value > cap:
         raise SceneError(f"the explorer allows at most {cap}, got {value:g} (more would take too long to render)",
                          field)
 
 
+def _samples_for(settings):
+    """``settings`` (of a renderer just chosen) with samples within its cap, and at least
+    PATH_SAMPLES for the path tracer."""
+    samples = min(settings.samples, _cap(settings, "samples"))
+    if settings.renderer == "pathtrace":
+        samples = max(samples, PATH_SAMPLES)
+    return dataclasses.replace(settings, samples=samples)
+
+
 def _rebuilt(part, key, value, where):
     """``part`` with field ``key`` set to ``value``, through its constructor (its checks)."""
     check_known_keys({key: value}, [f.name for f in file_fields(type(part))], where)
-    _check_cap(type(part), key, value, f"{where}.{key}")
+    _check_cap(part, key, value, f"{where}.{key}")
     try:
         return dataclasses.replace(part, **{key: value})
     except SceneError as error:
@@ -365,7 +386,8 @@ def _slider(name, top=None):
 
 # How the page shows a field: its label in the lecture's notation, a hint, and its widget.
 # Widgets: number (min, max, step), int (min, max), choice (options), colour (Od, Os in [0, 1]),
-# intensity (an RGB light, >= 0: a level and a colour), vector (x, y, z), triple (named numbers).
+# intensity (an RGB light, >= 0: a level and a colour), vector (x, y, z), triple (named numbers),
+# optional (a number or, left empty, None: step).
 FIELD_LOOK = {
     "ka": ("ka", "ambient reflection coefficient", "number", *_slider("ka"), 0.01),
     "kd": ("kd", "diffuse reflection coefficient", "number", *_slider("kd"), 0.01),
@@ -409,19 +431,47 @@ FIELD_LOOK = {
     "rotate": ("rotate", "degrees about x, y, z", "vector", -180, 180, 1),
     "scale": ("scale", "", "vector", 0.05, 4, 0.05),
     "max_depth": ("depth", "reflection and refraction bounces (ray tracer)", "int", 0, CAPS["max_depth"]),
-    "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, CAPS_BY_KIND[RenderSettings, "samples"]),
-    "renderer": ("renderer", "raster: scan-line; raytrace: shadows and inter-reflection", "choice", RENDERERS),
+    "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, SAMPLE_CAPS["raytrace"]),
+    "renderer": ("renderer", ("raster: scan-line; raytrace: shadows and mirrors; pathtrace and radiosity: "
+                              "the light other surfaces send"), "choice", RENDERERS),
     "shadows": ("shadows", "shadow rays", "choice", (None, True, False),
                 ("the renderer's default", "on", "off")),
     "seed": ("seed", "of the jittered samples", "int", 0, 1000),
+    "patch_size": ("patch size", "largest side of a patch, scene units (empty: 1/32 of the scene's diagonal)",
+                   "optional", 0.001),
+    "hemicube": ("hemicube", "pixels on a side of the hemicube's top face", "int", 8, CAPS["hemicube"]),
+    "tolerance": ("tolerance", "shoot until the unshot power is below this share of the emitted", "number"),
+    "max_shots": ("max shots", "stop after this many shots (empty: when converged)", "optional", 1),
+    "denoise": ("denoise", "Intel Open Image Denoise, guided by the albedo and the normals", "bool"),
+}
+# How the path tracer and radiosity show a field where it means something else there.
+LOOK_IN = {
+    ("pathtrace", "RenderSettings.samples"): ("samples", "paths per pixel: the image refines up to this many",
+                                              "int", 1, SAMPLE_CAPS["pathtrace"]),
+    ("pathtrace", "max_depth"): ("depth", "light reaches the eye after at most depth + 1 reflections",
+                                 "int", 0, CAPS["max_depth"]),
+    ("pathtrace", "ki"): ("ki", "emission: the surface sends out radiance ki Od", "number", *_slider("ki", 20.0),
+                          0.01),
+    ("radiosity", "ki"): ("ki", "emission: the surface sends out radiance ki Od", "number", *_slider("ki", 20.0),
+                          0.01),
+    ("pathtrace", "ambient.intensity"): ("Ia", "radiance of the environment (what an escaping path sees)"),
+    ("radiosity", "ambient.intensity"): ("Ia", "radiance of the environment (where a hemicube sees nothing)"),
 }
 # The word shown beside a lecture symbol.
 SHORT = {"ka": "ambient", "kd": "diffuse", "ks": "specular", "ki": "intrinsic", "n": "exponent", "kr": "mirror",
          "kt": "transmission", "ior": "refraction", "color": "diffuse colour", "specular_color": "specular colour",
          "intensity": "light", "attenuation": "attenuation", "exponent": "spot exponent", "ambient.intensity": "ambient"}
+SHORT_IN = {("pathtrace", "ki"): "emission", ("radiosity", "ki"): "emission",
+            ("pathtrace", "ambient.intensity"): "environment", ("radiosity", "ambient.intensity"): "environment"}
 HIDDEN = {"near", "far", "ortho_height", "mesh"}
-RAY_TRACER_ONLY = {"Material.kr", "Material.kt", "Material.ior", "RenderSettings.max_depth",
-                   "RenderSettings.samples", "RenderSettings.seed"}
+TRACERS = ("raytrace", "pathtrace")
+# The controls that only some renderers use, and which: the others do not show them. The path
+# tracer and radiosity compute what Ia ka Od stands for (ka has no part there); the ray tracers
+# evaluate the model where a ray hits, whatever the shading mode.
+USED_BY = {"Material.kr": TRACERS, "Material.kt": TRACERS, "Material.ior": TRACERS,
+           "Material.ka": ("raster", "raytrace"), "RenderSettings.shading": ("raster", "radiosity"),
+           "RenderSettings.max_depth": TRACERS, "RenderSettings.samples": TRACERS, "RenderSettings.seed": TRACERS,
+           "RenderSettings.denoise": ("pathtrace",)}
 # Controls in the lecture's order: the coefficients before the colours, the shading before the
 # image size, an object's material and tessellation before its placement.
 FIRST = ("ka", "kd", "ks", "n", "color", "specular_color", "specular", "position", "direction", "intensity",
@@ -430,56 +480,69 @@ FIRST = ("ka", "kd", "ks", "n", "color", "specular_color", "specular", "position
 
 def controls(state):
     """The page's controls, grouped: [{"title", "controls": [{"field", "label", "hint",
-    "widget", "value", ...}]}], built from the scene's own fields so every parameter has one."""
+    "widget", "value", ...}]}], built from the scene's own fields so every parameter has one
+    (those the scene's renderer uses, see ``USED_BY``)."""
     scene = state.scene
-    traced = scene.render.renderer == "raytrace"
-    groups = [{"title": "Shading and image", "controls": _part_controls(scene.render, "render", traced)},
-              {"title": "Ambient light", "controls": [
-                  _control("ambient.intensity", "intensity", scene.ambient, label="Ia",
-                           hint="intensity of the environment light")]}]
+    renderer = scene.render.renderer
+    groups = [{"title": "Shading and image", "controls": _part_controls(scene.render, "render", renderer)}]
+    if renderer == "radiosity":
+        groups.append({"title": "Radiosity", "controls": _part_controls(scene.radiosity, "radiosity", renderer)})
+    groups.append({"title": "Ambient light", "controls": [
+        _control("ambient.intensity", "intensity", scene.ambient, renderer, label="Ia",
+                 hint="intensity of the environment light")]})
     kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
     for j, light in enumerate(scene.lights):
-        kind = _control(f"lights[{j}].type", "type", kinds[type(light)], label="kind", options=tuple(LIGHT_TYPES))
+        kind = _control(f"lights[{j}].type", "type", kinds[type(light)], renderer, label="kind",
+                        options=tuple(LIGHT_TYPES))
         groups.append({"title": f"Light {j}", "light": j,
-                       "controls": [kind] + _part_controls(light, f"lights[{j}]", traced)})
+                       "controls": [kind] + _part_controls(light, f"lights[{j}]", renderer)})
     for name, material in scene.materials.items():
         users = [f"{type(o).__name__.lower()} {i}" for i, o in enumerate(scene.objects) if o.material == name]
         groups.append({"title": f"Material \u201c{name}\u201d" + (f" ({', '.join(users)})" if users else ""),
-                       "controls": _part_controls(material, f"materials.{name}", traced)})
+                       "controls": _part_controls(material, f"materials.{name}", renderer)})
     for i, obj in enumerate(scene.objects):
-        rows = _part_controls(obj, f"objects[{i}]", traced, options={"material": tuple(scene.materials)})
+        rows = _part_controls(obj, f"objects[{i}]", renderer, options={"material": tuple(scene.materials)})
         groups.append({"title": f"Object {i}: {type(obj).__name__.lower()}", "closed": True, "controls": rows})
-    groups.append({"title": "Camera", "closed": True, "controls": _part_controls(scene.camera, "camera", traced)})
+    groups.append({"title": "Camera", "closed": True, "controls": _part_controls(scene.camera, "camera", renderer)})
     return groups
 
 
-def _part_controls(part, where, traced, options=None):
+def _part_controls(part, where, renderer, options=None):
     rows = []
     for f in sorted(file_fields(type(part)), key=lambda f: FIRST.index(f.name) if f.name in FIRST else len(FIRST)):
-        if f.name in HIDDEN or (f"{type(part).__name__}.{f.name}" in RAY_TRACER_ONLY and not traced):
+        if f.name in HIDDEN or renderer not in USED_BY.get(f"{type(part).__name__}.{f.name}", (renderer,)):
             continue
         value = getattr(part, f.name)
         choices = (options or {}).get(f.name)
         if f.name == "material" and value is None:
             continue
-        rows.append(_control(f"{where}.{f.name}", f.name, value, options=choices, part_kind=type(part).__name__))
+        rows.append(_control(f"{where}.{f.name}", f.name, value, renderer, options=choices,
+                             part_kind=type(part).__name__))
     return rows
 
 
-def _control(field, name, value, label=None, hint=None, options=None, part_kind=""):
-    look = FIELD_LOOK.get(f"{part_kind}.{name}", FIELD_LOOK.get(name))
+def _control(field, name, value, renderer, label=None, hint=None, options=None, part_kind=""):
+    look = next((LOOK_IN[renderer, key] for key in (f"{part_kind}.{name}", name, field) if (renderer, key) in LOOK_IN),
+                None)
+    if look is not None and len(look) == 2:         # a label and hint of its own, the widget as elsewhere
+        label, hint, look = look[0], look[1], None
+    look = look or FIELD_LOOK.get(f"{part_kind}.{name}", FIELD_LOOK.get(name))
     if look and not options:
         label, hint = label or look[0], hint or look[1]
         widget, extra = look[2], look[3:]
     else:
         label, hint, extra = label or name.replace("_", " "), hint or "", ()
         widget = "choice" if options else _widget_of(value)
-    control = {"field": field, "label": label, "short": SHORT.get(field, SHORT.get(name, "")) if look else "",
+    short = next((table[key] for table, key in ((SHORT_IN, (renderer, field)), (SHORT_IN, (renderer, name)),
+                                                 (SHORT, field), (SHORT, name)) if key in table), "")
+    control = {"field": field, "label": label, "short": short if look else "",
                "hint": hint, "widget": widget, "value": jsonable(value)}
     if widget in ("number", "intensity", "vector", "triple"):
         control.update(zip(("min", "max", "step"), extra))
     elif widget == "int":
         control.update(zip(("min", "max"), extra))
+    elif widget == "optional":
+        control.update(step=extra[0], integer=isinstance(extra[0], int))
     elif widget == "choice":
         control["options"] = list(options or extra[0])
         if not options and len(extra) > 1:

@@ -4,7 +4,8 @@ modes side by side with the difference of two of them, each encoded as a PNG.
 The final image is ``render(scene)`` itself, and a term is the ``render(scene, aovs=True)`` term
 drawn as ``shadelab render --aov`` draws it, so what the page shows is what the command line
 writes, pixel for pixel. The rasterizer's visibility buffer of each geometry, camera and size
-is kept, so an edit of a material or a light shades it again without rasterizing.
+is kept, so an edit of a material or a light shades it again without rasterizing. (The path
+tracer and radiosity refine their pictures over time: ``progressive.py``.)
 """
 
 from typing import NamedTuple
@@ -19,6 +20,7 @@ from .state import PER_LIGHT, SPLIT_BY_LIGHT
 CLIPPED = np.array([1.0, 0.0, 1.0])    # magenta marks a pixel with a channel above 1
 PNG_LEVEL = 1                          # zlib level: the pixels are the same at any level; 1 is fast
 KEPT_BUFFERS = 8                       # visibility buffers kept per page
+IMAGE_VIEWS = ("image", "clipped")     # the views drawn from the image alone, without the AOVs
 
 
 class Frame(NamedTuple):
@@ -42,9 +44,15 @@ def frames(scene, packed, display, preview=False, buffers=None):
     if scene.render.renderer == "raster" and buffers is not None:
         buffer = kept_buffer(buffers, packed, width, height)
     pictures = {mode or "main": picture(scene, packed, display, mode, width, height, buffer) for mode in modes}
+    return framed(pictures, display, width, height)
+
+
+def framed(pictures, display, width, height):
+    """The Frames of ``pictures`` {slot: (values (H, W, 3), gamma)}, and when ``display``
+    compares the shading modes, of the difference of its pair."""
     if display.compare:
         a, b = (np.clip(np.asarray(pictures[mode][0], dtype=np.float64), 0, 1) for mode in display.pair)
-        pictures["difference"] = (np.abs(a - b) * display.gain, "linear")
+        pictures = {**pictures, "difference": (np.abs(a - b) * display.gain, "linear")}
     return [Frame(slot, png(values, gamma), width, height) for slot, (values, gamma) in pictures.items()]
 
 
@@ -63,18 +71,25 @@ def kept_buffer(buffers, packed, width, height):
 
 def picture(scene, packed, display, shading, width, height, buffer=None):
     """(values (H, W, 3) float, gamma) of ``display.view`` rendered with ``shading``."""
-    view = display.view
     options = dict(packed=packed, shading=shading, width=width, height=height, progress=False, buffer=buffer)
+    if display.view in IMAGE_VIEWS:
+        return term_picture(display, render(scene, **options), None, scene.render.gamma)
+    return term_picture(display, *render(scene, aovs=True, **options), scene.render.gamma)
+
+
+def term_picture(display, image, aovs, gamma):
+    """(values (H, W, 3), gamma) of ``display.view`` from a render's image (H, W, 3) and its
+    AOVs (None will do for the IMAGE_VIEWS); a term the AOVs lack shows as black."""
+    view = display.view
     if view == "image":
-        return render(scene, **options), scene.render.gamma
-    image, aovs = render(scene, aovs=True, **options)
+        return image, gamma
     if view == "clipped":
-        return np.where(aovs["clipped"][..., None] > 0, CLIPPED, np.clip(image, 0, 1)), scene.render.gamma
+        return np.where(np.any(np.asarray(image) > 1.0, axis=2)[..., None], CLIPPED, np.clip(image, 0, 1)), gamma
     name = view
     if view in PER_LIGHT or (view in SPLIT_BY_LIGHT and display.light is not None):
         name = f"{view}_{display.light or 0}"
-    if name not in aovs:        # a term of a light the scene does not have: nothing
-        return np.zeros((height, width, 3)), "linear"
+    if name not in aovs:        # a term of a light the scene does not have, or the renderer: nothing
+        return np.zeros(np.shape(image)), "linear"
     return aov_picture(aovs[name], view), "linear"
 
 

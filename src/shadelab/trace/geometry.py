@@ -7,6 +7,7 @@ keeps them out of the triangles); triangles go through Embree's bounding-volume 
 the light let through is the product of their kt.
 """
 
+import copy
 import os
 from typing import NamedTuple
 
@@ -62,19 +63,29 @@ class Geometry:
     exact spheres and planes, and its triangles in an Embree scene (float32 vertices)."""
 
     def __init__(self, packed):
-        self.packed = packed
+        self._take_materials(packed)
         self.n_triangles = len(packed.triangles)
-        kt = packed.materials[:, pk.KT]
-        self.triangle_kt = kt[packed.material_ids]
-        self.sphere_kt = kt[packed.sphere_material_ids]
-        self.plane_kt = kt[packed.plane_material_ids]
         self.embree = _embree_scene(packed) if self.n_triangles else None
-        self._bounds = None     # (the lights given, their _sample_bounds) of the last visibility query
         if self.n_triangles:
             corners = packed.triangles.reshape(-1, 3)
             low, high = corners.min(axis=0), corners.max(axis=0)
             margin = rk.RAY_OFFSET * (1.0 + np.abs(corners).max())
             self.bounds = low - margin, high + margin
+
+    def with_materials(self, packed):
+        """This geometry for ``packed``, the same shapes with other materials, lights or camera
+        (``PackedScene.with_material`` ...): Embree's scene is shared, not built again."""
+        other = copy.copy(self)
+        other._take_materials(packed)
+        return other
+
+    def _take_materials(self, packed):
+        self.packed = packed
+        kt = packed.materials[:, pk.KT]
+        self.triangle_kt = kt[packed.material_ids]
+        self.sphere_kt = kt[packed.sphere_material_ids]
+        self.plane_kt = kt[packed.plane_material_ids]
+        self._bounds = None     # (the lights given, their _sample_bounds) of the last visibility query
 
     def closest_hit(self, origins, dirs):
         """Rays (P, 3) float64 -> their Hit: Embree's nearest triangle, then any nearer exact shape."""

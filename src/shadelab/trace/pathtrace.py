@@ -68,12 +68,15 @@ class PathTracer:
 
     packed : from ``pack(scene, renderer="pathtrace")``, seen from packed.camera. ``max_depth``
     d, ``shadows`` False to treat every light as visible, ``background`` (RGB) for the primary
-    rays that leave the scene; ``aovs`` to keep the parts of the light (see PathTraced).
+    rays that leave the scene; ``aovs`` to keep the parts of the light (see PathTraced);
+    ``geometry``, the trace.Geometry of packed to reuse; ``tile``, the most paths traced
+    together (default: as the ray tracer's tiles), smaller for a render that must answer soon.
     """
 
     def __init__(self, packed, width, height, *, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                 aovs=False, geometry=None):
-        self.packed, self.width, self.height = packed, width, height
+                 aovs=False, geometry=None, tile=None):
+        self.packed, self.width, self.height, self.tile = packed, width, height, tile
+        self.stopped = False
         self.max_depth, self.shadows, self.aovs = max_depth, shadows, aovs
         self.background = np.asarray(background, dtype=np.float64)
         self.geometry = geometry if geometry is not None else Geometry(packed)
@@ -92,14 +95,21 @@ class PathTracer:
             self.normal, self.albedo = np.zeros((pixels, 3)), np.zeros((pixels, 3))
             self.depth, self.hits = np.zeros(pixels), np.zeros(pixels)
 
-    def trace(self, count=1, quiet=True):
-        """Add ``count`` sample passes (each one path per pixel) to the sums."""
+    def trace(self, count=1, quiet=True, stop=None):
+        """Add ``count`` sample passes (each one path per pixel) to the sums. ``stop()``, if
+        given, is asked before each tile: when it says True, tracing ends there, part of a
+        pass done, and the tracer is ``stopped`` (its sums no longer an image: start anew)."""
+        if self.stopped:
+            raise RuntimeError("this PathTracer was stopped in the middle of a pass")
         pixels = self.width * self.height
         with progress_bar(count * pixels, "path tracing", quiet=quiet) as bar:
             for s in range(self.samples, self.samples + count):
                 lights = self.packed.light_pass(s)
-                tile = tile_size(len(lights))
+                tile = min(self.tile or pixels, tile_size(len(lights)))
                 for first in range(0, pixels, tile):
+                    if stop is not None and stop():
+                        self.stopped = True
+                        return
                     size = min(tile, pixels - first)
                     self._trace_tile(s, first, size, lights)
                     bar.update(size)

@@ -2,7 +2,8 @@
 // frames (a 4-byte header length, a JSON header, a PNG) shown as they arrive.
 "use strict";
 
-const explorer = {socket: null, seq: 0, sent: {}, shown: [], last: {}, errors: [], full: [0, 0], controls: {}};
+const explorer = {socket: null, seq: 0, sent: {}, received: [], shown: [], last: {}, errors: [], full: [0, 0],
+                  controls: {}};
 window.explorer = explorer;   // what the browser tests and the benchmark read
 
 const $ = (id) => document.getElementById(id);
@@ -39,6 +40,11 @@ function edit(field, value, preview) {
 
 function onMessage(message) {
   if (message.type === "scene") buildControls(message);
+  else if (message.type === "status") {
+    explorer.note = message.seq;
+    $("status").textContent = message.text;
+    $("progress").textContent = "";
+  }
   else if (message.type === "error") showError(message);
   else if (message.type === "probe") showProbe(message);
   else if (message.type === "toml") save(new Blob([message.text], {type: "application/toml"}), "scene.toml");
@@ -48,6 +54,8 @@ function onFrame(buffer) {
   const received = performance.now();
   const length = new DataView(buffer).getUint32(0);
   const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, length)));
+  explorer.received.push(header);
+  if (explorer.received.length > 1000) explorer.received.splice(0, 500);
   const blob = new Blob([new Uint8Array(buffer, 4 + length)], {type: "image/png"});
   if (header.slot === "download") { save(blob, "shadelab.png"); return; }
   const image = document.querySelector(`img[data-slot="${header.slot}"]`);
@@ -61,7 +69,7 @@ function onFrame(buffer) {
   image.style.maxWidth = `${2 * header.full[0]}px`;
   image.decode().then(() => requestAnimationFrame(() => {
     const shown = {seq: header.seq, slot: header.slot, preview: header.preview, ms: header.ms, url, received,
-                   at: performance.now(), width: header.width, height: header.height};
+                   at: performance.now(), width: header.width, height: header.height, progress: header.progress};
     explorer.shown.push(shown);
     if (explorer.shown.length > 1000) explorer.shown.splice(0, 500);
     explorer.last[header.slot] = shown;
@@ -69,11 +77,31 @@ function onFrame(buffer) {
     if (previous) URL.revokeObjectURL(previous);
     const error = explorer.errors[explorer.errors.length - 1];
     if (error && header.seq > error.seq) $("error").hidden = true;
-    $("status").textContent = `${header.full[0]} \u00d7 ${header.full[1]} pixels` +
-      (header.preview ? `, shown at half resolution while the control moves` : "") +
-      `, rendered in ${header.ms} ms. Click a pixel to see how its intensity is made.`;
+    if (header.seq < (explorer.note ?? -1)) return;     // a picture from before the long step the status tells of
+    $("progress").textContent = header.progress ? progressText(header.progress) : "";
+    if (header.progress) {
+      $("status").textContent = `${header.full[0]} \u00d7 ${header.full[1]} pixels` +
+        (header.preview ? `, a first pass at ${header.width} \u00d7 ${header.height}` : "") +
+        (header.progress.done ? `, done in ${seconds(header.ms)}` : `, refining: ${seconds(header.ms)} since the change`) +
+        ". Click a pixel to see how its intensity is made.";
+    } else {
+      $("status").textContent = `${header.full[0]} \u00d7 ${header.full[1]} pixels` +
+        (header.preview ? `, shown at half resolution while the control moves` : "") +
+        `, rendered in ${header.ms} ms. Click a pixel to see how its intensity is made.`;
+    }
   }), () => {});
 }
+
+// A refining picture's state: "64 samples" (of the path tracer), "1,200 shots" (of radiosity).
+function progressText(p) {
+  if (p.renderer === "pathtrace") {
+    return `${p.samples.toLocaleString("en")} sample${p.samples === 1 ? "" : "s"}` + (p.done ? "" : ` of ${p.of.toLocaleString("en")}`);
+  }
+  return `${p.shots.toLocaleString("en")} shot${p.shots === 1 ? "" : "s"} on ${p.patches.toLocaleString("en")} patches` +
+    (p.converged ? ", converged" : p.done ? "" : ", converging");
+}
+
+const seconds = (ms) => (ms < 1000 ? `${Math.round(ms)} ms` : `${(ms / 1000).toFixed(1)} s`);
 
 function showError(message) {
   explorer.errors.push(message);
@@ -141,6 +169,16 @@ const unhex = (text) => [1, 3, 5].map((i) => parseInt(text.slice(i, i + 2), 16) 
 
 const WIDGETS = {
   number: (c, send) => slider(c.min, c.max, c.step, c.value, send, false),
+  // A number that may be left out (null): an empty box, which shows "auto".
+  optional(c, send) {
+    const number = element("input", {type: "number", step: c.step ?? "any", placeholder: "auto", value: c.value ?? ""});
+    number.addEventListener("change", () => {
+      if (number.value.trim() === "") { send(null, false); return; }
+      const v = c.integer ? parseInt(number.value, 10) : parseFloat(number.value);
+      send(Number.isFinite(v) ? v : number.value, false);
+    });
+    return {node: element("span", {className: "widget"}, number), set: (v) => { number.value = v ?? ""; }, number};
+  },
   int: (c, send) => slider(c.min, c.max, 1, c.value, send, true),
   choice(c, send) {
     const labels = c.labels || c.options.map(String);
@@ -195,7 +233,15 @@ const WIDGETS = {
 };
 WIDGETS.triple = WIDGETS.vector;
 
+// What the ambient view shows: the lecture's constant term, or what it stands for.
+const AMBIENT_VIEW = {pathtrace: "ambient: kd Od (1/\u03c0) \u222b I (N\u00b7w) dw, what Ia ka Od stands for",
+                      radiosity: "ambient: \u03c1 \u03a3 F B, what Ia ka Od stands for"};
+
 function buildControls(message) {
+  explorer.renderer = message.renderer;
+  $("view").querySelector('option[value="ambient"]').textContent = AMBIENT_VIEW[message.renderer] || "ambient: Ia ka Od";
+  for (const equation of document.querySelectorAll(".equation")) equation.hidden = equation.dataset.renderer !== message.renderer &&
+    !(equation.dataset.renderer === "local" && ["raster", "raytrace"].includes(message.renderer));
   PER_LIGHT = message.per_light;
   BY_LIGHT = [...message.split_by_light, ...PER_LIGHT];
   const open = {};
@@ -235,6 +281,7 @@ function buildControls(message) {
   light.value = message.display.light === null ? "all" : message.display.light;
   $("view").value = message.display.view;
   $("compare").checked = message.display.compare;
+  $("compare").disabled = message.renderer === "pathtrace";     // the path tracer has no shading modes
   showCompare(message.display.compare);
   showLightChoice();
   const files = $("scene-file");
@@ -245,6 +292,7 @@ function buildControls(message) {
 // --- what is shown ----------------------------------------------------------------------
 
 function showCompare(on) {
+  on = on && explorer.renderer !== "pathtrace";
   $("single").hidden = on;
   $("compare-grid").hidden = !on;
   $("pair").hidden = !on;
@@ -286,7 +334,10 @@ function showProbe(p) {
   const panel = $("probe");
   explorer.probe = p;
   panel.hidden = false;
-  const how = p.renderer === "raytrace" ? "ray traced" : `${MODE_NAMES[p.shading]} shading`;
+  const how = {raytrace: () => "ray traced",
+               pathtrace: () => `path traced, ${p.refined.samples} sample${p.refined.samples === 1 ? "" : "s"}`,
+               radiosity: () => `radiosity after ${p.refined.shots.toLocaleString("en")} shots, ${MODE_NAMES[p.shading]} display`,
+               raster: () => `${MODE_NAMES[p.shading]} shading`}[p.renderer]();
   panel.replaceChildren(element("h2", {textContent: `Pixel (${p.x}, ${p.y}), ${how}`}));
   if (!p.hit) {
     panel.append(element("p", {textContent: `No surface here: the background, [${rgb(p.background)}].`}));
@@ -309,6 +360,12 @@ function showProbe(p) {
   terms.append(element("tr", {}, element("td", {textContent: "stored (0 to 255)"}),
                        element("td", {className: "formula", textContent: p.clipped ? "clipped above 1" : ""}), ...cells(p.encoded)));
   panel.append(element("h3", {textContent: "Terms of the model at this pixel"}), terms);
+  if (p.renderer === "radiosity") {
+    panel.append(element("p", {className: "note", textContent: "Radiosity: B = E + \u03c1 \u03a3 F B of the patches, " +
+      "spread over the pixels, plus the lights' highlight per pixel; its ambient term is the light of the other patches " +
+      "and the environment (B \u2212 E), its diffuse term E the lights' own."}));
+    return;
+  }
 
   const factors = element("table", {}, element("tr", {}, ...["light", "kind", "IL", "N\u00b7L", "R\u00b7V", "fatt", "spot"]
     .map((t) => element("th", {innerHTML: notation(t)}))));
@@ -338,11 +395,12 @@ function showProbe(p) {
     }
   }
   const where = {raytrace: "Ray traced: the model is evaluated where the pixel's primary ray hits, with shadow rays; kr I(R) and kt I(T) add what the mirror and refracted rays bring.",
+                 pathtrace: "Path traced: the lights' terms are evaluated where the pixel's primary rays hit, with shadow rays (shown here for the hit through the pixel's centre); the ambient term is what the paths brought from other surfaces and the environment, the integral Ia ka Od stands for; kr I(R) and kt I(T) what the mirror and refracted paths brought.",
                  phong: "Phong: the model is evaluated at this pixel, with the interpolated normal.",
                  flat: "Flat: the model is evaluated once, at the triangle's centroid with its face normal.",
                  gouraud: "Gouraud: the model is evaluated at the triangle's corners; the pixel is weight \u00d7 I summed over them."};
   panel.append(element("h3", {textContent: "Where the model was evaluated"}),
-               element("p", {className: "note", textContent: where[p.renderer === "raytrace" ? "raytrace" : p.shading] + " Directions point away from the surface: L towards the light, V towards the eye, R = 2 (N\u00b7L) N \u2212 L."}),
+               element("p", {className: "note", textContent: (where[p.renderer] || where[p.shading]) + " Directions point away from the surface: L towards the light, V towards the eye, R = 2 (N\u00b7L) N \u2212 L."}),
                geometry);
 }
 
