@@ -344,7 +344,7 @@ def test_an_edit_restarts_the_path_tracer_and_a_material_edit_keeps_its_geometry
     before = progressive.refinement(snap.scene, state.packed_arrays(), snap.display)
     refined(before, until=lambda r: r.samples >= 8)
     for field, value, kept in (("materials.white.kd", 0.5, True), ("lights", None, True),
-                               ("camera.fov", 45, True), ("materials.white.kt", 0.2, False),
+                               ("camera.fov", 45, True), ("materials.white.kt", 0.2, True),
                                ("objects[9].size", [0.5, 1.0, 0.5], False)):
         if field == "lights":
             state.handle({"op": "add_light"})
@@ -356,7 +356,7 @@ def test_an_edit_restarts_the_path_tracer_and_a_material_edit_keeps_its_geometry
         after = progressive.refinement(snap.scene, packed, snap.display, before)
         shown = refined(after, until=lambda r: r.samples >= 2)
         assert [info["samples"] for info, _ in shown] == [1, 2], f"{field}: the count starts again"
-        assert (after.geometry is before.geometry) is kept, f"{field}: Embree's scene built again: {not kept}"
+        assert (after.geometry.embree is before.geometry.embree) is kept, f"{field}: Embree's scene built again"
         assert np.array_equal(decoded(shown[-1][1][0].png), encode(shadelab.render(snap.scene, samples=2))), field
         before = after
 

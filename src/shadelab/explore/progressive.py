@@ -24,7 +24,6 @@ import time
 
 import numpy as np
 
-from .. import packed as pk
 from ..rendering import path_traced_image, radiosity_image
 from ..scene.fields import SceneError
 from ..scene.scene import SHADING_MODES
@@ -99,7 +98,9 @@ class PathRefinement(Refinement):
         super().__init__(scene, packed, single(display), held)
         self.aovs = needs_aovs(scene, display)
         self.tracer = None
-        self.geometry = previous.geometry if previous is not None and same_geometry(previous.packed, packed) else None
+        self.geometry = None
+        if previous is not None and previous.geometry is not None and same_shapes(previous.packed, packed):
+            self.geometry = previous.geometry.with_materials(packed)
         self.seconds_per_path = previous.seconds_per_path if previous is not None else None
         self.target = min(scene.render.samples, MAX_SAMPLES)
 
@@ -339,12 +340,11 @@ def single(display):
     return dataclasses.replace(display, compare=False)
 
 
-def same_geometry(before, after):
-    """Whether a trace.Geometry of packing ``before`` serves packing ``after``: the same
-    shapes (edits keep the arrays they do not change) and the same kt, which filters shadow rays."""
+def same_shapes(before, after):
+    """Whether packing ``after`` has the shapes of ``before`` (edits keep the arrays they do
+    not change), so that a trace.Geometry of one serves the other ``with_materials``."""
     shapes = ("triangles", "material_ids", "spheres", "sphere_material_ids", "planes", "plane_material_ids")
-    return (all(getattr(before, name) is getattr(after, name) for name in shapes)
-            and np.array_equal(before.materials[:, pk.KT], after.materials[:, pk.KT]))
+    return all(getattr(before, name) is getattr(after, name) for name in shapes)
 
 
 def patch_count(packed, patch_size):
