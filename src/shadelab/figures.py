@@ -365,7 +365,7 @@ def cornell_box():
                   [[Panel(local, [(None, f"local model: Ia ka Od, Ia = {CORNELL_IA}")]),
                     Panel(radiosity, [(None, "radiosity (hemicube form factors)")]),
                     Panel(traced, [(None, f"path traced, {PATHS} paths per pixel")]),
-                    Panel(traced, [(None, "path traced - local (grey: equal)")], minus=local)]])
+                    Panel(traced, [(None, "(path traced - local) x 3, grey: equal")], minus=local, gain=3.0)]])
 
 
 def ambient_term():
