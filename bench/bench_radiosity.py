@@ -84,7 +84,7 @@ def main():
         print(f"{name:40s} {seconds:9.3f} {TARGETS[name]:8.2f}")
 
     shown = radiosity.radiosity_render(packed, scene.render.width, scene.render.height,
-                                       patch_size=settings.patch_size, hemicube=settings.hemicube)
+                                       patch_size=settings.patch_size, hemicube=settings.hemicube).shown
     image = shadelab.Image(shown.color.reshape(scene.render.height, scene.render.width, 3), scene.render.gamma)
     shadelab.save_image(image, args.out)
     print(f"wrote {args.out}")

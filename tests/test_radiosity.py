@@ -170,8 +170,9 @@ def cornell_like():
 @pytest.mark.parametrize("shading", ["flat", "gouraud"])
 def test_the_display_shows_the_radiosities_and_its_parts_add_up(shading):
     packed = shadelab.pack(cornell_like(), "radiosity")
-    shown = radiosity.radiosity_render(packed, 48, 40, patch_size=0.3, hemicube=32, shading=shading,
-                                       background=(0.1, 0.2, 0.3))
+    solved = radiosity.radiosity_render(packed, 48, 40, patch_size=0.3, hemicube=32, shading=shading,
+                                        background=(0.1, 0.2, 0.3))
+    shown = solved.shown
     ids = shown.buffer.ids.reshape(-1)
     covered = ids >= 0
     assert 200 < covered.sum() < ids.size
@@ -179,7 +180,7 @@ def test_the_display_shows_the_radiosities_and_its_parts_add_up(shading):
     assert_allclose(parts[covered], shown.color[covered], rtol=1e-6, atol=1e-6)
     assert_allclose(shown.color[~covered], np.broadcast_to([0.1, 0.2, 0.3], (np.count_nonzero(~covered), 3)))
     assert np.all(shown.specular[covered] >= 0) and shown.specular.max() > 0.01
-    solution = shown.solution
+    solution = solved.solution
     if shading == "flat":
         diffuse = shown.intrinsic + shown.diffuse + shown.ambient
         assert_allclose(diffuse[covered], solution.B[ids[covered]], rtol=1e-6, atol=1e-7)
@@ -190,7 +191,7 @@ def test_the_display_shows_the_radiosities_and_its_parts_add_up(shading):
 def test_gouraud_spreads_a_uniform_radiosity_unchanged():
     scene = shadelab.Scene(ambient=0.5, camera=shadelab.Camera(position=[0.5, 2, 3]),
                            objects=[shadelab.Box(size=[1, 1, 1], material=shadelab.Material(color=[1, 0.5, 0.2], ks=0))])
-    shown = radiosity.radiosity_render(shadelab.pack(scene, "radiosity"), 32, 32, patch_size=0.2, hemicube=16)
+    shown = radiosity.radiosity_render(shadelab.pack(scene, "radiosity"), 32, 32, patch_size=0.2, hemicube=16).shown
     covered = shown.buffer.ids.reshape(-1) >= 0
     assert_allclose(shown.color[covered], np.broadcast_to(0.6 * 0.5 * np.array([1, 0.5, 0.2]),
                                                           (covered.sum(), 3)), rtol=0, atol=1e-6)

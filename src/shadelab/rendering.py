@@ -151,14 +151,14 @@ def path_traced_image(traced, packed, width, height, settings, aovs=False, denoi
 def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, settings):
     from .radiosity import radiosity_render
 
-    shown = radiosity_render(packed, width, height, patch_size=options.patch_size, hemicube=options.hemicube,
-                             tolerance=options.tolerance, shading=mode, shadows=shadows,
-                             background=settings.background, max_shots=options.max_shots, quiet=not progress)
-    return radiosity_image(shown, shown.patches, packed, width, height, settings, aovs)
+    solved = radiosity_render(packed, width, height, patch_size=options.patch_size, hemicube=options.hemicube,
+                              tolerance=options.tolerance, shading=mode, shadows=shadows,
+                              background=settings.background, max_shots=options.max_shots, quiet=not progress)
+    return radiosity_image(solved.shown, solved.patches, packed, width, height, settings, aovs)
 
 
 def radiosity_image(shown, patches, packed, width, height, settings, aovs=False):
-    """A radiosity Display (or RadiosityRender) of the Patches of ``packed`` as ``render``
+    """A radiosity Display ``shown`` of the Patches of ``packed`` as ``render``
     returns it: the Image, with ``aovs`` and the dict of AOVs (intrinsic, ambient, diffuse,
     specular, normal, depth, coverage, clipped)."""
     from .model import surface_arrays

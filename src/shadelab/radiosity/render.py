@@ -49,15 +49,10 @@ class RadiosityGeometry(NamedTuple):
 
 
 class RadiosityRender(NamedTuple):
-    """color, intrinsic, diffuse, ambient, specular : (H*W, 3) float32 (see ``display``);
-    buffer : the VisibilityBuffer of the patches; solution : the Solution; patches : the Patches."""
+    """shown : the Display (the image, its parts, the patches' VisibilityBuffer); solution :
+    the Solution; patches : the Patches."""
 
-    color: np.ndarray
-    intrinsic: np.ndarray
-    diffuse: np.ndarray
-    ambient: np.ndarray
-    specular: np.ndarray
-    buffer: object
+    shown: object
     solution: object
     patches: object
 
@@ -112,4 +107,4 @@ def radiosity_render(packed, width, height, *, patch_size=None, hemicube=128, to
     solution = solve(packed, patches, geometry.form_factors, tolerance, shadows,
                      geometry.shadows(packed) if shadows and len(packed.lights) else None, max_shots)
     shown = display(packed, patches, solution, width, height, shading, shadows, background, quiet=quiet)
-    return RadiosityRender(*shown, solution, patches)
+    return RadiosityRender(shown, solution, patches)
