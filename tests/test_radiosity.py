@@ -265,3 +265,12 @@ def test_the_compiled_kernels_match_their_source():
     other = pure.radiosity.solve(packed, patches, compiled, 1e-5)
     assert one.shots == other.shots > len(patches.areas)
     assert_allclose(one.B, other.B, rtol=1e-12, atol=1e-12)
+
+
+def test_form_factors_that_would_not_fit_in_memory_are_refused_before_they_start(monkeypatch):
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    radiosity.clear_cache()
+    monkeypatch.setattr(radiosity_cache, "available_memory", lambda: 1 << 20)
+    with pytest.raises(shadelab.SceneError, match=r"^radiosity\.patch_size: 3636 patches need \d+ MiB for their form "
+                                                  r"factors, more than the 1 MiB free \(a larger patch_size makes fewer\)$"):
+        radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=64)

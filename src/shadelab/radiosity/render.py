@@ -19,7 +19,7 @@ from .. import packed as pk
 from ..scene.fields import SceneError
 from ..scene.scene import MAX_HEMICUBE
 from .display import display
-from .hemicube import form_factors
+from .hemicube import form_factor_bytes, form_factors
 from .patches import split
 from .solve import opaque, solve
 
@@ -69,12 +69,34 @@ def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True):
     if len(packed.spheres) or len(packed.planes):
         raise ValueError('radiosity needs a packing of triangles only: pack(scene, "radiosity")')
     patches = split(packed, patch_size)
+    _check_memory(len(patches.areas), hemicube)
     kept = RadiosityGeometry(patches, form_factors(patches, hemicube, quiet), [], packed.triangles,
                              packed.material_ids)
     _cache[key] = kept
     while len(_cache) > CACHED:
         _cache.popitem(last=False)
     return kept
+
+
+def _check_memory(n, hemicube):
+    """SceneError, before anything is allocated, where n patches' form factors would not fit
+    in the memory the machine has free."""
+    needed, free = form_factor_bytes(n, hemicube), available_memory()
+    if free is not None and needed > free:
+        raise SceneError(f"{n} patches need {needed / 2 ** 20:,.0f} MiB for their form factors, more than the "
+                         f"{free / 2 ** 20:,.0f} MiB free (a larger patch_size makes fewer)", "radiosity.patch_size")
+
+
+def available_memory():
+    """Bytes of memory free for a new allocation (Linux's MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
 
 
 def clear_cache():
