@@ -177,7 +177,7 @@ def _follow(geometry, origin, direction, bounces):
         hit, surface = hit_surface(geometry, batch)
         if hit.prim[0] < 0:
             break
-        batch = _secondary_rays(surface, batch, geometry.packed.materials)
+        batch = _secondary_rays(surface, batch, geometry.packed.materials, 0.0)
         path.append((surface.points[0], batch.dirs[0], batch.weights[0]))
     return path
 
@@ -427,3 +427,50 @@ def test_a_many_sample_area_light_is_traced_in_tiles_its_visibility_fits():
         tracemalloc.stop()
     assert np.asarray(image).max() > 0.1
     assert peak < 3 * VIS_ENTRIES * 8, f"peak {peak / 2**20:.0f} MB"
+
+
+def _trap(**render):
+    """The camera inside two nested spheres that each reflect and transmit half: every ray
+    that meets one splits in two, and the ray tree doubles at each level."""
+    half = shadelab.Material(color=[0.9, 0.95, 1], kd=0.3, ks=0.5, n=50, kr=0.5, kt=0.5, ior=1.5)
+    return shadelab.Scene(render=shadelab.RenderSettings(width=8, height=6, renderer="raytrace", **render),
+                          camera=shadelab.Camera(position=[0, 0, 0.5], look_at=[0, 0, -1]), ambient=0.2,
+                          lights=[shadelab.PointLight(position=[0.2, 0.3, 0], intensity=0.8)], materials={"half": half},
+                          objects=[shadelab.Sphere(radius=2, material="half"), shadelab.Sphere(radius=3, material="half")])
+
+
+def test_adc_bailout_cuts_the_ray_tree_where_a_branch_weighs_less_than_it():
+    """With kr = kt = 0.5 a branch of level k weighs 2^-k of its pixel: with the bailout 1/1024,
+    the tree stops after level 10, whatever max_depth, so 64 levels cost what 10 do and give
+    the very image of the whole tree cut at 10 (2^64 rays per pixel without it)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    deep = shadelab.render(_trap(max_depth=64), progress=False)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert np.array_equal(deep, shadelab.render(_trap(max_depth=10, adc_bailout=0.0), progress=False))
+    assert not np.array_equal(deep, shadelab.render(_trap(max_depth=11, adc_bailout=0.0), progress=False))
+    assert peak < 20e6
+
+
+def test_adc_bailout_is_a_checked_scene_key():
+    with pytest.raises(shadelab.SceneError, match=r"^scene\.toml: render\.adc_bailout: must be between 0 and 1, got 2$"):
+        shadelab.parse_scene("[render]\nadc_bailout = 2\n", source="scene.toml")
+
+
+def test_the_ray_tracers_memory_does_not_grow_with_samples():
+    """Each sample's draw of an area light is made when its pass comes, not kept for all of
+    them (a 4096-sample light at 1024 rays per pixel held 570 MB of light rows)."""
+    import tracemalloc
+
+    light = shadelab.SphereLight(position=[3, 3, 6], radius=0.5, samples=512)
+    peaks = []
+    for samples in (2, 32):
+        scene = shadelab.Scene(render=shadelab.RenderSettings(width=8, height=8, renderer="raytrace", samples=samples),
+                               lights=[light], objects=[shadelab.Sphere(radius=3)])
+        tracemalloc.start()
+        shadelab.render(scene, progress=False)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    assert peaks[1] < 1.3 * peaks[0]

@@ -103,7 +103,7 @@ def _ray_traced(packed, aovs, width, height, shadows, progress, settings, sample
     from .trace import trace_image
 
     traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
-                         background=settings.background, aovs=aovs, quiet=not progress)
+                         background=settings.background, aovs=aovs, quiet=not progress, bailout=settings.adc_bailout)
     image = Image(traced.color.reshape(height, width, 3), settings.gamma)
     if not aovs:
         return image

@@ -32,7 +32,10 @@ class RenderSettings:
 
     ``renderer = "raytrace"`` ray traces the scene instead of rasterizing it: ``max_depth``
     bounces of mirror reflection and refraction (0 = primary rays only), ``samples`` rays per
-    pixel (1 = through the pixel centre; more are jittered within strata, seeded by ``seed``).
+    pixel (1 = through the pixel centre; more are jittered within strata, seeded by ``seed``);
+    a mirror or refracted ray whose weight in its pixel (the product of the kr and kt on its
+    way) falls below ``adc_bailout`` is not traced, as POV-Ray's adc_bailout, so that a tree of
+    kr + kt branches stays bounded (the image differs from the whole tree's by less than it).
     ``shadows`` switches shadow rays on or off in either renderer; left out, the ray tracer
     casts them and the rasterizer does not.
 
@@ -53,6 +56,7 @@ class RenderSettings:
         gamma = "linear"
         renderer = "raytrace"
         max_depth = 5
+        adc_bailout = 0.0009765625
         samples = 1
         seed = 0
         shadows = true
@@ -66,6 +70,7 @@ class RenderSettings:
     gamma: str = "linear"
     renderer: str = "raster"
     max_depth: int = 5
+    adc_bailout: float = 1.0 / 1024
     samples: int = 1
     seed: int = 0
     shadows: bool | None = None
@@ -79,6 +84,7 @@ class RenderSettings:
         self.gamma = choice(self.gamma, "gamma", GAMMAS)
         self.renderer = choice(self.renderer, "renderer", RENDERERS)
         self.max_depth = integer(self.max_depth, "max_depth", 0, MAX_DEPTH)
+        self.adc_bailout = number(self.adc_bailout, "adc_bailout", 0.0, 1.0)
         self.samples = integer(self.samples, "samples", 1, MAX_SAMPLES)
         self.seed = integer(self.seed, "seed", 0)
         self.shadows = None if self.shadows is None else boolean(self.shadows, "shadows")

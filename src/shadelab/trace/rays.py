@@ -114,11 +114,13 @@ def refract(V: vec3, N: vec3, eta: cython.double) -> tuple[vec3, cython.bint]:
 @cython.nogil
 def _bounce(k: cython.Py_ssize_t, normals: cython.double[:, ::1], views: cython.double[:, ::1],
             geometric: cython.double[:, ::1], open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
-            materials: cython.double[:, ::1], weights: cython.double[::1], directions: cython.bint) -> bounce_t:
+            materials: cython.double[:, ::1], weights: cython.double[::1], bailout: cython.double,
+            directions: cython.bint) -> bounce_t:
     """The secondary rays of hit k: (R, weight along R, T, weight along T); weight 0 means none.
     A closed surface bends T by Snell's law (entering where G.V > 0, G outward); an open one is
-    a thin sheet that lets T through unbent. Total internal reflection sends kt along R.
-    Without ``directions`` only the weights are right (R is left V)."""
+    a thin sheet that lets T through unbent. Total internal reflection sends kt along R. A ray
+    whose weight would be below ``bailout`` is none (POV-Ray's adc_bailout). Without
+    ``directions`` only the weights are right (R is left V)."""
     m: cython.Py_ssize_t = material_ids[k]
     wr: cython.double = weights[k] * materials[m, KR]
     wt: cython.double = weights[k] * materials[m, KT]
@@ -139,21 +141,25 @@ def _bounce(k: cython.Py_ssize_t, normals: cython.double[:, ::1], views: cython.
         T = bent[0]
         if not bent[1]:
             wr, wt = wr + wt, 0.0
+    if wr < bailout:
+        wr = 0.0
+    if wt < bailout:
+        wt = 0.0
     return R, wr, T, wt
 
 
 def count_secondary(normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
                     open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
-                    materials: cython.double[:, ::1], weights: cython.double[::1],
+                    materials: cython.double[:, ::1], weights: cython.double[::1], bailout: cython.double,
                     starts: cython.longlong[::1]) -> cython.longlong:
     """starts (P,): the row of each hit's first secondary ray among all of them (each spawns 0, 1
-    or 2); returns their total."""
+    or 2, none of weight below ``bailout``); returns their total."""
     k: cython.Py_ssize_t
     rays: bounce_t
     total: cython.longlong = 0
     count: cython.longlong
     for k in prange(normals.shape[0], nogil=True):
-        rays = _bounce(k, normals, views, geometric, open_surface, material_ids, materials, weights, False)
+        rays = _bounce(k, normals, views, geometric, open_surface, material_ids, materials, weights, bailout, False)
         starts[k] = cython.cast(cython.int, rays[1] > 0.0) + cython.cast(cython.int, rays[3] > 0.0)
     with cython.nogil:
         for k in range(normals.shape[0]):
@@ -166,11 +172,13 @@ def count_secondary(normals: cython.double[:, ::1], views: cython.double[:, ::1]
 def spawn_secondary(points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
                     geometric: cython.double[:, ::1], open_surface: cython.uchar[::1],
                     material_ids: cython.longlong[::1], materials: cython.double[:, ::1],
-                    weights: cython.double[::1], pixels: cython.longlong[::1], branches: cython.schar[::1],
-                    starts: cython.longlong[::1], origins: cython.double[:, ::1], dirs: cython.double[:, ::1],
+                    weights: cython.double[::1], bailout: cython.double, pixels: cython.longlong[::1],
+                    branches: cython.schar[::1], starts: cython.longlong[::1], origins: cython.double[:, ::1],
+                    dirs: cython.double[:, ::1],
                     out_weights: cython.double[::1], out_pixels: cython.longlong[::1],
                     out_branches: cython.schar[::1]):
-    """Write the secondary rays of every hit from row starts[k]: origins offset off the surface,
+    """Write the secondary rays of every hit from row starts[k] (as ``count_secondary`` counted
+    them with the same ``bailout``): origins offset off the surface,
     unit directions, weights (the parent's times kr or kt), pixels and branches (a primary
     ray's children take REFLECTED or TRANSMITTED, later rays keep their parent's)."""
     k: cython.Py_ssize_t
@@ -184,7 +192,7 @@ def spawn_secondary(points: cython.double[:, ::1], normals: cython.double[:, ::1
     w: cython.double
     branch: cython.schar
     for k in prange(points.shape[0], nogil=True):
-        rays = _bounce(k, normals, views, geometric, open_surface, material_ids, materials, weights, True)
+        rays = _bounce(k, normals, views, geometric, open_surface, material_ids, materials, weights, bailout, True)
         p = (points[k, 0], points[k, 1], points[k, 2])
         G = (geometric[k, 0], geometric[k, 1], geometric[k, 2])
         j = starts[k]

@@ -52,39 +52,41 @@ class Traced(NamedTuple):
 
 
 def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                aovs=False, quiet=False):
+                aovs=False, quiet=False, bailout=1.0 / 1024):
     """Ray trace ``packed`` (from ``pack(scene, renderer="raytrace")``), seen from
     packed.camera, into a Traced (see there) of height x width pixels.
 
     ``samples`` rays per pixel: 1 through the centre, more jittered in a stratified grid (seeded
     by packed.seed), sample s lit by the light rows of ``packed.light_pass(s)``. ``max_depth``
-    bounces of reflection and refraction; ``shadows`` False treats every light as visible;
-    ``background`` (RGB) is what a ray leaving the scene sees.
+    bounces of reflection and refraction, a branch whose weight in its pixel falls below
+    ``bailout`` not traced; ``shadows`` False treats every light as visible; ``background``
+    (RGB) is what a ray leaving the scene sees. Samples are summed as they come: memory does
+    not grow with their number.
     """
     geometry = Geometry(packed)
     camera = packed.camera
     frame = camera_frame(camera, width, height)
-    light_sets = [packed.light_pass(s) for s in range(samples)]
     pixels = width * height
     acc = _Accumulators(pixels, packed.n_lights, aovs)
     background = np.asarray(background, dtype=np.float64)
     grid = _strata(samples)
-    tile = tile_size(max(len(rows) for rows in light_sets))
-    with progress_bar(pixels, "ray tracing", quiet=quiet) as bar:
-        for first in range(0, pixels, tile):
-            count = min(tile, pixels - first)
-            for s in range(samples):
+    tile = tile_size(len(packed.lights))
+    with progress_bar(pixels * samples, "ray tracing", quiet=quiet) as bar:
+        for s in range(samples):
+            lights = packed.light_pass(s)
+            for first in range(0, pixels, tile):
+                count = min(tile, pixels - first)
                 jitter = _jitter(grid, s, packed.seed, first, count) if samples > 1 else np.zeros((0, 2))
                 origins, dirs = np.empty((count, 3)), np.empty((count, 3))
                 rk.primary_rays(first, width, height, jitter, frame, camera.orthographic, origins, dirs)
                 rays = Rays(origins, dirs, np.ones(count), np.arange(first, first + count),
                             np.zeros(count, np.int8))
-                _trace_rays(geometry, rays, light_sets[s], max_depth, shadows, background, acc)
-            bar.update(count)
+                _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc)
+                bar.update(count)
     return acc.result(samples)
 
 
-def _trace_rays(geometry, rays, lights, max_depth, shadows, background, acc):
+def _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc):
     """Follow one tile's rays, bounce by bounce, adding what each finds to ``acc``."""
     packed = geometry.packed
     for depth in range(max_depth + 1):
@@ -106,22 +108,24 @@ def _trace_rays(geometry, rays, lights, max_depth, shadows, background, acc):
             acc.add_primary(rays.pixels, surface, factors, packed.camera)
         if depth == max_depth:
             return
-        rays = _secondary_rays(surface, rays, packed.materials)
+        rays = _secondary_rays(surface, rays, packed.materials, bailout)
         if len(rays.pixels) == 0:
             return
 
 
-def _secondary_rays(surface, rays, materials):
-    """The mirror and refracted rays that the hits at ``surface`` spawn (materials with kr or kt)."""
+def _secondary_rays(surface, rays, materials, bailout):
+    """The mirror and refracted rays that the hits at ``surface`` spawn (materials with kr or
+    kt), none of weight below ``bailout``."""
     starts = np.empty(len(rays.pixels), np.int64)
     open_surface = surface.open_surface.view(np.uint8)
     total = rk.count_secondary(surface.normals, surface.views, surface.geometric, open_surface,
-                               surface.material_ids, materials, rays.weights, starts)
+                               surface.material_ids, materials, rays.weights, bailout, starts)
     out = Rays(np.empty((total, 3)), np.empty((total, 3)), np.empty(total), np.empty(total, np.int64),
                np.empty(total, np.int8))
     if total:
         rk.spawn_secondary(surface.points, surface.normals, surface.views, surface.geometric, open_surface,
-                           surface.material_ids, materials, rays.weights, rays.pixels, rays.branches, starts, *out)
+                           surface.material_ids, materials, rays.weights, bailout, rays.pixels, rays.branches, starts,
+                           *out)
     return out
 
 
