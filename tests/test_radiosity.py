@@ -268,9 +268,13 @@ def test_the_compiled_kernels_match_their_source():
 
 
 def test_form_factors_that_would_not_fit_in_memory_are_refused_before_they_start(monkeypatch):
+    from shadelab import budget
+
     packed = shadelab.pack(cornell_like(), "radiosity")
     radiosity.clear_cache()
-    monkeypatch.setattr(radiosity_cache, "available_memory", lambda: 1 << 20)
-    with pytest.raises(shadelab.SceneError, match=r"^radiosity\.patch_size: 3636 patches need \d+ MiB for their form "
-                                                  r"factors, more than the 1 MiB free \(a larger patch_size makes fewer\)$"):
+    monkeypatch.setattr(budget, "available_memory", lambda: 1 << 20)
+    with pytest.raises(shadelab.SceneError, match=r"^radiosity\.patch_size: the render needs about \d+ MiB \(the form "
+                                                  r"factors of 3,636 patches: \d+ MiB\), more than the 1 MiB free "
+                                                  r"\(--max-memory to allow more\)$"):
         radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=64)
+    radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=16, max_memory=1 << 30)

@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 
+from .budget import check
 from .image import Image
 from .model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot
 from .packed import pack
@@ -12,7 +13,7 @@ from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MO
 
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
-           samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None):
+           samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None, max_memory=None):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -38,7 +39,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     rasterizer's VisibilityBuffer of this geometry, camera and size, from an earlier
     ``visibility(...)``, so that a change of materials or lights shades it again without
     rasterizing. ``progress`` False keeps a long render from drawing its progress bar on the
-    terminal.
+    terminal. A render whose memory, estimated before it starts (``budget``), exceeds
+    ``max_memory`` bytes (default: what the machine has free) is refused with one line.
     """
     settings = scene.render
     renderer = choice(settings.renderer if renderer is None else renderer, "renderer", RENDERERS)
@@ -51,6 +53,7 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     denoise = settings.denoise if denoise is None else boolean(denoise, "denoise")
     if denoise and renderer != "pathtrace":
         raise SceneError(f'only the path tracer\'s images are denoised (the renderer is "{renderer}")', "denoise")
+    check(scene, renderer, width, height, aovs or denoise, max_memory)
     exact = renderer in TRACERS
     if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
         packed = pack(scene, renderer)
@@ -59,7 +62,7 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     if renderer == "pathtrace":
         return _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise)
     if renderer == "radiosity":
-        return _radiosity(packed, scene.radiosity, aovs, width, height, mode, shadows, progress, settings)
+        return _radiosity(packed, scene.radiosity, aovs, width, height, mode, shadows, progress, settings, max_memory)
     return _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
 
 
@@ -148,12 +151,13 @@ def path_traced_image(traced, packed, width, height, settings, aovs=False, denoi
     return image, out
 
 
-def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, settings):
+def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, settings, max_memory):
     from .radiosity import radiosity_render
 
     solved = radiosity_render(packed, width, height, patch_size=options.patch_size, hemicube=options.hemicube,
                               tolerance=options.tolerance, shading=mode, shadows=shadows,
-                              background=settings.background, max_shots=options.max_shots, quiet=not progress)
+                              background=settings.background, max_shots=options.max_shots, quiet=not progress,
+                              max_memory=max_memory)
     return radiosity_image(solved.shown, solved.patches, packed, width, height, settings, aovs)
 
 

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import packed as pk
+from ..budget import refuse
 from ..scene.fields import SceneError
 from ..scene.scene import MAX_HEMICUBE
 from .display import display
@@ -57,8 +58,10 @@ class RadiosityRender(NamedTuple):
     patches: object
 
 
-def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True):
-    """The RadiosityGeometry of ``packed`` (triangles only), from the cache when it holds it."""
+def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True, max_memory=None):
+    """The RadiosityGeometry of ``packed`` (triangles only), from the cache when it holds it;
+    form factors that would need more than ``max_memory`` bytes (default: the memory free) are
+    refused before they start."""
     if not 8 <= int(hemicube) <= MAX_HEMICUBE:
         raise SceneError(f"must be from 8 to {MAX_HEMICUBE}, got {hemicube}", "radiosity.hemicube")
     key = (_digest(packed.triangles, packed.material_ids), patch_size, int(hemicube))
@@ -69,7 +72,7 @@ def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True):
     if len(packed.spheres) or len(packed.planes):
         raise ValueError('radiosity needs a packing of triangles only: pack(scene, "radiosity")')
     patches = split(packed, patch_size)
-    _check_memory(len(patches.areas), hemicube)
+    _check_memory(len(patches.areas), hemicube, max_memory)
     kept = RadiosityGeometry(patches, form_factors(patches, hemicube, quiet), [], packed.triangles,
                              packed.material_ids)
     _cache[key] = kept
@@ -78,25 +81,11 @@ def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True):
     return kept
 
 
-def _check_memory(n, hemicube):
+def _check_memory(n, hemicube, limit=None):
     """SceneError, before anything is allocated, where n patches' form factors would not fit
-    in the memory the machine has free."""
-    needed, free = form_factor_bytes(n, hemicube), available_memory()
-    if free is not None and needed > free:
-        raise SceneError(f"{n} patches need {needed / 2 ** 20:,.0f} MiB for their form factors, more than the "
-                         f"{free / 2 ** 20:,.0f} MiB free (a larger patch_size makes fewer)", "radiosity.patch_size")
-
-
-def available_memory():
-    """Bytes of memory free for a new allocation (Linux's MemAvailable), or None where unknown."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return None
+    in ``limit`` bytes (default: the memory the machine has free)."""
+    needed = form_factor_bytes(n, hemicube)
+    refuse(needed, needed, "radiosity.patch_size", f"the form factors of {n:,} patches", limit)
 
 
 def clear_cache():
@@ -114,14 +103,14 @@ def _digest(*arrays):
 
 
 def radiosity_render(packed, width, height, *, patch_size=None, hemicube=128, tolerance=1e-3, shading="gouraud",
-                     shadows=True, background=(0.0, 0.0, 0.0), max_shots=None, quiet=True):
+                     shadows=True, background=(0.0, 0.0, 0.0), max_shots=None, quiet=True, max_memory=None):
     """Radiosity of ``packed`` (``pack(scene, "radiosity")``) seen from packed.camera at
     width x height: patches no larger than ``patch_size``, form factors by hemicubes of
     ``hemicube`` pixels (both kept for the next call), shot until converged to ``tolerance``
     or ``max_shots``, displayed with ``shading`` ("gouraud", "flat"; "phong" is gouraud).
     ``shadows``: shadow rays for the lights' direct terms. Returns a RadiosityRender; prints
     one warning line to stderr, unless ``quiet``, when a material has kr or kt (ignored)."""
-    geometry = radiosity_geometry(packed, patch_size, hemicube, quiet)
+    geometry = radiosity_geometry(packed, patch_size, hemicube, quiet, max_memory)
     patches = geometry.patches
     used = np.unique(packed.material_ids[patches.source])
     if not quiet and np.any(packed.materials[used][:, [pk.KR, pk.KT]] > 0.0):

@@ -60,6 +60,10 @@ class SceneObject:
         """The object as a Mesh in its own frame."""
         raise NotImplementedError
 
+    def triangle_count(self):
+        """How many triangles ``tessellate`` makes, known before it makes them."""
+        raise NotImplementedError
+
     def world_mesh(self):
         return self.tessellate().transformed(self.transform())
 
@@ -85,6 +89,9 @@ class Sphere(SceneObject):
     def tessellate(self):
         normals, faces = icosphere(self.subdivisions)
         return Mesh(self.center + self.radius * normals, faces, normals)
+
+    def triangle_count(self):
+        return 20 * 4 ** self.subdivisions
 
 
 @dataclass(kw_only=True)
@@ -133,6 +140,9 @@ class Plane(SceneObject):
         faces = np.concatenate([np.c_[a.ravel(), b.ravel(), c.ravel()], np.c_[a.ravel(), c.ravel(), d.ravel()]])
         return Mesh(vertices, faces, np.tile(normal, (len(vertices), 1)), closed=False)
 
+    def triangle_count(self):
+        return 2 * self.subdivisions ** 2
+
 
 @dataclass(kw_only=True)
 class Box(SceneObject):
@@ -171,6 +181,9 @@ class Box(SceneObject):
                 faces += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
         vertices = self.center + 0.5 * np.array(vertices) * self.size
         return Mesh(vertices, np.array(faces), np.array(normals))
+
+    def triangle_count(self):
+        return 12
 
 
 @dataclass(kw_only=True)
@@ -211,6 +224,9 @@ class Cylinder(SceneObject):
             faces.append(fan + base)
         return Mesh(self.center + np.concatenate(vertices), np.concatenate(faces), np.concatenate(normals))
 
+    def triangle_count(self):
+        return 4 * self.segments           # two per side, one per cap sector on each cap
+
 
 @dataclass(kw_only=True)
 class Torus(SceneObject):
@@ -246,6 +262,9 @@ class Torus(SceneObject):
         faces = np.concatenate([np.c_[a.ravel(), b.ravel(), c.ravel()], np.c_[a.ravel(), c.ravel(), d.ravel()]])
         return Mesh(vertices.reshape(-1, 3), faces, normals.reshape(-1, 3))
 
+    def triangle_count(self):
+        return 2 * self.segments * self.tube_segments
+
 
 @dataclass(kw_only=True)
 class MeshObject(SceneObject):
@@ -275,6 +294,9 @@ class MeshObject(SceneObject):
 
     def tessellate(self):
         return self.mesh
+
+    def triangle_count(self):
+        return len(self.mesh.faces)
 
 
 OBJECT_TYPES = {

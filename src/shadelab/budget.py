@@ -1,0 +1,63 @@
+"""What a render will hold in memory, estimated before anything is allocated, and the refusal,
+with one line naming the field, of a render the machine cannot hold.
+
+The estimate is a sum of what grows: bytes per triangle of each object (its packing, the
+rasterizer's setup records or Embree's copy and hierarchy) and bytes per pixel of the
+renderer's buffers and accumulators (more with AOVs, and per light), plus the arrays of one
+tile of rays in flight. The figures are measured peaks (tracemalloc) of each renderer with some
+headroom: samples never count, since every renderer sums them as they come.
+"""
+
+from .scene.fields import SceneError
+
+MIB = 1 << 20
+PER_TRIANGLE = {"raster": 420, "raytrace": 520, "pathtrace": 520, "radiosity": 520}
+PER_PIXEL = {"raster": 48, "raytrace": 64, "pathtrace": 128, "radiosity": 64}
+PER_PIXEL_AOVS = {"raster": 400, "raytrace": 500, "pathtrace": 880, "radiosity": 200}
+PER_PIXEL_LIGHT_AOVS = 240          # each light's terms and factors, with AOVs
+PER_RAY = 1200                      # the arrays of one ray in flight in the tracers' tiles
+TILE_RAYS = 1 << 17
+
+
+def estimate(scene, renderer, width, height, aovs=False):
+    """[(bytes, field, what)]: the render's main holdings, the largest first (``what`` a
+    phrase such as "1920 x 1080 pixels")."""
+    pixels = width * height
+    per_pixel = PER_PIXEL[renderer] + (PER_PIXEL_AOVS[renderer] + PER_PIXEL_LIGHT_AOVS * len(scene.lights)
+                                       if aovs else 0)
+    parts = [(pixels * per_pixel, "render.width", f"{width} x {height} pixels")]
+    if renderer != "raster":
+        parts.append((min(pixels, TILE_RAYS) * PER_RAY, "render.width", "the rays in flight"))
+    for index, obj in enumerate(scene.objects):
+        count = obj.triangle_count()
+        parts.append((count * PER_TRIANGLE[renderer], f"objects[{index}]", f"{count:,} triangles"))
+    return sorted(parts, key=lambda part: -part[0])
+
+
+def check(scene, renderer, width, height, aovs=False, limit=None):
+    """SceneError, before anything is allocated, where the render's estimate exceeds ``limit``
+    bytes (default: the memory the machine has free), naming its largest holding's field."""
+    parts = estimate(scene, renderer, width, height, aovs)
+    refuse(sum(part[0] for part in parts), *parts[0], limit)
+
+
+def refuse(total, largest, field, what, limit=None):
+    """SceneError naming ``field`` where ``total`` bytes (of which ``largest`` for ``what``)
+    exceed ``limit`` (default: the memory free)."""
+    allowed = "allowed" if limit is not None else "free"
+    limit = available_memory() if limit is None else limit
+    if limit is not None and total > limit:
+        raise SceneError(f"the render needs about {total / MIB:,.0f} MiB ({what}: {largest / MIB:,.0f} MiB), more than "
+                         f"the {limit / MIB:,.0f} MiB {allowed} (--max-memory to allow more)", field)
+
+
+def available_memory():
+    """Bytes of memory free for a new allocation (Linux's MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
