@@ -57,13 +57,28 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     exact = renderer in TRACERS
     if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
         packed = pack(scene, renderer)
-    if renderer == "raytrace":
-        return _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
-    if renderer == "pathtrace":
-        return _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise)
-    if renderer == "radiosity":
-        return _radiosity(packed, scene.radiosity, aovs, width, height, mode, shadows, progress, settings, max_memory)
-    return _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
+    # a value past float32 is reported once, below, not as NumPy's warnings on the way
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        if renderer == "raytrace":
+            result = _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
+        elif renderer == "pathtrace":
+            result = _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise)
+        elif renderer == "radiosity":
+            result = _radiosity(packed, scene.radiosity, aovs, width, height, mode, shadows, progress, settings,
+                                max_memory)
+        else:
+            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
+    _report_non_finite(result[0] if aovs else result)
+    return result
+
+
+def _report_non_finite(image):
+    """One warning naming the first pixel, where some pixel is not a finite number."""
+    bad = ~np.isfinite(np.asarray(image)).all(axis=-1)
+    if bad.any():
+        y, x = np.unravel_index(np.argmax(bad), bad.shape)
+        warnings.warn(f"{int(bad.sum())} pixels are not finite numbers (the first at pixel x = {x}, y = {y})",
+                      RuntimeWarning, stacklevel=3)
 
 
 def visibility(packed, width, height):
