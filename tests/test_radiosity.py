@@ -202,7 +202,7 @@ def test_a_material_or_light_change_keeps_the_form_factors(monkeypatch):
     radiosity.clear_cache()
     first = radiosity.radiosity_render(packed, 24, 20, patch_size=0.3, hemicube=16)
     computed = []
-    monkeypatch.setattr(radiosity_cache, "form_factors", lambda *args: computed.append(args))
+    monkeypatch.setattr(radiosity_cache, "FormFactorJob", lambda *args: computed.append(args))
     kept = radiosity.radiosity_geometry(packed, 0.3, 16)
     redder = packed.with_material("white", shadelab.Material(color=[1, 0.3, 0.3], kd=0.8))
     second = radiosity.radiosity_render(redder, 24, 20, patch_size=0.3, hemicube=16)
@@ -215,7 +215,7 @@ def test_a_material_or_light_change_keeps_the_form_factors(monkeypatch):
     assert np.all(second.solution.B[white, 1] < first.solution.B[white, 1])
     assert not np.allclose(third.solution.B, first.solution.B)
     # another geometry is computed anew
-    radiosity.radiosity_geometry(packed, 0.4, 16)
+    assert isinstance(radiosity_cache.pending_geometry(packed, 0.4, 16), radiosity_cache.PendingGeometry)
     assert len(computed) == 1
     radiosity.clear_cache()
 
@@ -278,3 +278,17 @@ def test_form_factors_that_would_not_fit_in_memory_are_refused_before_they_start
                                                   r"\(--max-memory to allow more\)$"):
         radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=64)
     radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=16, max_memory=1 << 30)
+
+
+def test_form_factors_computed_in_batches_are_those_computed_at_once():
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    radiosity.clear_cache()
+    pending = radiosity_cache.pending_geometry(packed, 0.4, 16)
+    steps = 0
+    while not pending.done:
+        pending.step(16)
+        steps += 1
+    batched = pending.geometry()
+    assert steps > 1 and radiosity_cache.pending_geometry(packed, 0.4, 16) is batched, "kept once done"
+    whole = radiosity.form_factors(radiosity.split(packed, 0.4), 16)
+    assert np.array_equal(batched.form_factors.FT, whole.FT) and np.array_equal(batched.form_factors.sky, whole.sky)

@@ -82,25 +82,52 @@ def form_factor_bytes(n, hemicube=128):
 def form_factors(patches, hemicube=128, quiet=True):
     """The FormFactors of ``patches`` (a ``patches.Patches``) by hemicubes of ``hemicube``
     pixels on a side of the top face; a progress bar on the terminal unless ``quiet``."""
-    n = len(patches.areas)
-    h = (int(hemicube) + 1) // 2
-    dff = delta_form_factors(h)
-    F, sky = np.zeros((n, n), np.float32), np.zeros(n)
-    threads = team_size()
-    local, candidates = np.empty((threads, n, 9)), np.empty((threads, n), np.int32)
-    ids, depth, row = np.empty((threads, len(dff)), np.int32), np.empty((threads, len(dff))), np.zeros((threads, n))
-    u, v = tangents(patches.normals)
-    near = NEAR * max(patches.diagonal, 1e-300)
-    with progress_bar(n, "form factors", unit="patch", quiet=quiet) as bar:
-        for first in range(0, n, BATCH):
-            last = min(n, first + BATCH)
-            _hemicube_rows(first, last, patches.corners, patches.centers, patches.normals, u, v, h, dff, near, threads,
-                           F, sky, local, candidates, ids, depth, row)
-            bar.update(last - first)
-    _transpose(F)
-    blocks = np.zeros((n, -(-n // BLOCK)), np.uint8)
-    _mark_blocks(F, blocks, BLOCK)
-    return FormFactors(F, sky, blocks)
+    job = FormFactorJob(patches, hemicube)
+    with progress_bar(job.n, "form factors", unit="patch", quiet=quiet) as bar:
+        while not job.done:
+            bar.update(job.step())
+    return job.result()
+
+
+class FormFactorJob:
+    """The form factors of ``patches`` computed a batch of patches at a time, so that a caller
+    can do other work between the batches: ``step()`` computes the next one (and returns how
+    many patches it did), ``done`` says all are, and ``result()`` gives the FormFactors."""
+
+    def __init__(self, patches, hemicube=128):
+        n = self.n = len(patches.areas)
+        self.patches, self.first = patches, 0
+        self.h = (int(hemicube) + 1) // 2
+        self.dff = delta_form_factors(self.h)
+        self.F, self.sky = np.zeros((n, n), np.float32), np.zeros(n)
+        self.threads = threads = team_size()
+        self.local, self.candidates = np.empty((threads, n, 9)), np.empty((threads, n), np.int32)
+        self.ids, self.depth = np.empty((threads, len(self.dff)), np.int32), np.empty((threads, len(self.dff)))
+        self.row = np.zeros((threads, n))
+        self.u, self.v = tangents(patches.normals)
+        self.near = NEAR * max(patches.diagonal, 1e-300)
+
+    @property
+    def done(self):
+        return self.first >= self.n
+
+    def step(self, batch=BATCH):
+        """The hemicubes of the next ``batch`` patches; returns how many were done."""
+        first, last = self.first, min(self.n, self.first + batch)
+        p = self.patches
+        _hemicube_rows(first, last, p.corners, p.centers, p.normals, self.u, self.v, self.h, self.dff, self.near,
+                       self.threads, self.F, self.sky, self.local, self.candidates, self.ids, self.depth, self.row)
+        self.first = last
+        return last - first
+
+    def result(self):
+        """The FormFactors, once ``done`` (the job's arrays are given up to them)."""
+        F, n = self.F, self.n
+        _transpose(F)
+        blocks = np.zeros((n, -(-n // BLOCK)), np.uint8)
+        _mark_blocks(F, blocks, BLOCK)
+        self.local = self.candidates = self.ids = self.depth = self.row = None
+        return FormFactors(F, self.sky, blocks)
 
 
 def delta_form_factors(h):

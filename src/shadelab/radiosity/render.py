@@ -20,7 +20,8 @@ from ..budget import refuse
 from ..scene.fields import SceneError
 from ..scene.scene import MAX_HEMICUBE
 from .display import display
-from .hemicube import form_factor_bytes, form_factors
+from ..progress import progress_bar
+from .hemicube import BATCH, FormFactorJob, form_factor_bytes
 from .patches import split
 from .solve import opaque, solve
 
@@ -61,7 +62,19 @@ class RadiosityRender(NamedTuple):
 def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True, max_memory=None):
     """The RadiosityGeometry of ``packed`` (triangles only), from the cache when it holds it;
     form factors that would need more than ``max_memory`` bytes (default: the memory free) are
-    refused before they start."""
+    refused before they start. A progress bar on the terminal unless ``quiet``."""
+    pending = pending_geometry(packed, patch_size, hemicube, max_memory)
+    if isinstance(pending, RadiosityGeometry):
+        return pending
+    with progress_bar(pending.job.n, "form factors", unit="patch", quiet=quiet) as bar:
+        while not pending.done:
+            bar.update(pending.step())
+    return pending.geometry()
+
+
+def pending_geometry(packed, patch_size=None, hemicube=128, max_memory=None):
+    """The kept RadiosityGeometry of ``packed``, or where there is none a PendingGeometry that
+    computes it a batch of patches at a time (so that an explorer serves other pages between)."""
     if not 8 <= int(hemicube) <= MAX_HEMICUBE:
         raise SceneError(f"must be from 8 to {MAX_HEMICUBE}, got {hemicube}", "radiosity.hemicube")
     key = (_digest(packed.triangles, packed.material_ids), patch_size, int(hemicube))
@@ -73,12 +86,31 @@ def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True, max_me
         raise ValueError('radiosity needs a packing of triangles only: pack(scene, "radiosity")')
     patches = split(packed, patch_size)
     _check_memory(len(patches.areas), hemicube, max_memory)
-    kept = RadiosityGeometry(patches, form_factors(patches, hemicube, quiet), [], packed.triangles,
-                             packed.material_ids)
-    _cache[key] = kept
-    while len(_cache) > CACHED:
-        _cache.popitem(last=False)
-    return kept
+    return PendingGeometry(key, packed, patches, FormFactorJob(patches, hemicube))
+
+
+class PendingGeometry:
+    """A RadiosityGeometry whose form factors are being computed: ``step(batch)`` does the
+    next ``batch`` patches (returns how many), ``done`` says all are, ``geometry()`` gives the
+    RadiosityGeometry and keeps it as ``radiosity_geometry`` does."""
+
+    def __init__(self, key, packed, patches, job):
+        self.key, self.packed, self.patches, self.job = key, packed, patches, job
+
+    @property
+    def done(self):
+        return self.job.done
+
+    def step(self, batch=BATCH):
+        return self.job.step(batch)
+
+    def geometry(self):
+        packed = self.packed
+        kept = RadiosityGeometry(self.patches, self.job.result(), [], packed.triangles, packed.material_ids)
+        _cache[self.key] = kept
+        while len(_cache) > CACHED:
+            _cache.popitem(last=False)
+        return kept
 
 
 def _check_memory(n, hemicube, limit=None):
