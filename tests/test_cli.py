@@ -95,7 +95,7 @@ def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(PIL.Image.Image, "save", broken_save)
-    with pytest.raises(OSError):
+    with pytest.raises(shadelab.SceneError, match='cannot write ".*out.png": disk full'):
         shadelab.save_image(np.zeros((4, 4, 3)), output)
     assert output.read_bytes() == b"previous image"
     assert [p.name for p in tmp_path.iterdir()] == ["out.png"]

@@ -8,6 +8,7 @@ status is 2.
 import argparse
 import os
 import sys
+import warnings
 from pathlib import Path
 
 # NumPy's BLAS threads would spin on the other core for a tenth of a second after each matrix
@@ -17,7 +18,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from .scene.fields import SceneError  # noqa: E402 (after the environment it reads)
 from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 
-AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.png: intrinsic, ambient, "
+AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX (their float values in .exr "
+            "or .npy, else pictures): intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
             "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray and path "
             "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all")
@@ -41,6 +43,8 @@ def main(argv=None):
                         help="cast shadows or not (default: [render] shadows, else on when ray tracing)")
     render.add_argument("--denoise", action=argparse.BooleanOptionalAction, default=None,
                         help="denoise a path-traced image with Intel Open Image Denoise (default: [render] denoise)")
+    render.add_argument("--max-memory", type=_bytes, default=None, metavar="SIZE",
+                        help="allow a render this much memory, e.g. 8G or 512M (default: what the machine has free)")
     render.add_argument("--aov", default="", help=AOV_HELP)
     render.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     render.set_defaults(run=_render)
@@ -60,6 +64,7 @@ def main(argv=None):
     explore.set_defaults(run=_explore)
 
     args = parser.parse_args(argv)
+    warnings.showwarning = _warning_line
     try:
         args.run(args)
     except SceneError as error:
@@ -69,6 +74,25 @@ def main(argv=None):
         print("shadelab: interrupted", file=sys.stderr)
         return 130
     return 0
+
+
+def _warning_line(message, category, filename, lineno, file=None, line=None):
+    """A warning as one line on stderr (not Python's two, with the source line)."""
+    print(f"shadelab: warning: {message}", file=sys.stderr if file is None else file)
+
+
+def _bytes(text):
+    """A size as a person writes it, 512M, 8G, 1.5T or a number of bytes, in bytes."""
+    units = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+    text = text.strip().upper().removesuffix("B").removesuffix("I")
+    scale = units.get(text[-1:], 1)
+    try:
+        value = float(text[:-1] if text[-1:] in units else text) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected a size such as 512M or 8G") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError("expected a size greater than 0, such as 512M or 8G")
+    return int(value)
 
 
 def _tune_process():
@@ -93,14 +117,14 @@ def _tune_process():
 
 def _render(args):
     _tune_process()
-    from .image import aov_picture, save_image
+    from .image import check_output, save_aov, save_image
     from .rendering import render
     from .scene.fields import integer
     from .scene.file import load_scene
     from .scene.scene import MAX_DEPTH, MAX_SAMPLES
 
     scene = load_scene(args.scene)
-    output = Path(args.output) if args.output else Path(args.scene).with_suffix(".png")
+    output = check_output(args.output or Path(args.scene).with_suffix(".png"))
     for name, value in (("--width", args.width), ("--height", args.height)):
         if value is not None:
             integer(value, name, 1, MAX_SIZE)
@@ -108,21 +132,30 @@ def _render(args):
         if value is not None:
             integer(value, name, 1 if name == "--samples" else 0, high)
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
+    for name in [] if names == ["all"] else names:     # the files beside too, before any work
+        check_output(_beside(output, name))
     options = dict(shading=args.shading, width=args.width, height=args.height, renderer=args.renderer,
                    samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, denoise=args.denoise,
-                   progress=not args.quiet)
+                   max_memory=args.max_memory, progress=not args.quiet)
+
+    def rendered(**more):
+        try:
+            return render(scene, **options, **more)
+        except SceneError as error:      # a scene that cannot be rendered: its file named
+            raise (error if error.source else error.in_file(args.scene)) from None
+
     if not names:
-        save_image(render(scene, **options), output)
+        save_image(rendered(), output)
         written = [output]
     else:
-        image, aovs = render(scene, aovs=True, **options)
+        image, aovs = rendered(aovs=True)
         if names == ["all"]:
             names = list(aovs)
         unknown = [n for n in names if n not in aovs]
         if unknown:
             raise SceneError(f"unknown term {unknown[0]!r} (this scene has: {', '.join(aovs)})", "--aov")
         save_image(image, output)
-        written = [output] + [save_image(aov_picture(aovs[n], n), _beside(output, n)) for n in names]
+        written = [output] + [save_aov(aovs[n], n, _beside(output, n)) for n in names]
     if not args.quiet:
         for path in written:
             print(path)
@@ -137,6 +170,7 @@ def _figures(args):
     from contextlib import nullcontext
 
     from .figures import FIGURES, write_figures
+    from .image import output_folder
     from .progress import silenced
 
     only = [n.strip() for n in args.only.split(",") if n.strip()]
@@ -144,7 +178,7 @@ def _figures(args):
     if unknown:
         raise SceneError(f"unknown figure {unknown[0]!r} (known: {', '.join(FIGURES)})", "--only")
     with silenced() if args.quiet else nullcontext():
-        for path in write_figures(Path(args.output), only or None):
+        for path in write_figures(output_folder(args.output), only or None):
             if not args.quiet:
                 print(path)
 

@@ -1,12 +1,16 @@
-"""Float RGB images to pixels and files: clamping, gamma, PNG, and contact sheets.
+"""Float RGB images to pixels and files: clamping, gamma, PNG and the other formats, and contact
+sheets.
 
 Linear encoding is the lecture's: value = round(clamp(I, 0, 1) * 255). ``srgb`` applies the
 sRGB transfer curve to the clamped intensity first.
 """
 
+import contextlib
+import errno
 import io
 import os
-import tempfile
+import secrets
+import stat
 import textwrap
 import zlib
 from pathlib import Path
@@ -20,6 +24,22 @@ from .scene.fields import SceneError
 # A 1920x1080 render is written in about 40% of the time of Pillow's default (level 6), and
 # in about three quarters of level 3's time with the default strategy, for no more bytes.
 PNG = {"compress_level": 3, "compress_type": zlib.Z_RLE}
+
+# The suffixes written as 8-bit pictures, each by a Pillow format that holds an RGB image at its
+# size (tests/test_image.py checks them against Pillow's): not .gif (256 colours), .ico or .icns
+# (icon sizes), .eps, .ps or .pdf (documents), .im (deprecated by Pillow), nor .pbm, .pgm, .pfm,
+# .bw or .rgba, names of a one- or four-channel file under which Pillow writes an RGB one.
+PICTURES = {
+    ".png": "PNG", ".apng": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".jpe": "JPEG", ".jfif": "JPEG",
+    ".tif": "TIFF", ".tiff": "TIFF", ".webp": "WEBP", ".avif": "AVIF", ".avifs": "AVIF",
+    ".bmp": "BMP", ".dib": "DIB", ".tga": "TGA", ".icb": "TGA", ".vda": "TGA", ".vst": "TGA",
+    ".ppm": "PPM", ".pnm": "PPM", ".qoi": "QOI", ".jp2": "JPEG2000", ".j2k": "JPEG2000",
+    ".j2c": "JPEG2000", ".jpc": "JPEG2000", ".jpf": "JPEG2000", ".jpx": "JPEG2000",
+    ".sgi": "SGI", ".rgb": "SGI", ".dds": "DDS", ".pcx": "PCX", ".mpo": "MPO",
+}
+# The suffixes written with the float32 values as they are: OpenEXR (R, G, B channels, or Y for
+# an (H, W) array; 32-bit float, ZIP compressed) and NumPy's .npy.
+VALUES = (".exr", ".npy")
 
 
 class Image(np.ndarray):
@@ -82,35 +102,163 @@ def png_bytes(image, gamma="linear", compress_level=None):
 
 
 def save_image(image, path, gamma=None):
-    """Write ``image`` (H, W, 3) floats, or a PIL image, to ``path`` (format from the suffix).
+    """Write ``image`` ((H, W, 3) or (H, W) floats, or a PIL image) to ``path``, in the format
+    its suffix names: .exr and .npy keep the float32 values as they are (linear, unclamped,
+    inf and NaN included; a PIL image's as its pixel values / 255), the ``PICTURES`` formats
+    hold the pixels ``encode`` makes with ``gamma`` (default: the image's own).
 
     The file is written beside the target and renamed over it, so an existing file is replaced
-    only by a complete new one.
+    only by a complete new one, which keeps the replaced file's mode (a new file gets 0666
+    less the umask). A file that cannot be written is a SceneError naming it and the cause.
     """
+    path = check_output(path)
+    suffix = path.suffix.lower()
+    if suffix in VALUES:
+        pixels = np.asarray(image.convert("RGB"), np.float32) / 255 if hasattr(image, "save") else image
+        values = np.ascontiguousarray(pixels, dtype=np.float32)
+        write = _write_exr if suffix == ".exr" else _write_npy
+        _replace(path, lambda stream: write(stream, values))
+    else:
+        picture = image if hasattr(image, "save") else to_pil(image, gamma or getattr(image, "gamma", "linear"))
+        image_format = PICTURES[suffix]
+        options = PNG if image_format == "PNG" else {}
+        _replace(path, lambda stream: picture.save(stream, format=image_format, **options))
+    return path
+
+
+def save_aov(values, name, path):
+    """Write the AOV ``name`` to ``path``: its values as they are in .exr or .npy, else its
+    ``aov_picture``. Returns the path."""
+    keep = Path(path).suffix.lower() in VALUES
+    return save_image(values if keep else aov_picture(values, name), path)
+
+
+def check_output(path):
+    """``path`` as a Path if an image can be written there (a suffix of ``formats()``, an
+    existing folder this process may write into, not a folder itself, a name the folder's file
+    system takes); else the SceneError (field "output") that writing would end in."""
+    path = Path(path)
+    if os.path.isdir(path):
+        raise _cannot(path, "it is a folder")
+    if path.suffix.lower() not in VALUES and _pillow_format(path.suffix.lower()) is None:
+        named = f'"{path.suffix}"' if path.suffix else "a name without a suffix"
+        raise SceneError(f'cannot write "{path}": {named} is not a format for RGB images '
+                         f"(use {', '.join(formats())})", "output")
+    directory = path.parent
+    if not os.path.isdir(directory):
+        raise SceneError(f'cannot write "{path}": folder "{directory}" does not exist', "output")
+    try:
+        length, most = len(os.fsencode(path.name)), os.pathconf(directory, "PC_NAME_MAX")
+        denied = _denied(directory)
+    except OSError as error:
+        raise _cannot(path, error) from None
+    if length > most:
+        raise _cannot(path, f"file name too long ({length} bytes, the most here is {most})")
+    if denied:
+        raise _cannot(path, denied)
+    return path
+
+
+def output_folder(folder):
+    """``folder`` as a Path, made with its parents where it is missing, if images can be written
+    into it; else a SceneError (field "output")."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        denied = _denied(folder)
+    except OSError as error:
+        raise _cannot(folder, error, "make folder") from None
+    if denied:
+        raise _cannot(folder, denied, "write into folder")
+    return folder
+
+
+def formats():
+    """The suffixes ``save_image`` writes with the Pillow installed: ``PICTURES`` and ``VALUES``."""
+    return [suffix for suffix in PICTURES if _pillow_format(suffix)] + list(VALUES)
+
+
+def _pillow_format(suffix):
+    """The Pillow format that writes ``suffix``, if it is one of ``PICTURES`` this Pillow has
+    (loading Pillow's every plugin, 0.1 s, only for a suffix its first few do not write)."""
     from PIL import Image as PILImage
 
-    path = Path(path)
-    # PNG without asking Pillow for its every format (which loads each plugin, 0.1 s)
-    suffix = path.suffix.lower()
-    image_format = "PNG" if suffix == ".png" else PILImage.registered_extensions().get(suffix)
-    if image_format is None:
-        raise SceneError(f'cannot write "{path}": unknown image format "{path.suffix}" (use .png)', "output")
-    directory = path.parent
-    if not directory.is_dir():
-        raise SceneError(f'cannot write "{path}": folder "{directory}" does not exist', "output")
-    if gamma is None:
-        gamma = getattr(image, "gamma", "linear")
-    picture = image if hasattr(image, "save") else to_pil(image, gamma)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=directory)
+    name = PICTURES.get(suffix)
+    if name is not None and name not in PILImage.SAVE:
+        PILImage.preinit()
+        if name not in PILImage.SAVE:
+            PILImage.init()
+    return name if name in PILImage.SAVE else None
+
+
+def _write_npy(stream, values):
+    """The file ``np.save`` writes, through ``stream.write`` (``np.save`` writes a file's data
+    with C calls that tell a full disk only as a short write)."""
+    np.lib.format.write_array_header_1_0(stream, np.lib.format.header_data_from_array_1_0(values))
+    stream.write(values.data)
+
+
+def _write_exr(stream, values):
+    import OpenEXR
+
+    channels = {"RGB" if values.ndim == 3 else "Y": values}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(header, channels).write(stream)
+
+
+def _replace(path, write):
+    """Call ``write(stream)`` on a new file beside ``path``, then rename it over ``path``; on
+    any failure remove the new file and leave ``path`` as it was."""
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        mode = None
+    except OSError as error:
+        raise _cannot(path, error) from None
+    handle, temporary = _create_beside(path)
     try:
         with os.fdopen(handle, "wb") as stream:
-            picture.save(stream, format=image_format, **(PNG if image_format == "PNG" else {}))
+            if mode is not None:
+                os.chmod(temporary, mode)
+            write(stream)
         os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
+    except BaseException as error:
+        with contextlib.suppress(OSError):
             os.unlink(temporary)
+        if isinstance(error, (OSError, ValueError)):      # Pillow's encoders refuse with either
+            raise _cannot(path, error) from None
         raise
-    return path
+
+
+def _create_beside(path):
+    """(fd, path) of a new empty file in ``path``'s folder, ``.NAME.XXXXXXXX.part`` with NAME
+    the first 16 characters of ``path``'s (so that any name that fits leaves room for it),
+    created with the mode the umask leaves of 0666, as for any new file."""
+    for _ in range(100):
+        temporary = path.with_name(f".{path.name[:16]}.{secrets.token_hex(4)}.part")
+        try:
+            return os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), temporary
+        except FileExistsError:
+            continue
+        except OSError as error:
+            raise _cannot(path, error) from None
+    raise _cannot(path, OSError(errno.EEXIST, ""))
+
+
+def _denied(directory):
+    """Why this process may not create files in ``directory`` (an OSError), or None."""
+    if os.access(directory, os.W_OK | os.X_OK, effective_ids=os.access in os.supports_effective_ids):
+        return None
+    return OSError(errno.EROFS if os.statvfs(directory).f_flag & os.ST_RDONLY else errno.EACCES, "")
+
+
+def _cannot(path, cause, doing="write"):
+    """The SceneError (field "output") "cannot DOING "PATH": CAUSE", CAUSE an OSError's (its
+    errno's words), an encoder's ValueError or a text."""
+    if isinstance(cause, OSError) and cause.errno is not None:
+        cause = os.strerror(cause.errno)
+    text = str(cause)
+    return SceneError(f'cannot {doing} "{path}": {text[:1].lower()}{text[1:]}', "output")
 
 
 def contact_sheet(panels, columns, captions=None, title=None, gamma="linear", caption_height=None):

@@ -1,0 +1,103 @@
+"""A render's memory, estimated before it starts, and the refusal of what does not fit."""
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+import shadelab
+from shadelab import budget
+from shadelab.cli import main
+from shadelab.scene.objects import OBJECT_TYPES
+
+OBJECTS = [shadelab.Sphere(subdivisions=3), shadelab.Plane(subdivisions=5), shadelab.Box(),
+           shadelab.Cylinder(segments=17), shadelab.Torus(segments=9, tube_segments=7),
+           shadelab.MeshObject.from_arrays([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])]
+
+
+def test_every_kind_of_object_knows_its_triangles_before_it_makes_them():
+    assert {type(obj) for obj in OBJECTS} == set(OBJECT_TYPES.values())
+    for obj in OBJECTS:
+        assert obj.triangle_count() == len(obj.tessellate().faces), type(obj).__name__
+
+
+@pytest.mark.parametrize("renderer", ["raster", "raytrace", "pathtrace"])
+@pytest.mark.parametrize("aovs", [False, True])
+def test_the_estimate_holds_a_renders_peak(renderer, aovs):
+    scene = shadelab.Scene(render=shadelab.RenderSettings(width=160, height=120, renderer=renderer, max_depth=2),
+                           lights=[shadelab.PointLight(position=[2, 2, 2])], camera=shadelab.Camera(position=[0, 0, 5]),
+                           objects=[shadelab.Torus(segments=200, tube_segments=100)])
+    estimate = sum(part[0] for part in budget.estimate(scene, renderer, 160, 120, aovs))
+    tracemalloc.start()
+    shadelab.render(scene, aovs=aovs, progress=False)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < estimate < 4 * peak + (64 << 20)
+
+
+@pytest.mark.parametrize("scene, message", [
+    (shadelab.Scene(render=shadelab.RenderSettings(width=16384, height=16384)),
+     r"^render\.width: the render needs about [\d,]+ MiB \(16384 x 16384 pixels: [\d,]+ MiB\), more than the 1,024 MiB "
+     r"allowed \(--max-memory to allow more\)$"),
+    (shadelab.Scene(objects=[shadelab.Sphere(), shadelab.Torus(segments=4096, tube_segments=4096)]),
+     r"^objects\[1\]: the render needs about [\d,]+ MiB \(33,554,432 triangles: [\d,]+ MiB\), more than the 1,024 MiB "
+     r"allowed \(--max-memory to allow more\)$"),
+])
+def test_a_render_that_does_not_fit_is_refused_before_it_starts(scene, message):
+    tracemalloc.start()
+    with pytest.raises(shadelab.SceneError, match=message):
+        shadelab.render(scene, max_memory=1 << 30, progress=False)
+    assert tracemalloc.get_traced_memory()[1] < 1 << 20, "nothing was allocated"
+    tracemalloc.stop()
+
+
+def test_the_command_line_refuses_with_one_line_and_takes_max_memory(capsys, tmp_path):
+    scene = tmp_path / "big.toml"
+    scene.write_text("[render]\nwidth = 400\nheight = 300\n[[objects]]\ntype = \"sphere\"\n")
+    output = tmp_path / "big.png"
+    assert main(["render", str(scene), "-o", str(output), "--max-memory", "1M", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"shadelab: {scene}: render.width: the render needs about ") and err.count("\n") == 1
+    assert not output.exists()
+    assert main(["render", str(scene), "-o", str(output), "--max-memory", "2G", "-q"]) == 0
+    assert output.exists()
+    with pytest.raises(SystemExit) as stopped:
+        main(["render", str(scene), "-o", str(output), "--max-memory", "lots"])
+    assert stopped.value.code == 2
+    assert "argument --max-memory: expected a size such as 512M or 8G" in capsys.readouterr().err
+
+
+def test_without_a_limit_the_machines_free_memory_is_the_limit(monkeypatch):
+    monkeypatch.setattr(budget, "available_memory", lambda: 1 << 20)
+    with pytest.raises(shadelab.SceneError, match=r"more than the 1 MiB free \(--max-memory to allow more\)$"):
+        shadelab.render(shadelab.Scene(), progress=False)
+    assert np.asarray(shadelab.render(shadelab.Scene(), max_memory=1 << 30, progress=False)).shape == (480, 640, 3)
+
+
+def test_a_pixel_that_is_not_a_finite_number_is_reported_with_where_it_is():
+    import warnings
+
+    scene = shadelab.Scene(render=shadelab.RenderSettings(width=8, height=6), camera=shadelab.Camera(position=[0, 0, 4]),
+                           objects=[shadelab.Sphere(radius=1)])
+    packed = shadelab.pack(scene)
+    packed.materials[:, shadelab.packed.KA] = np.inf              # past what any scene key allows
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        image = shadelab.render(scene, packed=packed._replace(ambient=np.ones(3)), progress=False)
+    bad = ~np.isfinite(image).all(axis=-1)
+    y, x = np.argwhere(bad)[0]
+    assert 0 < bad.sum() < bad.size
+    assert [str(w.message) for w in caught] == [f"{bad.sum()} pixels are not finite numbers (the first at pixel "
+                                                f"x = {x}, y = {y})"]
+
+
+def test_the_command_line_gives_a_warning_one_line(capsys, tmp_path):
+    scene = tmp_path / "emitter.toml"
+    scene.write_text('[render]\nwidth = 4\nheight = 4\nrenderer = "pathtrace"\nsamples = 2\n'
+                     '[materials.m]\nki = 1e308\nkd = 0.9\n[[objects]]\ntype = "box"\nsize = [9, 9, 9]\nmaterial = "m"\n')
+    status = main(["render", str(scene), "-o", str(tmp_path / "out.png"), "-q"])
+    err = capsys.readouterr().err
+    if status == 2:                      # refused as a scene key, which is as good
+        assert err.count("\n") == 1 and "ki" in err
+    else:
+        assert status == 0 and err.startswith("shadelab: warning: ") and err.count("\n") == 1
