@@ -110,3 +110,92 @@ def test_unreadable_mesh_file(tmp_path):
     with pytest.raises(shadelab.SceneError) as error:
         load_mesh(path)
     assert str(error.value) == f'path: mesh file "{path}" holds no triangles'
+
+
+# --- hostile mesh files and arrays: each a one-line SceneError naming the field --------------
+
+def _ply(vertices, faces):
+    header = (f"ply\nformat ascii 1.0\nelement vertex {len(vertices)}\nproperty float x\nproperty float y\n"
+              f"property float z\nelement face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n")
+    return header + "".join(f"{x} {y} {z}\n" for x, y, z in vertices) + "".join(
+        f"3 {a} {b} {c}\n" for a, b, c in faces)
+
+
+TRIANGLE = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+BAD_FILES = [
+    ("ply", _ply(TRIANGLE, [(0, 1, 7)]), "face 0 indexes vertex 7, but there are 3 vertices (0 to 2)"),
+    ("ply", _ply(TRIANGLE, [(0, 1, 2), (0, 1, -5)]), "face 1 indexes vertex -5, but there are 3 vertices (0 to 2)"),
+    ("ply", _ply(TRIANGLE, [(0, 1, 2 ** 31 - 1)]),
+     "face 0 indexes vertex 2147483647, but there are 3 vertices (0 to 2)"),
+    ("ply", _ply([(0, 0, 0), (1, "nan", 0), (0, 1, 0)], [(0, 1, 2)]), "vertex 1 is not finite: [1, nan, 0]"),
+    ("ply", _ply([(0, 0, 0), (1, 0, "-inf"), (0, 1, 0)], [(0, 1, 2)]), "vertex 1 is not finite: [1, 0, -inf]"),
+    ("ply", _ply([(0, 0, 0), (1, 0, 1e20), (0, 1, 0)], [(0, 1, 2)]),
+     "vertex 1 has a coordinate larger than 1e+09 in size: [1, 0, 1e+20]"),
+    ("ply", _ply([], []), "holds no triangles"),
+    ("obj", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", "vertex 1 is not finite: [1, nan, 0]"),
+    ("stl", ("solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 inf 0\nvertex 0 1 0\nendloop\n"
+             "endfacet\nendsolid x\n"), "vertex 1 is not finite: [1, inf, 0]"),
+    ("stl", "", "holds no triangles"),
+]
+
+
+@pytest.mark.parametrize("suffix, text, reason", BAD_FILES)
+def test_a_bad_mesh_file_is_refused_before_trimesh_or_packing_reads_its_faces(tmp_path, suffix, text, reason):
+    path = tmp_path / f"bad.{suffix}"
+    path.write_text(text)
+    with pytest.raises(shadelab.SceneError) as error:
+        load_mesh(path)
+    joiner = ": " if reason[0] != "h" else " "
+    assert str(error.value) == f'path: mesh file "{path}"{joiner}{reason}'
+
+
+def test_a_bad_mesh_is_named_by_the_object_of_the_scene_file(tmp_path):
+    (tmp_path / "bad.ply").write_text(_ply(TRIANGLE, [(0, 1, 7)]))
+    with pytest.raises(shadelab.SceneError) as error:
+        shadelab.parse_scene('[[objects]]\ntype = "sphere"\n[[objects]]\ntype = "mesh"\npath = "bad.ply"',
+                             source="scene.toml", base=tmp_path)
+    assert str(error.value) == (f'scene.toml: objects[1].path: mesh file "{tmp_path / "bad.ply"}": '
+                                "face 0 indexes vertex 7, but there are 3 vertices (0 to 2)")
+
+
+@pytest.mark.parametrize("suffix", ["ply", "glb", "stl", "obj"])
+def test_a_truncated_mesh_file_is_refused_in_one_line(tmp_path, suffix):
+    data = trimesh.creation.icosphere(subdivisions=1).export(file_type=suffix)
+    data = data if isinstance(data, bytes) else data.encode()
+    path = tmp_path / f"cut.{suffix}"
+    for end in range(0, len(data), max(1, len(data) // 23)):
+        path.write_bytes(data[:end])
+        try:
+            mesh = load_mesh(path)
+        except shadelab.SceneError as error:
+            assert str(error).isprintable() and error.field == "path"
+        else:   # what was left is whole triangles
+            assert mesh.faces.max() < len(mesh.vertices) and np.all(np.isfinite(mesh.vertices))
+
+
+def test_a_gltf_face_beyond_its_vertices_is_refused(tmp_path):
+    path = tmp_path / "bad.glb"
+    path.write_bytes(trimesh.Trimesh(np.array(TRIANGLE, float), np.array([[0, 1, 7]]), process=False).export(
+        file_type="glb"))
+    with pytest.raises(shadelab.SceneError, match=r": face 0 indexes vertex 7, but there are 3 vertices \(0 to 2\)$"):
+        load_mesh(path)
+
+
+@pytest.mark.parametrize("vertices, faces, reason", [
+    (TRIANGLE, [[0, 1, 3]], "face 0 indexes vertex 3, but there are 3 vertices (0 to 2)"),
+    (np.zeros((0, 3)), [[0, 1, 2]], "face 0 indexes vertex 0, but there are no vertices"),
+    (TRIANGLE, [[0, 1]], "expected faces of shape (F, 3) of vertex indices, got (1, 2) of int64"),
+    (TRIANGLE, [[0, 1, 2.5]], "expected faces of shape (F, 3) of vertex indices, got (1, 3) of float64"),
+    ([(0, 0), (1, 0)], [[0, 1, 1]], "expected vertices of shape (V, 3), got (2, 2)"),
+    ([(0, 0, 0), (1, 0)], [[0, 1, 1]], "expected arrays of numbers"),
+])
+def test_mesh_arrays_are_checked_before_normals_or_packing(vertices, faces, reason):
+    with pytest.raises(shadelab.SceneError) as error:
+        shadelab.MeshObject.from_arrays(vertices, faces)
+    assert str(error.value).startswith(f"mesh: {reason}")
+
+
+def test_a_given_mesh_is_checked_too():
+    mesh = shadelab.Mesh(np.array(TRIANGLE, float), np.array([[0, 1, 2 ** 31 - 1]]), np.zeros((3, 3)))
+    with pytest.raises(shadelab.SceneError, match=r"^mesh: face 0 indexes vertex 2147483647, but there are 3"):
+        shadelab.MeshObject(mesh=mesh)

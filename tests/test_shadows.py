@@ -219,7 +219,7 @@ BAD = [
     ("[render]\nsamples = 2.5\n", "render.samples: expected a whole number, got 2.5"),
     ('[render]\nrenderer = "povray"\n', 'render.renderer: expected one of "raster" | "raytrace" | "pathtrace" | "radiosity", got the string "povray"'),
     ('[render]\nshadows = "yes"\n', 'render.shadows: expected true or false, got the string "yes"'),
-    ("[render]\nseed = -1\n", "render.seed: must be at least 0, got -1"),
+    ("[render]\nseed = -1\n", "render.seed: must be between 0 and 4294967295, got -1"),
     ('[[lights]]\ntype = "sphere"\nposition = [0, 2, 0]\nradius = -0.5\n', "lights[0].radius: must be at least 0, got -0.5"),
     ('[[lights]]\ntype = "sphere"\nposition = [0, 2, 0]\nradius = 0.5\nsamples = -3\n',
      "lights[0].samples: must be between 1 and 4096, got -3"),

@@ -10,16 +10,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fields import SceneError, choice, number, vector3
+from .fields import LENGTH, SceneError, choice, length, number, vector3
 from ..vec import unit
+
+MIN_FOV = 1e-3   # degrees: 1 / tan(fov / 2) times a coordinate stays finite
 
 
 @dataclass(kw_only=True)
 class Camera:
     """A pinhole (perspective) or parallel (orthographic) camera.
 
-    ``fov`` is the vertical field of view in degrees; ``ortho_height`` the visible height in
-    scene units for ``projection = "orthographic"``. ``near`` and ``far`` bound eye-space depth.
+    ``fov`` is the vertical field of view in degrees (at least MIN_FOV); ``ortho_height`` the
+    visible height in scene units for ``projection = "orthographic"``. ``near`` and ``far`` bound
+    eye-space depth. Positions and lengths are at most ``fields.LENGTH`` in size, and
+    ``look_at`` differs from ``position`` by at least 1 / LENGTH in some coordinate, so that
+    the view direction can be computed.
 
     Scene file::
 
@@ -43,15 +48,18 @@ class Camera:
         self.position = vector3(self.position, "position")
         self.look_at = vector3(self.look_at, "look_at")
         self.up = vector3(self.up, "up", nonzero=True)
-        self.fov = number(self.fov, "fov", 0.0, 179.0, low_open=True)
+        self.fov = number(self.fov, "fov", MIN_FOV, 179.0)
         self.projection = choice(self.projection, "projection", ("perspective", "orthographic"))
-        self.ortho_height = number(self.ortho_height, "ortho_height", 0.0, low_open=True)
-        self.near = number(self.near, "near", 0.0, low_open=True)
-        self.far = number(self.far, "far", self.near, low_open=True)
+        self.ortho_height = length(self.ortho_height, "ortho_height")
+        self.near = length(self.near, "near")
+        self.far = number(self.far, "far", self.near, LENGTH, low_open=True)
         forward = self.look_at - self.position
         if not np.any(forward):
             raise SceneError("must differ from camera.position (the camera has no direction)", "look_at")
-        if np.linalg.norm(np.cross(forward, self.up)) <= 1e-12 * np.linalg.norm(forward):
+        if np.max(np.abs(forward)) < 1 / LENGTH:
+            raise SceneError(f"must differ from camera.position by at least {1 / LENGTH:g} in some coordinate "
+                             "(the view direction cannot be computed)", "look_at")
+        if np.linalg.norm(np.cross(unit(forward), unit(self.up))) <= 1e-12:
             raise SceneError("must not be parallel to the viewing direction", "up")
 
     @property

@@ -3,18 +3,20 @@
 Every key is a constructor argument of the part it describes; a key that is none, a value of
 the wrong kind or out of range stops the load with a SceneError naming the file and the field
 (``scene.toml: lights[1].direction: must not be the zero vector (it has no direction)``).
-Arrays of tables are counted from 0, as ``lights[0]`` is the first ``[[lights]]``.
+Arrays of tables are counted from 0, as ``lights[0]`` is the first ``[[lights]]``; a key that
+is not bare is quoted as TOML writes it (``materials."a b".ka``).
 """
 
 import dataclasses
 import math
+import re
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from .camera import Camera
-from .fields import SceneError
+from .fields import SceneError, describe, key, quoted
 from .lights import LIGHT_TYPES
 from .material import Material
 from .objects import OBJECT_TYPES, MeshObject
@@ -22,6 +24,7 @@ from .scene import RadiositySettings, RenderSettings, Scene
 
 TOP_LEVEL = ("render", "radiosity", "camera", "ambient", "lights", "materials", "objects")
 NOT_IN_FILES = {"mesh"}   # constructor arguments only Python code can give
+MAX_NESTING = 32          # arrays and inline tables inside one another (a scene needs 2)
 
 
 def load_scene(path):
@@ -41,13 +44,53 @@ def parse_scene(text, source="<string>", base=".", mesh_path=None):
     field)``, if given, turns each mesh path as written into the file to read, or raises
     SceneError (the explorer refuses paths outside its folder this way)."""
     try:
+        _check_nesting(text)
         data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
+    except SceneError as error:
+        raise error.in_file(source) from None
+    except ValueError as error:     # TOMLDecodeError, or an integer of more digits than Python converts
         raise SceneError(f"invalid TOML: {error}", source=source) from None
     try:
         return _scene(data, Path(base), mesh_path or (lambda folder, path, field: folder / path))
     except SceneError as error:
         raise error.in_file(source) from None
+
+
+# a string or comment (one left open ends with its line, so the scan stays linear), or one
+# character that opens or closes a value, a key or a line
+_TOKEN = re.compile(r"""
+    \"\"\"(?:[^\\]|\\.?)*?(?:\"\"\"|\Z) | '''.*?(?:'''|\Z)
+    | "(?:[^"\\\n]|\\.?)*(?:"|(?=\n)|\Z) | '[^'\n]*(?:'|(?=\n)|\Z)
+    | \#[^\n]* | [\[\]{}=\n]""", re.DOTALL | re.VERBOSE)
+_HEADER = re.compile(r"\[(\[?)([^\]\n]*)\]?\]?[^\n]*")
+
+
+def _check_nesting(text):
+    """SceneError naming the key of the first value in TOML ``text`` that nests arrays and
+    inline tables more than MAX_NESTING deep, before tomllib (which recurses once per level)
+    reads it. A lexical scan: strings and comments are skipped, a ``[`` that starts a
+    statement is a table header."""
+    depth, table, name, line, position, arrays = 0, None, None, 0, 0, {}
+    while token := _TOKEN.search(text, position):
+        mark, position = token.group(), token.end()
+        if depth == 0 and mark == "\n":
+            name, line = None, position
+        elif depth == 0 and mark == "=" and name is None:
+            name = text[line:token.start()].strip()
+        elif depth == 0 and mark == "[" and name is None:
+            header = _HEADER.match(text, token.start())
+            table = header.group(2).strip()
+            if header.group(1):
+                arrays[table] = arrays.get(table, -1) + 1
+                table = f"{table}[{arrays[table]}]"
+            position = header.end()
+        elif mark in ("[", "{"):
+            depth += 1
+            if depth > MAX_NESTING:
+                field = ".".join(part for part in (table, name) if part)
+                raise SceneError(f"arrays and inline tables nested more than {MAX_NESTING} deep", field or None)
+        elif mark in ("]", "}") and depth:
+            depth -= 1
 
 
 def _scene(data, base, mesh_path):
@@ -61,7 +104,8 @@ def _scene(data, base, mesh_path):
     check_known_keys(ambient, ("intensity",), "ambient")
     materials = {}
     for name, table in _table(data, "materials").items():
-        materials[name] = _build(Material, _as_table(table, f"materials.{name}"), f"materials.{name}")
+        where = f"materials.{key(name)}"
+        materials[name] = _build(Material, _as_table(table, where), where)
     lights = [_typed(LIGHT_TYPES, table, f"lights[{i}]") for i, table in enumerate(_array(data, "lights"))]
     objects = []
     for i, table in enumerate(_array(data, "objects")):
@@ -96,12 +140,9 @@ def _typed(kinds, table, where):
         raise SceneError(f"missing required field (one of {' | '.join(kinds)})", f"{where}.type")
     kind = table["type"]
     if not isinstance(kind, str) or kind not in kinds:
-        raise SceneError(f"unknown type {_quoted(kind)} (expected one of {' | '.join(kinds)})", f"{where}.type")
+        shown = quoted(kind) if isinstance(kind, str) else describe(kind)
+        raise SceneError(f"unknown type {shown} (expected one of {' | '.join(kinds)})", f"{where}.type")
     return _build(kinds[kind], {k: v for k, v in table.items() if k != "type"}, where)
-
-
-def _quoted(value):
-    return f'"{value}"' if isinstance(value, str) else repr(value)
 
 
 def file_fields(cls):
@@ -126,9 +167,9 @@ def _build(cls, table, where):
 
 def check_known_keys(table, names, where):
     """SceneError naming the first key of ``table`` not in ``names``."""
-    for key in table:
-        if key not in names:
-            field = f"{where}.{key}" if where else key
+    for name in table:
+        if name not in names:
+            field = f"{where}.{key(name)}" if where else key(name)
             raise SceneError(f"unknown key (expected one of {', '.join(names)})", field)
 
 
@@ -159,7 +200,7 @@ def dump_scene(scene):
             values["path"] = str(Path(obj.path).resolve())
         object_tables.append(_section("[objects]", {"type": kinds[type(obj)], **values}))
     for name, material in materials.items():
-        lines.append(_section(f"materials.{_key(name)}", _values(material)))
+        lines.append(_section(f"materials.{key(name)}", _values(material)))
     return "\n".join(lines + object_tables)
 
 
@@ -198,13 +239,9 @@ RGB_KEYS = ("intensity", "color", "specular_color", "background")
 def _section(name, values):
     """A TOML table; ``name`` = "[objects]" gives an element of an array of tables. An RGB value
     with three equal channels is written as one number."""
-    body = [f"{_key(k)} = {_toml(v[0] if k in RGB_KEYS and np.ndim(v) == 1 and np.all(v == v[0]) else v)}"
+    body = [f"{key(k)} = {_toml(v[0] if k in RGB_KEYS and np.ndim(v) == 1 and np.all(v == v[0]) else v)}"
             for k, v in values.items() if v is not None]
     return "\n".join([f"[{name}]"] + body) + "\n"
-
-
-def _key(name):
-    return name if name.replace("_", "").replace("-", "").isalnum() else '"' + name.replace('"', '\\"') + '"'
 
 
 def _toml(value):
@@ -216,7 +253,7 @@ def _toml(value):
         value = float(value)
         return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf") if value == value else "nan"
     if isinstance(value, (str, Path)):
-        return '"' + str(value).replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return quoted(value)
     if isinstance(value, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_toml(v) for v in list(value)) + "]"
     raise TypeError(f"cannot write {value!r} to TOML")

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fields import SceneError, integer, number, rgb, vector3
+from .fields import EXPONENT, SceneError, integer, length, number, rgb, vector3
 
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 
@@ -102,7 +102,7 @@ class SpotLight(Light):
         self.position = vector3(self.position, "position")
         self.direction = vector3(self.direction, "direction", nonzero=True)
         self.cutoff = number(self.cutoff, "cutoff", 0.0, 90.0, low_open=True)
-        self.exponent = number(self.exponent, "exponent", 0.0)
+        self.exponent = number(self.exponent, "exponent", 0.0, EXPONENT)
         self.intensity = rgb(self.intensity, "intensity")
         self.attenuation = _attenuation(self.attenuation)
 
@@ -134,7 +134,7 @@ class SphereLight(Light):
 
     def __post_init__(self):
         self.position = vector3(self.position, "position")
-        self.radius = number(self.radius, "radius", 0.0)
+        self.radius = length(self.radius, "radius", zero=True)
         self.intensity = rgb(self.intensity, "intensity")
         self.attenuation = _attenuation(self.attenuation)
         self.samples = _check_samples(self.samples)

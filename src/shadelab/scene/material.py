@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fields import SceneError, choice, number, rgb
+from .fields import EXPONENT, RADIANCE, SceneError, choice, number, rgb
 
 SPECULAR_MODELS = ("phong", "blinn")
-# (low, high) of each number; None is unbounded above.
-BOUNDS = {"ki": (0.0, None), "ka": (0.0, 1.0), "kd": (0.0, 1.0), "ks": (0.0, 1.0), "n": (0.0, None),
+# (low, high) of each number; None is unbounded above. ki is bounded as every radiance is.
+BOUNDS = {"ki": (0.0, RADIANCE), "ka": (0.0, 1.0), "kd": (0.0, 1.0), "ks": (0.0, 1.0), "n": (0.0, EXPONENT),
           "kr": (0.0, 1.0), "kt": (0.0, 1.0), "ior": (0.0, None)}
 
 
@@ -21,9 +21,10 @@ class Material:
     """Surface coefficients (lecture 9.2 and 9.3).
 
     ``color`` is Od and ``specular_color`` Os, each a scalar or [r, g, b] in [0, 1]; ``ki`` the
-    intrinsic intensity (any value >= 0: the path tracer and radiosity take ki Od as the
-    radiance a surface emits, and an emitter is usually far brighter than 1), ``ka``, ``kd``, ``ks`` the ambient, diffuse and specular coefficients in
-    [0, 1], ``n`` the specular exponent (n >= 0). ``specular = "blinn"`` uses (N.H)^n instead of
+    intrinsic intensity (from 0 to ``fields.RADIANCE``: the path tracer and radiosity take ki Od
+    as the radiance a surface emits, and an emitter is usually far brighter than 1); ``ka``,
+    ``kd``, ``ks`` the ambient, diffuse and specular coefficients in [0, 1], ``n`` the specular
+    exponent (from 0 to ``fields.EXPONENT``). ``specular = "blinn"`` uses (N.H)^n instead of
     the lecture's (R.V)^n. ``kr`` and ``kt`` weight mirror reflection and transmission (ray
     tracer); ``ior`` is the index of refraction.
 

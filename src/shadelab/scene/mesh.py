@@ -1,7 +1,8 @@
 """Triangle meshes: vertex and face arrays, vertex normals, transforms, and mesh files.
 
 Faces wind counter-clockwise seen from outside, so the face normal is
-(v1 - v0) x (v2 - v0) / |...|. Mesh files are read by trimesh (OBJ with MTL, PLY, STL, glTF).
+(v1 - v0) x (v2 - v0) / |...|. Mesh files are read by trimesh (OBJ with MTL, PLY, STL, glTF);
+what it reads is checked (``mesh_arrays``) before any computation uses it.
 """
 
 import functools
@@ -10,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fields import SceneError
+from .fields import LENGTH, SceneError, describe, quoted
 from .material import Material
 from ..vec import unit
 
@@ -87,17 +88,62 @@ def vertex_normals(vertices, faces):
     return unit(sums)
 
 
+def mesh_arrays(vertices, faces, normals=None, field="mesh", source=""):
+    """(vertices (V, 3) float64, faces (F, 3) int64, normals (V, 3) float64 or None) from array-likes,
+    or SceneError naming ``field``: each face must index three vertices that exist. Read from
+    ``source``, a mesh file (named in the reason), vertices and normals must also be finite and
+    each vertex coordinate at most ``fields.LENGTH`` in size; arrays from Python may hold
+    non-finite triangles, which the renderers skip."""
+    prefix = f"mesh file {quoted(source)}: " if source else ""
+    try:
+        vertices = np.asarray(vertices, dtype=np.float64)
+        normals = None if normals is None else np.asarray(normals, dtype=np.float64)
+        indices = np.asarray(faces)
+    except (TypeError, ValueError) as error:
+        raise SceneError(f"{prefix}expected arrays of numbers ({error})", field) from None
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise SceneError(f"{prefix}expected vertices of shape (V, 3), got {vertices.shape}", field)
+    if indices.ndim != 2 or indices.shape[1] != 3 or (indices.size and indices.dtype.kind not in "iu"):
+        raise SceneError(f"{prefix}expected faces of shape (F, 3) of vertex indices, got {indices.shape} "
+                         f"of {indices.dtype}", field)
+    if normals is not None and normals.shape != vertices.shape:
+        raise SceneError(f"{prefix}expected normals of the vertices' shape {vertices.shape}, got {normals.shape}",
+                         field)
+    outside = (indices < 0) | (indices >= len(vertices))
+    if np.any(outside):
+        face = int(np.flatnonzero(outside.any(axis=1))[0])
+        index = int(indices[face][outside[face]][0])
+        exist = f"{len(vertices)} vertices (0 to {len(vertices) - 1})" if len(vertices) else "no vertices"
+        raise SceneError(f"{prefix}face {face} indexes vertex {index}, but there are {exist}", field)
+    if not source:
+        return vertices, indices.astype(np.int64), normals
+    for name, values in (("vertex", vertices), ("the normal of vertex", normals)):
+        if values is not None and not np.all(np.isfinite(values)):
+            row = int(np.flatnonzero(~np.isfinite(values).all(axis=1))[0])
+            raise SceneError(f"{prefix}{name} {row} is not finite: {describe(values[row])}", field)
+    if np.any(np.abs(vertices) > LENGTH):
+        row = int(np.flatnonzero((np.abs(vertices) > LENGTH).any(axis=1))[0])
+        raise SceneError(f"{prefix}vertex {row} has a coordinate larger than {LENGTH:g} in size: "
+                         f"{describe(vertices[row])}", field)
+    return vertices, indices.astype(np.int64), normals
+
+
 def load_mesh(path):
     """Read a mesh file into one Mesh, with the file's normals and materials where it has them."""
     import trimesh
 
     path = Path(path)
-    if not path.is_file():
-        raise SceneError(f'mesh file "{path}" does not exist', "path")
     try:
-        loaded = trimesh.load(str(path), process=False, force="scene")
+        found = path.is_file()
+    except (OSError, ValueError) as error:   # a name too long, a NUL byte
+        raise SceneError(f"cannot read mesh file {quoted(path)}: {error}", "path") from None
+    if not found:
+        raise SceneError(f"mesh file {quoted(path)} does not exist", "path")
+    try:
+        with np.errstate(all="ignore"):     # what it computes from bad numbers is checked below
+            loaded = trimesh.load(str(path), process=False, force="scene")
     except Exception as error:  # trimesh raises many kinds for unreadable files
-        raise SceneError(f'cannot read mesh file "{path}": {error}', "path") from None
+        raise SceneError(f"cannot read mesh file {quoted(path)}: {error}", "path") from None
     parts, materials, groups = [], [], []
     for node in loaded.graph.nodes_geometry:
         transform, name = loaded.graph[node]
@@ -105,6 +151,10 @@ def load_mesh(path):
         if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
             continue
         has_normals = "vertex_normals" in geometry._cache.cache
+        mesh_arrays(geometry.vertices, geometry.faces, geometry.vertex_normals if has_normals else None, "path", path)
+        transform = np.asarray(transform, dtype=np.float64)
+        if not (np.all(np.isfinite(transform)) and abs(np.linalg.det(transform[:3, :3])) > 0):
+            raise SceneError(f"mesh file {quoted(path)}: the transform of {quoted(node)} is not invertible", "path")
         if not has_normals:
             geometry = geometry.copy()
             geometry.merge_vertices(merge_tex=True, merge_norm=True)
@@ -112,18 +162,18 @@ def load_mesh(path):
         faces = np.asarray(geometry.faces, dtype=np.int64)
         normals = (np.asarray(geometry.vertex_normals, dtype=np.float64) if has_normals
                    else vertex_normals(vertices, faces))
-        mesh = Mesh(vertices, faces, normals).transformed(np.asarray(transform, dtype=np.float64))
+        mesh = Mesh(vertices, faces, normals).transformed(transform)
         material = _file_material(geometry)
         groups.append(np.full(len(faces), len(materials) if material else -1))
         if material:
             materials.append(material)
         parts.append(mesh)
     if not parts:
-        raise SceneError(f'mesh file "{path}" holds no triangles', "path")
+        raise SceneError(f"mesh file {quoted(path)} holds no triangles", "path")
     offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
-    vertices = np.concatenate([p.vertices for p in parts])
-    faces = np.concatenate([p.faces + o for p, o in zip(parts, offsets)])
-    normals = np.concatenate([p.normals for p in parts])
+    vertices, faces, normals = mesh_arrays(     # the nodes' transforms may have moved vertices out of range
+        np.concatenate([p.vertices for p in parts]), np.concatenate([p.faces + o for p, o in zip(parts, offsets)]),
+        np.concatenate([p.normals for p in parts]), "path", path)
     group_array = np.concatenate(groups)
     return Mesh(vertices, faces, normals, _is_closed(vertices, faces),
                 group_array if materials else None, tuple(materials))

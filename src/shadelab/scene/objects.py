@@ -1,7 +1,9 @@
 """The scene's object kinds. Each one tessellates to a Mesh in its own frame; ``transform``
 places it in the object's own frame: p_world = c + T + Rz Ry Rx S (p - c), with c the object's
 pivot (its ``center``, a plane's ``point``, the origin of a mesh's file): scaled, then turned
-about x, y, z (degrees) about its own centre, then translated.
+about x, y, z (degrees) about its own centre, then translated. Coordinates, lengths and scales
+are at most ``fields.LENGTH`` in size, and a scale at least 1 / LENGTH, so that the transform
+and its inverse transpose (for the normals) stay well within floating point.
 """
 
 import math
@@ -10,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .fields import SceneError, integer, number, vector3
+from .fields import LENGTH, SceneError, describe, integer, length, number, vector3
 from .material import Material
-from .mesh import Mesh, icosphere, load_mesh, vertex_normals
+from .mesh import Mesh, icosphere, load_mesh, mesh_arrays, vertex_normals
 from ..vec import unit
 
 
@@ -28,15 +30,18 @@ class SceneObject:
 
     def __post_init__(self):
         if self.material is not None and not isinstance(self.material, (str, Material)):
-            raise SceneError(f"expected the name of a material, got {self.material!r}", "material")
+            raise SceneError(f"expected the name of a material, got {describe(self.material)}", "material")
         self.translate = vector3(self.translate, "translate")
         self.rotate = vector3(self.rotate, "rotate")
         if isinstance(self.scale, (int, float)) and not isinstance(self.scale, bool):
-            self.scale = np.full(3, number(self.scale, "scale"))
+            self.scale = np.full(3, number(self.scale, "scale", -LENGTH, LENGTH))
         else:
             self.scale = vector3(self.scale, "scale")
         if np.any(self.scale == 0):
             raise SceneError("must not be 0 in any axis (the object would be flat)", "scale")
+        if np.any(np.abs(self.scale) < 1 / LENGTH):
+            raise SceneError(f"must be at least {1 / LENGTH:g} in size in each axis, got {describe(self.scale)}",
+                             "scale")
 
     def pivot(self):
         """(3,) the point that ``rotate`` and ``scale`` keep fixed: the object's own centre."""
@@ -83,7 +88,7 @@ class Sphere(SceneObject):
     def __post_init__(self):
         super().__post_init__()
         self.center = vector3(self.center, "center")
-        self.radius = number(self.radius, "radius", 0.0, low_open=True)
+        self.radius = length(self.radius, "radius")
         self.subdivisions = integer(self.subdivisions, "subdivisions", 0, 8)
 
     def tessellate(self):
@@ -114,9 +119,9 @@ class Plane(SceneObject):
         if isinstance(self.size, (list, tuple, np.ndarray)):
             if len(self.size) != 2:
                 raise SceneError("expected a number or [width, height]", "size")
-            self.size = np.array([number(s, "size", 0.0, low_open=True) for s in self.size])
+            self.size = np.array([length(s, "size") for s in self.size])
         else:
-            self.size = np.full(2, number(self.size, "size", 0.0, low_open=True))
+            self.size = np.full(2, length(self.size, "size"))
         self.subdivisions = integer(self.subdivisions, "subdivisions", 1, 1024)
 
     def pivot(self):
@@ -160,6 +165,8 @@ class Box(SceneObject):
         self.size = vector3(self.size, "size")
         if np.any(self.size <= 0):
             raise SceneError("each side must be greater than 0", "size")
+        if np.any(self.size < 1 / LENGTH):
+            raise SceneError(f"each side must be at least {1 / LENGTH:g}, got {describe(self.size)}", "size")
 
     def tessellate(self):
         vertices, normals, faces = [], [], []
@@ -201,8 +208,8 @@ class Cylinder(SceneObject):
     def __post_init__(self):
         super().__post_init__()
         self.center = vector3(self.center, "center")
-        self.radius = number(self.radius, "radius", 0.0, low_open=True)
-        self.height = number(self.height, "height", 0.0, low_open=True)
+        self.radius = length(self.radius, "radius")
+        self.height = length(self.height, "height")
         self.segments = integer(self.segments, "segments", 3, 4096)
 
     def tessellate(self):
@@ -245,8 +252,8 @@ class Torus(SceneObject):
     def __post_init__(self):
         super().__post_init__()
         self.center = vector3(self.center, "center")
-        self.major_radius = number(self.major_radius, "major_radius", 0.0, low_open=True)
-        self.minor_radius = number(self.minor_radius, "minor_radius", 0.0, low_open=True)
+        self.major_radius = length(self.major_radius, "major_radius")
+        self.minor_radius = length(self.minor_radius, "minor_radius")
         self.segments = integer(self.segments, "segments", 3, 4096)
         self.tube_segments = integer(self.tube_segments, "tube_segments", 3, 4096)
 
@@ -271,7 +278,8 @@ class MeshObject(SceneObject):
     """A mesh from a file (OBJ with its MTL, PLY, STL, glTF), or from arrays.
 
     Scene file: ``type = "mesh"``, ``path = "bunny.obj"`` (relative to the scene file). In Python,
-    ``MeshObject(mesh=Mesh(...))`` or ``MeshObject.from_arrays(vertices, faces)`` also work.
+    ``MeshObject(mesh=Mesh(...))`` or ``MeshObject.from_arrays(vertices, faces)`` also work. Either
+    way the arrays are checked (``mesh.mesh_arrays``) before anything reads them.
     """
 
     path: str | None = None
@@ -283,11 +291,14 @@ class MeshObject(SceneObject):
             if not isinstance(self.path, (str, Path)):
                 raise SceneError("expected the path of a mesh file", "path")
             self.mesh = load_mesh(self.path)
+        elif not isinstance(self.mesh, Mesh):
+            raise SceneError(f"expected a Mesh, got {describe(self.mesh)}", "mesh")
+        else:
+            mesh_arrays(self.mesh.vertices, self.mesh.faces, self.mesh.normals, "mesh")
 
     @classmethod
     def from_arrays(cls, vertices, faces, normals=None, closed=True, **placement):
-        vertices = np.asarray(vertices, dtype=np.float64)
-        faces = np.asarray(faces, dtype=np.int64)
+        vertices, faces, normals = mesh_arrays(vertices, faces, normals, "mesh")
         if normals is None:
             normals = vertex_normals(vertices, faces)
         return cls(mesh=Mesh(vertices, faces, unit(normals), closed), **placement)

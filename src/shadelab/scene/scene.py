@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .camera import Camera
-from .fields import SceneError, boolean, choice, integer, number, rgb
+from .fields import SceneError, boolean, choice, integer, length, number, rgb
 from .lights import Light
 from .objects import SceneObject
 
@@ -21,6 +21,8 @@ MAX_DEPTH = 64        # bounces of reflection and refraction
 MAX_SAMPLES = 1 << 16  # rays (paths) per pixel
 MAX_SIZE = 16384       # pixels on a side of an image
 MAX_HEMICUBE = 1024    # pixels on a side of the hemicube's top face
+MAX_SEED = 2 ** 32 - 1  # the largest seed
+MAX_SHOTS = 2 ** 31 - 1  # radiosity shots
 
 
 @dataclass(kw_only=True)
@@ -86,7 +88,7 @@ class RenderSettings:
         self.max_depth = integer(self.max_depth, "max_depth", 0, MAX_DEPTH)
         self.adc_bailout = number(self.adc_bailout, "adc_bailout", 0.0, 1.0)
         self.samples = integer(self.samples, "samples", 1, MAX_SAMPLES)
-        self.seed = integer(self.seed, "seed", 0)
+        self.seed = integer(self.seed, "seed", 0, MAX_SEED)
         self.shadows = None if self.shadows is None else boolean(self.shadows, "shadows")
         self.denoise = boolean(self.denoise, "denoise")
 
@@ -121,11 +123,11 @@ class RadiositySettings:
 
     def __post_init__(self):
         if self.patch_size is not None:
-            self.patch_size = number(self.patch_size, "patch_size", 0.0, low_open=True)
+            self.patch_size = length(self.patch_size, "patch_size")
         self.hemicube = integer(self.hemicube, "hemicube", 8, MAX_HEMICUBE)
         self.tolerance = number(self.tolerance, "tolerance", 0.0, 1.0, low_open=True)
         if self.max_shots is not None:
-            self.max_shots = integer(self.max_shots, "max_shots", 0)
+            self.max_shots = integer(self.max_shots, "max_shots", 0, MAX_SHOTS)
 
 
 @dataclass(kw_only=True)
