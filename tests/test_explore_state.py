@@ -5,6 +5,7 @@ import dataclasses
 import io
 import json
 import struct
+import time
 
 import numpy as np
 import pytest
@@ -190,7 +191,7 @@ def test_malformed_messages_are_refused(text, message):
 
 
 def test_unknown_operations_are_refused(state):
-    with pytest.raises(shadelab.SceneError, match="op: unknown operation 'explode'"):
+    with pytest.raises(shadelab.SceneError, match='op: unknown operation "explode"'):
         state.handle({"op": "explode"})
     with pytest.raises(shadelab.SceneError, match="field: missing"):
         state.handle({"op": "set", "value": 1})
@@ -631,17 +632,18 @@ def server(tmp_path_factory):
     from shadelab.explore.server import Background, prepared
 
     running = Background(prepared(small_default(), root=tmp_path_factory.mktemp("root")))
-    yield running.url.replace("http://", "ws://") + "ws"
+    yield running
     running.stop()
 
 
 class Page:
-    """A WebSocket client speaking the page's protocol."""
+    """A WebSocket client speaking the page's protocol, to the Background ``server``, as the
+    server's own page (its Origin, the token)."""
 
-    def __init__(self, url, **options):
+    def __init__(self, server, **options):
         from websockets.sync.client import connect
 
-        self.connection = connect(url, max_size=None, **options)
+        self.connection = connect(server.websocket_url, max_size=None, **{"origin": server.origin, **options})
         self.seq = 0
         self.frames, self.replies = [], []
 
@@ -783,11 +785,139 @@ def test_the_server_refuses_other_sites(server):
         pass
 
 
+# --- responsive whatever a page asks ----------------------------------------------------------------
+
+def run_turns(scenario):
+    """``scenario(turns)`` (a coroutine function) with a render thread of its own."""
+    import asyncio
+
+    from shadelab.explore.turns import Turns
+
+    async def main():
+        return await scenario(Turns())
+
+    return asyncio.run(main())
+
+
+def test_the_render_thread_keeps_only_the_latest_request_of_each_kind():
+    import asyncio
+
+    ran, closed = [], []
+
+    def steps(name, count):
+        def function(work):
+            try:
+                for i in range(count):
+                    time.sleep(0.01)
+                    ran.append((name, i))
+                    if work.superseded:
+                        return
+                    yield i
+            finally:
+                closed.append(name)
+        return function
+
+    async def scenario(turns):
+        first = turns.submit("page", "frames", steps("first", 100))
+        await asyncio.sleep(0.03)
+        latest = turns.submit("page", "frames", steps("latest", 2))
+        probes = [turns.submit("page", "probe", lambda work, k=k: ran.append(("probe", k)) or k) for k in range(300)]
+        assert await probes[-1].future == 299 and await latest.future is None
+        return first, probes
+
+    first, probes = run_turns(scenario)
+    assert first.future.cancelled() and all(p.future.cancelled() for p in probes[:-1])
+    assert [k for name, k in ran if name == "probe"] == [299], "only the latest probe ran"
+    assert len([1 for name, _ in ran if name == "first"]) < 20, "the superseded work stopped at its next step"
+    assert closed.count("first") == 1 and closed.count("latest") == 1
+
+
+def test_the_render_thread_takes_pages_in_turn():
+    import asyncio
+
+    order = []
+
+    def steps(name, count, seconds):
+        def function(work):
+            for _ in range(count):
+                time.sleep(seconds)
+                order.append(name)
+                yield
+            return name
+        return function
+
+    async def scenario(turns):
+        heavy = turns.submit("heavy", "frames", steps("heavy", 8, 0.06))     # a step longer than a slice
+        await asyncio.sleep(0.01)
+        light = turns.submit("light", "frames", steps("light", 10, 0.001))  # ten short steps: one slice
+        assert await light.future == "light"
+        first, last = order.index("light"), len(order) - 1 - order[::-1].index("light")
+        assert order[:first] == ["heavy"], "the light page waits one slice of the heavy one"
+        assert order[first:last + 1] == ["light"] * 10, "its short steps go in one slice"
+        await heavy.future
+
+    run_turns(scenario)
+
+
+def frame_after(page, seq, limit):
+    """Seconds until ``page`` shows a full frame of its request ``seq``; fails past ``limit``."""
+    start = time.perf_counter()
+    page.frame(seq)
+    seconds = time.perf_counter() - start
+    assert seconds < limit, f"{seconds:.2f} s for a frame"
+    return seconds
+
+
+def test_a_light_page_gets_its_frames_while_a_heavy_one_renders(server):
+    with Page(server) as heavy, Page(server) as light:
+        heavy.frame(0)
+        light.frame(0)
+        for field, value in (("render.width", 2048), ("render.height", 2048), ("render.shadows", True)):
+            heavy.send(op="set", field=field, value=value)
+        heavy.send(op="display", compare=True)                       # three renders of 4 million pixels
+        for k in range(4):
+            frame_after(light, light.send(op="set", field="materials.left.ks", value=0.2 + 0.1 * k), 3.0)
+        heavy.send(op="set", field="render.renderer", value="pathtrace")
+        heavy.send(op="set", field="render.width", value=1024)
+        heavy.send(op="set", field="render.height", value=1024)
+        time.sleep(0.5)
+        for k in range(4):
+            frame_after(light, light.send(op="set", field="materials.left.kd", value=0.2 + 0.1 * k), 5.0)
+        header, _ = heavy.receive(lambda kind, v: kind == "frame" and v[0]["seq"] == heavy.seq and not v[0]["preview"])
+        assert header["partial"] and not header["progress"]["done"], "the heavy page refines on"
+
+
+def test_hundreds_of_png_and_probe_requests_do_not_delay_another_page(server):
+    with Page(server) as flood:
+        flood.frame(flood.send(op="set", field="render.width", value=640))
+        for _ in range(300):
+            flood.send(op="png")
+            flood.send(op="probe", x=100, y=30)
+        with Page(server) as other:
+            frame_after(other, 0, 2.0)
+        downloads = flood.receive(lambda kind, v: kind == "probe")
+        assert downloads["seq"] == flood.seq, "only the latest probe is answered"
+
+
+def test_past_its_budget_a_frame_comes_smaller_first_marked_partial(server, monkeypatch):
+    from shadelab.explore import server as served
+
+    monkeypatch.setattr(served, "FRAME_BUDGET_S", 0.0)
+    with Page(server) as page:
+        seq = page.send(op="set", field="materials.left.ks", value=0.45)
+        first = page.receive(lambda kind, v: kind == "frame" and v[0]["seq"] == seq)[0]
+        full = page.frame(seq)[0]
+        assert first["partial"] and first["preview"] and first["width"] == 160 // 8
+        assert not full["partial"] and full["width"] == 160
+
+
 def test_the_command_line_warns_off_loopback_and_stops_on_ctrl_c(tmp_path):
     pytest.importorskip("uvicorn", reason="the explorer's server needs the explore extra (pip install .[explore])")
     import signal
     import subprocess
     import sys
+    import urllib.error
+    import urllib.request
 
     scene = tmp_path / "tiny.toml"
     scene.write_text(shadelab.dump_scene(small_default()))
@@ -798,7 +928,13 @@ def test_the_command_line_warns_off_loopback_and_stops_on_ctrl_c(tmp_path):
         while "explorer:" not in line:
             line = process.stdout.readline()
             assert line, process.stderr.read()
-        assert line.startswith("shadelab explorer: http://0.0.0.0:")
+        assert line.startswith("shadelab explorer: http://0.0.0.0:") and "/?token=" in line
+        url = line.split()[2]
+        with urllib.request.urlopen(url, timeout=10) as answer:
+            assert answer.status == 200, "the printed address opens the page"
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(url.split("?")[0], timeout=10)
+        assert refused.value.code == 403, "without the token it does not"
         process.send_signal(signal.SIGINT)
         out, err = process.communicate(timeout=20)
     finally:

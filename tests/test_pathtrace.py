@@ -180,9 +180,12 @@ def test_progressive_passes_add_up_to_one_render():
 
 
 def test_light_that_is_not_a_finite_number_is_counted_and_left_out():
-    scene = furnace(0.9, 1e308, 2, samples=2, size=4)
-    with pytest.warns(RuntimeWarning, match=r"paths gave no finite light and were left out of the image \(the first at pixel x = \d+, y = \d+\)"):
-        image = shadelab.render(scene, progress=False)
+    scene = furnace(0.9, 1.0, 2, samples=2, size=4)
+    packed = shadelab.pack(scene, "pathtrace")
+    packed.materials[:, shadelab.packed.KI] = 1e308          # past what a scene key allows
+    with pytest.warns(RuntimeWarning, match=r"paths gave no finite light and were left out of the image "
+                                            r"\(the first at pixel x = \d+, y = \d+\)"):
+        image = shadelab.render(scene, packed=packed, progress=False)
     assert np.all(np.isfinite(image))
 
 
@@ -289,10 +292,16 @@ def test_a_geometry_takes_other_materials_without_building_its_shapes_again():
     assert np.array_equal(a.result().color, b.result().color)
 
 
-def test_a_stopped_tracer_says_so():
-    tracer = PathTracer(shadelab.pack(lit_scene(), "pathtrace"), 40, 30, max_depth=1, tile=256)
+def test_a_stopped_tracer_goes_on_from_where_it_stopped():
+    scene = lit_scene(max_depth=1, samples=3)
+    tracer = PathTracer(shadelab.pack(scene, "pathtrace"), 40, 30, max_depth=1, tile=256)
     asked = []
     tracer.trace(3, stop=lambda: len(asked) > 2 or asked.append(1))
-    assert tracer.stopped and tracer.samples == 0
-    with pytest.raises(RuntimeError, match="stopped in the middle of a pass"):
-        tracer.trace(1)
+    assert tracer.stopped and tracer.samples == 0 and tracer.next == 3 * 256
+    partial = tracer.result().color.reshape(30, 40, 3)
+    one = shadelab.render(scene, renderer="pathtrace", samples=1, max_depth=1, progress=False)
+    assert np.array_equal(partial.reshape(-1, 3)[:3 * 256], one.reshape(-1, 3)[:3 * 256])
+    tracer.trace(3)
+    assert not tracer.stopped and tracer.samples == 3
+    assert np.array_equal(tracer.result().color.reshape(30, 40, 3),
+                          shadelab.render(scene, renderer="pathtrace", max_depth=1, progress=False))

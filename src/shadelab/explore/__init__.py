@@ -2,8 +2,8 @@
 rendered again while a control moves.
 
 ``shadelab explore [scene.toml]`` serves it to a web browser (``server.py``, its page in
-``static/``); ``shadelab.explore(scene)`` shows the same controls in a Jupyter notebook
-(``notebook.py``). Both drive one ``ExplorerState`` per page (``state.py``) and draw the same
+``static/``, who may drive it in ``access.py``, its render thread in ``turns.py``);
+``shadelab.explore(scene)`` shows the same controls in a Jupyter notebook (``notebook.py``). Both drive one ``ExplorerState`` per page (``state.py``) and draw the same
 pictures (``views.py``); ``probe.py`` explains one pixel.
 
 This package is itself callable, so that ``shadelab.explore(scene)`` is ``explore(scene)`` while

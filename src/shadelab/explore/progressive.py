@@ -39,6 +39,7 @@ SLICE_S = 0.03              # the render thread's slice of refinement, at least
 TILE = 16384                # paths traced together: a pass can stop for a new request after any tile
 SHOW_EVERY_S = 0.5          # frames are shown at least this often while refining
 FIRST_SHOTS = 16            # radiosity's first slice of shots
+FORM_FACTOR_BATCH = 16      # patches whose hemicubes one step renders (tens of ms), between other pages' work
 
 
 def refinement(scene, packed, display, previous=None, held=False):
@@ -141,7 +142,7 @@ class PathRefinement(Refinement):
         start = time.perf_counter()
         while self.tracer.samples < self.target:
             self.trace(self.tracer, stop)
-            if self.tracer is None:
+            if self.tracer.stopped:
                 return []
             if stop() or time.perf_counter() - start >= SLICE_S or self.tracer.samples >= self.next_shown:
                 break
@@ -169,13 +170,12 @@ class PathRefinement(Refinement):
                           geometry=self.geometry, tile=TILE)
 
     def trace(self, tracer, stop=None):
-        """One more pass of ``tracer``, timed; one that ``stop()`` cuts short starts over."""
-        start = time.perf_counter()
+        """One more pass of ``tracer``, timed; one that ``stop()`` cuts short goes on from
+        where it stopped the next time."""
+        start, begun = time.perf_counter(), tracer.next
         tracer.trace(1, stop=stop)
-        if tracer.stopped:
-            self.tracer = None
-            return
-        self.seconds_per_path = (time.perf_counter() - start) / (tracer.width * tracer.height)
+        if not tracer.stopped and not begun:
+            self.seconds_per_path = (time.perf_counter() - start) / (tracer.width * tracer.height)
 
     def frames(self, tracer, display=None):
         settings, display = self.scene.render, display or self.display
@@ -215,7 +215,7 @@ class RadiosityRefinement(Refinement):
 
     def __init__(self, scene, packed, display, previous=None, held=False):
         super().__init__(scene, packed, display, held)
-        self.geometry = self.solution = None
+        self.geometry = self.solution = self.pending = None
         self.shots_per_second = previous.shots_per_second if previous is not None else None
         # the rasterized patches of each camera and size, kept while the patches are
         self.buffers = previous.buffers if previous is not None else {}
@@ -228,8 +228,9 @@ class RadiosityRefinement(Refinement):
             count = patch_count(self.packed, self.scene.radiosity.patch_size)
         except SceneError:              # the step says so
             return None
+        done = f", {self.pending.job.first:,} done" if getattr(self.pending, "job", None) is not None else ""
         return (f"radiosity: splitting into {count:,} patches and computing their form factors "
-                f"(hemicube {self.scene.radiosity.hemicube}), kept for edits of the materials and lights\u2026")
+                f"(hemicube {self.scene.radiosity.hemicube}{done}), kept for edits of the materials and lights\u2026")
 
     def info(self):
         solution = self.solution
@@ -248,7 +249,8 @@ class RadiosityRefinement(Refinement):
         """One slice of shots (``stop()`` True: end it early); returns the Frames to show now."""
         from ..radiosity.solve import MAX_SWEEPS
 
-        self.prepare()
+        if not self.prepare(stop):
+            return []                   # the form factors go on in the next slice
         solution, limit = self.solution, MAX_SWEEPS * max(len(self.geometry.patches.areas), 1)
         if self.scene.radiosity.max_shots is not None:
             limit = min(limit, self.scene.radiosity.max_shots)
@@ -264,23 +266,35 @@ class RadiosityRefinement(Refinement):
         self.done = solution.converged or solution.shots >= limit or self.held
         return self.frames() if self.due(max(solution.shots, 1), self.done) else []
 
-    def prepare(self):
-        """The patches and form factors (kept or computed: the long step), and the solution
-        before its first shot."""
-        from ..radiosity import radiosity_geometry, solve
+    def prepare(self, stop=None):
+        """The patches and form factors (kept, or computed FORM_FACTOR_BATCH patches at a time
+        until ``stop()`` or the slice's time: the long step), and the solution before its first
+        shot; whether they are ready."""
+        from ..radiosity import RadiosityGeometry, pending_geometry, solve
 
         if self.solution is not None:
-            return
+            return True
         radiosity, shadows = self.scene.radiosity, self.scene.render.casts_shadows()
-        count = patch_count(self.packed, radiosity.patch_size)
-        if count > MAX_PATCHES:
-            raise SceneError(f"{count} patches: the explorer solves at most {MAX_PATCHES} (their form factors "
-                             "would take minutes); make the patches larger or the tessellation coarser",
-                             "radiosity.patch_size")
-        self.geometry = radiosity_geometry(self.packed, radiosity.patch_size, radiosity.hemicube)
+        if self.pending is None:
+            count = patch_count(self.packed, radiosity.patch_size)
+            if count > MAX_PATCHES:
+                raise SceneError(f"{count} patches: the explorer solves at most {MAX_PATCHES} (their form factors "
+                                 "would take minutes); make the patches larger or the tessellation coarser",
+                                 "radiosity.patch_size")
+            self.pending = pending_geometry(self.packed, radiosity.patch_size, radiosity.hemicube)
+        if isinstance(self.pending, RadiosityGeometry):
+            self.geometry = self.pending
+        else:
+            start = time.perf_counter()
+            while not self.pending.done:
+                self.pending.step(FORM_FACTOR_BATCH)
+                if stop is not None and not self.pending.done and (stop() or time.perf_counter() - start >= SLICE_S):
+                    return False
+            self.geometry = self.pending.geometry()
         shadow = self.geometry.shadows(self.packed) if shadows and len(self.packed.lights) else None
         self.solution = solve(self.packed, self.geometry.patches, self.geometry.form_factors, radiosity.tolerance,
                               shadows, shadow, max_shots=0)
+        return True
 
     def download(self):
         """The Frames of the image (whatever the view) as solved so far."""

@@ -23,6 +23,7 @@ import dataclasses
 import json
 import math
 import re
+import sys
 from pathlib import Path
 from typing import NamedTuple
 
@@ -30,7 +31,7 @@ import numpy as np
 
 from ..model import FACTOR_NAMES
 from ..packed import PackedScene, pack, packing
-from ..scene.fields import SceneError
+from ..scene.fields import SceneError, quoted
 from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
 from ..scene.lights import LIGHT_TYPES, PointLight
 from ..scene.material import BOUNDS, SPECULAR_MODELS, Material
@@ -50,9 +51,17 @@ PER_LIGHT = FACTOR_NAMES                                      # views that need 
 SPLIT_BY_LIGHT = ("diffuse", "specular")                      # views of all lights or one
 GAINS = (1, 2, 4, 8, 16, 32)
 DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain")
-MAX_MESSAGE = 64 * 1024
+MAX_MESSAGE = 64 * 1024      # characters of a message
+MAX_NESTING = 3              # levels of lists and objects in a message, the message itself the first
+MAX_WHOLE = 2 ** 53          # the largest whole number of a message (every one up to it is exact as a float)
+# The keys each operation's message may hold, besides "op" and "seq" (the page's count of its
+# messages, given back in the replies).
+MESSAGES = {"set": ("field", "value", "preview"), "display": DISPLAY_KEYS, "add_light": (),
+            "remove_light": ("index",), "open": ("path",), "reset": (), "probe": ("x", "y", "shading"),
+            "scene_toml": (), "png": ()}
 
-_PART = re.compile(r"^(lights|objects)\[(\d+)\]\.(\w+)$|^materials\.(.+)\.(\w+)$|^(render|radiosity|camera)\.(\w+)$")
+_PART = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.(\w+)|(render|radiosity|camera)\.(\w+)",
+                   re.ASCII)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,8 +144,7 @@ class ExplorerState:
         if op == "reset":
             self.reset()
             return True
-        raise SceneError(f"unknown operation {op!r} (expected one of set, display, add_light, remove_light, "
-                         "open, reset, probe, scene_toml, png)", "op")
+        raise _unknown_operation(op)
 
     def set(self, field, value):
         """Set one field (its scene-file path) to ``value``; see the module docstring."""
@@ -144,10 +152,10 @@ class ExplorerState:
         if field == "ambient.intensity":
             self._replace_scene(ambient=value)
             return False
-        match = _PART.match(field)
+        match = _PART.fullmatch(field)
         if not match:
             raise SceneError("unknown field (expected ambient.intensity, render.*, radiosity.*, camera.*, "
-                             "materials.NAME.*, lights[J].*, objects[K].*)", field)
+                             "materials.NAME.*, lights[J].*, objects[K].*)", _field_name(field))
         many, index, key, material, material_key, single, single_key = match.groups()
         if single:
             part = getattr(scene, single)
@@ -281,42 +289,117 @@ def named_materials(scene):
 
 
 def confined(root, path, field, shown=None):
-    """``path`` (relative to ``root`` unless absolute) resolved, refused unless inside ``root``."""
+    """``path`` (relative to ``root`` unless absolute) resolved, refused unless inside ``root``
+    (and refused if it holds a character that is not printable, a NUL or a line break)."""
+    if any(not c.isprintable() for c in str(path)):
+        raise SceneError(f"refused: {quoted(shown or path)} holds a character that is not printable", field)
     root = Path(root).resolve()
     resolved = (root / path).resolve()
     if not resolved.is_relative_to(root):
-        raise SceneError(f'refused: "{shown or path}" is outside the scene folder "{root}" '
+        raise SceneError(f"refused: {quoted(shown or path)} is outside the scene folder {quoted(root)} "
                          "(the explorer reads no file outside it)", field)
     return resolved
 
 
 def parse_message(text):
-    """One WebSocket text message -> a dict with an "op"; a clear SceneError otherwise."""
+    """One WebSocket text message -> a dict with an "op" and only the keys of that operation
+    (``MESSAGES``), its numbers within what a float holds (a whole number within 2^53), nested
+    at most MAX_NESTING deep; a SceneError naming the field otherwise."""
     if not isinstance(text, str):
         raise SceneError("expected a text message holding a JSON object", "message")
     if len(text) > MAX_MESSAGE:
         raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE})", "message")
     try:
-        message = json.loads(text)
+        message = json.loads(text, parse_int=_whole, parse_float=_real, parse_constant=_Unrepresentable)
     except json.JSONDecodeError as error:
         raise SceneError(f"malformed JSON: {error}", "message") from None
+    except RecursionError:
+        raise SceneError(f"nested too deeply (at most {MAX_NESTING} levels)", "message") from None
     if not isinstance(message, dict) or not isinstance(message.get("op"), str):
         raise SceneError('expected a JSON object with an "op", as {"op": "set", "field": ..., "value": ...}',
                          "message")
+    op = message["op"]
+    if op not in MESSAGES:
+        raise _unknown_operation(op)
+    for key, value in message.items():
+        field = _field_name(message["field"] if key == "value" and isinstance(message.get("field"), str) else key)
+        if key not in MESSAGES[op] and key not in ("op", "seq"):
+            raise SceneError(f"unknown key (expected one of {', '.join(('op', 'seq', *MESSAGES[op]))})", field)
+        _check_json(value, field)
+    for key, kind in (("seq", int), ("preview", bool)):
+        if message.get(key) is not None and (not isinstance(message[key], kind) or
+                                              (kind is int and isinstance(message[key], bool))):
+            raise SceneError(f"expected {'a whole number' if kind is int else 'true or false'}, got "
+                             f"{_shown(message[key])}", key)
+    if message.get("shading") is not None:
+        _choice(message["shading"], "shading", SHADING_MODES)
     return message
+
+
+class _Unrepresentable(str):
+    """A number of a message that no float holds (its text), which ``_check_json`` refuses."""
+
+
+def _whole(text):
+    digits = len(text.lstrip("-"))
+    return int(text) if digits <= 16 and abs(int(text)) <= MAX_WHOLE else _Unrepresentable(text)
+
+
+def _real(text):
+    value = float(text)
+    return value if math.isfinite(value) else _Unrepresentable(text)
+
+
+def _check_json(value, field):
+    """SceneError naming ``field`` for a number in ``value`` that no float holds, or for
+    lists and objects nested deeper than MAX_NESTING (the message itself the first level)."""
+    stack = [(value, 2)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, _Unrepresentable):
+            digits = len(value.lstrip("-"))
+            if value.lstrip("-").isdigit():
+                raise SceneError(f"a whole number of {digits} digits is too large to compute with "
+                                 f"(at most 2^53 = {MAX_WHOLE})", field)
+            if value[-1:].isdigit():
+                raise SceneError(f"{_shown(str(value))} is too large a number (at most {sys.float_info.max:g})",
+                                 field)
+            raise SceneError(f"expected a finite number, got {value}", field)
+        if isinstance(value, (list, dict)):
+            if depth > MAX_NESTING:
+                raise SceneError(f"nested too deeply (at most {MAX_NESTING} levels)", field)
+            stack.extend((item, depth + 1) for item in (value.values() if isinstance(value, dict) else value))
+
+
+def _field_name(name):
+    """``name`` (from a message) as an error names a field: itself where it is printable text,
+    else quoted (``"ks\\n"``, ``""``)."""
+    return name if name.isprintable() and name.strip() == name and name else quoted(name)
+
+
+def _unknown_operation(op):
+    return SceneError(f"unknown operation {_shown(op)} (expected one of {', '.join(MESSAGES)})", "op")
+
+
+def _shown(value):
+    """A value of a message as an error shows it, on one line: as JSON writes it (a string
+    quoted and escaped), at most 60 characters of it."""
+    text = value if isinstance(value, str) else json.dumps(value)
+    text = text[:60] + ("..." if len(text) > 60 else "")
+    return quoted(text) if isinstance(value, str) else text
 
 
 def _required(message, key, kind):
     if key not in message:
         raise SceneError("missing", key)
     if not isinstance(message[key], kind) or (kind is int and isinstance(message[key], bool)):
-        raise SceneError(f"expected {'a whole number' if kind is int else 'a string'}, got {message[key]!r}", key)
+        raise SceneError(f"expected {'a whole number' if kind is int else 'a string'}, got {_shown(message[key])}", key)
     return message[key]
 
 
 def _choice(value, field, options):
-    if value not in options:
-        raise SceneError(f"expected one of {' | '.join(options)}, got {value!r}", field)
+    if not isinstance(value, str) or value not in options:
+        raise SceneError(f"expected one of {' | '.join(options)}, got {_shown(value)}", field)
     return value
 
 
@@ -378,10 +461,10 @@ def _light_of_kind(light, kind, where):
 # --- the controls ----------------------------------------------------------------------------
 
 def _slider(name, top=None):
-    """(min, max) of a material coefficient's slider: its bounds (material.BOUNDS), ``top``
-    where it has none above."""
+    """(min, max) of a material coefficient's slider: its bounds (material.BOUNDS), at most
+    ``top`` where one is given (the typed value may go beyond, up to the bound)."""
     low, high = BOUNDS[name]
-    return low, high if high is not None else top
+    return low, high if top is None else top if high is None else min(high, top)
 
 
 # How the page shows a field: its label in the lecture's notation, a hint, and its widget.
@@ -431,6 +514,8 @@ FIELD_LOOK = {
     "rotate": ("rotate", "degrees about x, y, z", "vector", -180, 180, 1),
     "scale": ("scale", "", "vector", 0.05, 4, 0.05),
     "max_depth": ("depth", "reflection and refraction bounces (ray tracer)", "int", 0, CAPS["max_depth"]),
+    "adc_bailout": ("adc bailout", "a mirror or refracted ray that would bring less than this share of its pixel "
+                    "is not traced", "number", 0, 0.05, 0.0001),
     "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, SAMPLE_CAPS["raytrace"]),
     "renderer": ("renderer", ("raster: scan-line; raytrace: shadows and mirrors; pathtrace and radiosity: "
                               "the light other surfaces send"), "choice", RENDERERS),
@@ -470,7 +555,7 @@ TRACERS = ("raytrace", "pathtrace")
 # evaluate the model where a ray hits, whatever the shading mode.
 USED_BY = {"Material.kr": TRACERS, "Material.kt": TRACERS, "Material.ior": TRACERS,
            "Material.ka": ("raster", "raytrace"), "RenderSettings.shading": ("raster", "radiosity"),
-           "RenderSettings.max_depth": TRACERS, "RenderSettings.samples": TRACERS, "RenderSettings.seed": TRACERS,
+           "RenderSettings.max_depth": TRACERS, "RenderSettings.adc_bailout": ("raytrace",), "RenderSettings.samples": TRACERS, "RenderSettings.seed": TRACERS,
            "RenderSettings.denoise": ("pathtrace",)}
 # Controls in the lecture's order: the coefficients before the colours, the shading before the
 # image size, an object's material and tessellation before its placement.

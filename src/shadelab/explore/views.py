@@ -35,15 +35,29 @@ class Frame(NamedTuple):
 def frames(scene, packed, display, preview=False, buffers=None):
     """The Frames of what ``display`` shows; ``preview`` halves the resolution. ``buffers``: a
     page's dict of kept visibility buffers (see ``kept_buffer``)."""
+    steps = frame_steps(scene, packed, display, 2 if preview else 1, buffers)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
+
+
+def frame_steps(scene, packed, display, scale=1, buffers=None):
+    """``frames`` at 1/``scale`` of the resolution, as a generator that yields None between
+    its compiled steps (the rasterization, the picture of each shading mode), where the
+    caller may stop it, and returns the Frames."""
     settings = scene.render
-    width, height = settings.width, settings.height
-    if preview:
-        width, height = max(1, width // 2), max(1, height // 2)
+    width, height = max(1, settings.width // scale), max(1, settings.height // scale)
     modes = SHADING_MODES if display.compare else (None,)
     buffer = None
     if scene.render.renderer == "raster" and buffers is not None:
         buffer = kept_buffer(buffers, packed, width, height)
-    pictures = {mode or "main": picture(scene, packed, display, mode, width, height, buffer) for mode in modes}
+        yield
+    pictures = {}
+    for mode in modes:
+        pictures[mode or "main"] = picture(scene, packed, display, mode, width, height, buffer)
+        yield
     return framed(pictures, display, width, height)
 
 

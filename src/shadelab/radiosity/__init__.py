@@ -16,8 +16,10 @@ is rasterized with the radiosities interpolated over it and the lecture's highli
 from .display import Display, display
 from .hemicube import FormFactors, form_factor_bytes, form_factors
 from .patches import MAX_PATCHES, Patches, split
-from .render import RadiosityGeometry, RadiosityRender, clear_cache, radiosity_geometry, radiosity_render
+from .render import (PendingGeometry, RadiosityGeometry, RadiosityRender, clear_cache, pending_geometry,
+                     radiosity_geometry, radiosity_render)
 from .solve import Solution, solve
 
-__all__ = ["MAX_PATCHES", "Display", "FormFactors", "Patches", "RadiosityGeometry", "RadiosityRender", "Solution",
-           "clear_cache", "display", "form_factor_bytes", "form_factors", "radiosity_geometry", "radiosity_render", "solve", "split"]
+__all__ = ["MAX_PATCHES", "Display", "FormFactors", "Patches", "PendingGeometry", "RadiosityGeometry",
+           "RadiosityRender", "Solution", "clear_cache", "display", "form_factor_bytes", "form_factors",
+           "pending_geometry", "radiosity_geometry", "radiosity_render", "solve", "split"]

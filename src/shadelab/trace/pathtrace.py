@@ -76,7 +76,7 @@ class PathTracer:
     def __init__(self, packed, width, height, *, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
                  aovs=False, geometry=None, tile=None):
         self.packed, self.width, self.height, self.tile = packed, width, height, tile
-        self.stopped = False
+        self.stopped, self.next = False, 0          # next: the first pixel of the next tile of a pass begun
         self.max_depth, self.shadows, self.aovs = max_depth, shadows, aovs
         self.background = np.asarray(background, dtype=np.float64)
         self.geometry = geometry if geometry is not None else Geometry(packed)
@@ -97,41 +97,46 @@ class PathTracer:
 
     def trace(self, count=1, quiet=True, stop=None):
         """Add ``count`` sample passes (each one path per pixel) to the sums. ``stop()``, if
-        given, is asked before each tile: when it says True, tracing ends there, part of a
-        pass done, and the tracer is ``stopped`` (its sums no longer an image: start anew)."""
-        if self.stopped:
-            raise RuntimeError("this PathTracer was stopped in the middle of a pass")
+        given, is asked before each tile: when it says True, tracing ends there, ``stopped``
+        says so, and the next ``trace`` goes on from that tile (the pixels before it have one
+        sample more meanwhile; ``result`` counts each pixel's own)."""
         pixels = self.width * self.height
-        with progress_bar(count * pixels, "path tracing", quiet=quiet) as bar:
+        self.stopped = False
+        with progress_bar(count * pixels - self.next, "path tracing", quiet=quiet) as bar:
             for s in range(self.samples, self.samples + count):
                 lights = self.packed.light_pass(s)
                 tile = min(self.tile or pixels, tile_size(len(lights)))
-                for first in range(0, pixels, tile):
+                for first in range(self.next, pixels, tile):
                     if stop is not None and stop():
                         self.stopped = True
                         return
                     size = min(tile, pixels - first)
                     self._trace_tile(s, first, size, lights)
+                    self.next = first + size
                     bar.update(size)
-                self.samples += 1
+                self.samples, self.next = self.samples + 1, 0
 
     def result(self):
-        """The PathTraced of the samples so far."""
-        n = max(self.samples, 1)
+        """The PathTraced of the samples so far (``samples`` the whole passes)."""
+        n = np.full(self.width * self.height, float(max(self.samples, 1)))
+        if self.next:
+            n[:self.next] = self.samples + 1
+        n = n[:, None]
         mean = self.sum / n
         color = mean.astype(np.float32)
         if not self.aovs:
             return PathTraced(color, self.samples, self.bad, self.first_bad)
-        variance = np.maximum(self.square - n * mean * mean, 0.0) / max(n - 1, 1)
+        variance = np.maximum(self.square - n * mean * mean, 0.0) / np.maximum(n - 1, 1)
         length = np.linalg.norm(self.normal, axis=1, keepdims=True)
         normal = np.divide(self.normal, length, out=np.zeros_like(self.normal), where=length > 0)
         depth = np.divide(self.depth, self.hits, out=np.full_like(self.depth, np.inf), where=self.hits > 0)
         hits = np.maximum(self.hits, 1)[:, None]
-        terms = self.terms / n
+        terms = self.terms / n[..., None]
         terms[:, AMBIENT] += self.parts[:, paths.INTEGRAL] / n
         return PathTraced(color, self.samples, self.bad, self.first_bad, terms,
-                          self.parts[:, paths.REFLECTED:paths.TRANSMITTED_PART + 1] / n, self.parts[:, paths.INDIRECT] / n,
-                          variance, self.factors / n, normal, self.albedo / hits, depth, self.hits / n)
+                          self.parts[:, paths.REFLECTED:paths.TRANSMITTED_PART + 1] / n[..., None],
+                          self.parts[:, paths.INDIRECT] / n, variance, self.factors / n[..., None], normal,
+                          self.albedo / hits, depth, self.hits / n[:, 0])
 
     def _trace_tile(self, s, first, size, lights):
         """Sample pass s of pixels first .. first + size - 1: one path each, to the end."""

@@ -12,12 +12,17 @@ const MODE_NAMES = {flat: "flat", gouraud: "Gouraud", phong: "Phong"};
 
 // --- the connection ---------------------------------------------------------------------
 
+// The session's token comes in the page's address (as the server printed it) and goes on to
+// the WebSocket: the server refuses a connection without it.
 function connect() {
-  const socket = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`);
+  const token = new URLSearchParams(location.search).get("token") ?? "";
+  const socket = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws?token=${encodeURIComponent(token)}`);
   socket.binaryType = "arraybuffer";
-  socket.onopen = () => { $("connection").textContent = "connected"; };
+  socket.onopen = () => { explorer.opened = true; $("connection").textContent = "connected"; };
   socket.onclose = () => {
-    $("connection").textContent = "connection lost: is the server running? Reload the page to reconnect.";
+    $("connection").textContent = explorer.opened
+      ? "connection lost: is the server running? Reload the page to reconnect."
+      : "the server refused the connection: open the address it printed (with its ?token=)";
     $("connection").classList.add("lost");
   };
   socket.onmessage = (event) => {
@@ -86,7 +91,8 @@ function onFrame(buffer) {
         ". Click a pixel to see how its intensity is made.";
     } else {
       $("status").textContent = `${header.full[0]} \u00d7 ${header.full[1]} pixels` +
-        (header.preview ? `, shown at half resolution while the control moves` : "") +
+        (header.partial ? `, a first picture at ${header.width} \u00d7 ${header.height} while the full one renders`
+         : header.preview ? `, shown at half resolution while the control moves` : "") +
         `, rendered in ${header.ms} ms. Click a pixel to see how its intensity is made.`;
     }
   }), () => {});
