@@ -953,3 +953,20 @@ def test_without_the_explore_extra_the_command_says_what_to_install(monkeypatch,
     assert main(["explore", "--no-browser"]) == 2
     assert 'explore: needs the web server packages (starlette is missing): pip install "shadelab[explore]"' \
         in capsys.readouterr().err
+
+
+def test_a_ray_traced_frame_comes_in_tiles_that_other_pages_can_come_between(examples_dir):
+    scene = shadelab.load_scene(examples_dir / "raytrace_mirror.toml")
+    scene.render.width, scene.render.height = 256, 160
+    packed = shadelab.pack(scene)
+    steps = views.frame_steps(scene, packed, Display())
+    pauses = 0
+    while True:
+        try:
+            next(steps)
+            pauses += 1
+        except StopIteration as finished:
+            frames = finished.value
+            break
+    assert pauses >= 256 * 160 // views.RAY_TILE
+    assert np.array_equal(decoded(frames[0].png), encode(shadelab.render(scene, progress=False)))

@@ -122,6 +122,12 @@ def _ray_traced(packed, aovs, width, height, shadows, progress, settings, sample
 
     traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
                          background=settings.background, aovs=aovs, quiet=not progress, bailout=settings.adc_bailout)
+    return ray_traced_image(traced, width, height, settings, aovs)
+
+
+def ray_traced_image(traced, width, height, settings, aovs=False):
+    """A Traced (trace.whitted) as ``render`` returns it: the Image, with ``aovs`` and the
+    dict of AOVs."""
     image = Image(traced.color.reshape(height, width, 3), settings.gamma)
     if not aovs:
         return image

@@ -28,7 +28,7 @@ from ..rendering import path_traced_image, radiosity_image
 from ..scene.fields import SceneError
 from ..scene.scene import SHADING_MODES
 from .state import Display
-from .views import IMAGE_VIEWS, framed, term_picture
+from .views import IMAGE_VIEWS, framed, image_and_aovs, term_picture
 
 PROGRESSIVE = ("pathtrace", "radiosity")       # the renderers whose pictures refine
 MAX_SAMPLES = 4096          # passes the path tracer refines to at most
@@ -180,7 +180,7 @@ class PathRefinement(Refinement):
     def frames(self, tracer, display=None):
         settings, display = self.scene.render, display or self.display
         wanted = display.view not in IMAGE_VIEWS
-        image, aovs = _image_and_aovs(path_traced_image(tracer.result(), self.packed, tracer.width, tracer.height,
+        image, aovs = image_and_aovs(path_traced_image(tracer.result(), self.packed, tracer.width, tracer.height,
                                                         settings, wanted, settings.denoise), wanted)
         picture = term_picture(display, image, aovs, settings.gamma)
         return framed({"main": picture}, display, tracer.width, tracer.height)
@@ -320,7 +320,7 @@ class RadiosityRefinement(Refinement):
             smooth = mode != "flat"                     # radiosity shows phong as gouraud: made once
             if smooth not in made:
                 wanted = display.view not in IMAGE_VIEWS
-                made[smooth] = _image_and_aovs(radiosity_image(self.display_of(mode), self.geometry.patches,
+                made[smooth] = image_and_aovs(radiosity_image(self.display_of(mode), self.geometry.patches,
                                                                self.packed, self.width, self.height, settings, wanted),
                                                wanted)
             pictures[mode if display.compare else "main"] = term_picture(display, *made[smooth], settings.gamma)
@@ -367,8 +367,3 @@ def patch_count(packed, patch_size):
 
     k, _, _ = divisions(packed, patch_size)
     return int((k * k).sum())
-
-
-def _image_and_aovs(result, aovs):
-    """``render``'s result as (image, AOV dict or None)."""
-    return result if aovs else (result, None)

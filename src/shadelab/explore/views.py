@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..image import aov_picture, png_bytes
-from ..rendering import render, visibility
+from ..rendering import ray_traced_image, render, visibility
 from ..scene.scene import SHADING_MODES
 from .state import PER_LIGHT, SPLIT_BY_LIGHT
 
@@ -21,6 +21,7 @@ CLIPPED = np.array([1.0, 0.0, 1.0])    # magenta marks a pixel with a channel ab
 PNG_LEVEL = 1                          # zlib level: the pixels are the same at any level; 1 is fast
 KEPT_BUFFERS = 8                       # visibility buffers kept per page
 IMAGE_VIEWS = ("image", "clipped")     # the views drawn from the image alone, without the AOVs
+RAY_TILE = 16384                       # rays traced between the render thread's other pages' turns
 
 
 class Frame(NamedTuple):
@@ -50,6 +51,12 @@ def frame_steps(scene, packed, display, scale=1, buffers=None):
     settings = scene.render
     width, height = max(1, settings.width // scale), max(1, settings.height // scale)
     modes = SHADING_MODES if display.compare else (None,)
+    if settings.renderer == "raytrace":
+        traced = yield from _ray_tiles(scene, packed, display, width, height)
+        wanted = display.view not in IMAGE_VIEWS
+        shown = term_picture(display, *image_and_aovs(ray_traced_image(traced, width, height, settings, wanted),
+                                                      wanted), settings.gamma)
+        return framed({mode or "main": shown for mode in modes}, display, width, height)
     buffer = None
     if scene.render.renderer == "raster" and buffers is not None:
         buffer = kept_buffer(buffers, packed, width, height)
@@ -59,6 +66,28 @@ def frame_steps(scene, packed, display, scale=1, buffers=None):
         pictures[mode or "main"] = picture(scene, packed, display, mode, width, height, buffer)
         yield
     return framed(pictures, display, width, height)
+
+
+def _ray_tiles(scene, packed, display, width, height):
+    """The ray tracer's tiles of ``scene`` at width x height, yielding None after each; returns
+    the Traced."""
+    from ..trace import trace_tiles
+
+    settings = scene.render
+    steps = trace_tiles(packed, width, height, samples=settings.samples, max_depth=settings.max_depth,
+                        shadows=settings.casts_shadows(), background=settings.background,
+                        aovs=display.view not in IMAGE_VIEWS, bailout=settings.adc_bailout, tile=RAY_TILE)
+    while True:
+        try:
+            next(steps)
+        except StopIteration as finished:
+            return finished.value
+        yield
+
+
+def image_and_aovs(result, aovs):
+    """``render``'s result, asked with ``aovs`` or not, as (image, AOV dict or None)."""
+    return result if aovs else (result, None)
 
 
 def framed(pictures, display, width, height):

@@ -14,6 +14,6 @@ the bounces.
 """
 
 from .geometry import Geometry
-from .whitted import Rays, Traced, trace_image
+from .whitted import Rays, Traced, trace_image, trace_tiles
 
-__all__ = ["Geometry", "Rays", "Traced", "trace_image"]
+__all__ = ["Geometry", "Rays", "Traced", "trace_image", "trace_tiles"]

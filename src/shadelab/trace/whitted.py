@@ -63,6 +63,21 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     (RGB) is what a ray leaving the scene sees. Samples are summed as they come: memory does
     not grow with their number.
     """
+    steps = trace_tiles(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
+                        background=background, aovs=aovs, bailout=bailout)
+    with progress_bar(width * height * samples, "ray tracing", quiet=quiet) as bar:
+        while True:
+            try:
+                bar.update(next(steps))
+            except StopIteration as finished:
+                return finished.value
+
+
+def trace_tiles(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
+                aovs=False, bailout=1.0 / 1024, tile=None):
+    """``trace_image``'s work as a generator: after each tile of at most ``tile`` rays (default
+    as large as the lights allow) it yields the pixels the tile held, where its caller may do
+    other work, or stop; it returns the Traced."""
     geometry = Geometry(packed)
     camera = packed.camera
     frame = camera_frame(camera, width, height)
@@ -70,19 +85,17 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     acc = _Accumulators(pixels, packed.n_lights, aovs)
     background = np.asarray(background, dtype=np.float64)
     grid = _strata(samples)
-    tile = tile_size(len(packed.lights))
-    with progress_bar(pixels * samples, "ray tracing", quiet=quiet) as bar:
-        for s in range(samples):
-            lights = packed.light_pass(s)
-            for first in range(0, pixels, tile):
-                count = min(tile, pixels - first)
-                jitter = _jitter(grid, s, packed.seed, first, count) if samples > 1 else np.zeros((0, 2))
-                origins, dirs = np.empty((count, 3)), np.empty((count, 3))
-                rk.primary_rays(first, width, height, jitter, frame, camera.orthographic, origins, dirs)
-                rays = Rays(origins, dirs, np.ones(count), np.arange(first, first + count),
-                            np.zeros(count, np.int8))
-                _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc)
-                bar.update(count)
+    tile = min(tile or pixels, tile_size(len(packed.lights)))
+    for s in range(samples):
+        lights = packed.light_pass(s)
+        for first in range(0, pixels, tile):
+            count = min(tile, pixels - first)
+            jitter = _jitter(grid, s, packed.seed, first, count) if samples > 1 else np.zeros((0, 2))
+            origins, dirs = np.empty((count, 3)), np.empty((count, 3))
+            rk.primary_rays(first, width, height, jitter, frame, camera.orthographic, origins, dirs)
+            rays = Rays(origins, dirs, np.ones(count), np.arange(first, first + count), np.zeros(count, np.int8))
+            _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc)
+            yield count
     return acc.result(samples)
 
 
