@@ -212,8 +212,11 @@ class ExplorerState:
         file = confined(self.root, path, "path")
         try:
             text = file.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as error:
-            raise SceneError(f"cannot read the file: {error}", source=path) from None
+        except OSError as error:       # the cause, not the server's own path to the file
+            raise SceneError(f"cannot read the file: {(error.strerror or 'unreadable').lower()}", "path",
+                             source=path) from None
+        except UnicodeDecodeError:
+            raise SceneError("cannot read the file: it is not UTF-8 text", "path", source=path) from None
         scene = parse_scene(text, source=path, base=file.parent,
                             mesh_path=lambda folder, mesh, field: confined(self.root, folder / mesh, field, shown=mesh))
         self.initial, self.initial_packed = named_materials(scene), None
