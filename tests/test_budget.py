@@ -101,3 +101,9 @@ def test_the_command_line_gives_a_warning_one_line(capsys, tmp_path):
         assert err.count("\n") == 1 and "ki" in err
     else:
         assert status == 0 and err.startswith("shadelab: warning: ") and err.count("\n") == 1
+
+
+def test_the_tracers_exact_spheres_and_planes_hold_no_triangles():
+    scene = shadelab.Scene(objects=[shadelab.Sphere(subdivisions=8), shadelab.Plane(subdivisions=1024)])
+    assert [part[1] for part in budget.estimate(scene, "raytrace", 64, 48)] == ["render.width", "render.width"]
+    assert budget.estimate(scene, "raster", 64, 48)[0][1] == "objects[1]"

@@ -8,7 +8,9 @@ tile of rays in flight. The figures are measured peaks (tracemalloc) of each ren
 headroom: samples never count, since every renderer sums them as they come.
 """
 
+from .packed import exact_row
 from .scene.fields import SceneError
+from .scene.scene import TRACERS
 
 MIB = 1 << 20
 PER_TRIANGLE = {"raster": 420, "raytrace": 520, "pathtrace": 520, "radiosity": 520}
@@ -29,6 +31,8 @@ def estimate(scene, renderer, width, height, aovs=False):
     if renderer != "raster":
         parts.append((min(pixels, TILE_RAYS) * PER_RAY, "render.width", "the rays in flight"))
     for index, obj in enumerate(scene.objects):
+        if renderer in TRACERS and exact_row(obj) is not None:
+            continue                    # a sphere or plane the tracers intersect as it is
         count = obj.triangle_count()
         parts.append((count * PER_TRIANGLE[renderer], f"objects[{index}]", f"{count:,} triangles"))
     return sorted(parts, key=lambda part: -part[0])

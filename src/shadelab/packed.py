@@ -136,7 +136,7 @@ def pack(scene, renderer=None, seed=None):
             obj_material = _row_of(table, index_of, id(obj.material), obj.material)
         else:
             obj_material = 0
-        row = _exact_row(obj) if exact else None
+        row = exact_row(obj) if exact else None
         if row is not None:
             shapes[type(obj)][0].append(row)
             shapes[type(obj)][1].append(obj_material)
@@ -247,7 +247,7 @@ def _row_of(table, index_of, key, material):
     return index_of[key]
 
 
-def _exact_row(obj):
+def exact_row(obj):
     """A Sphere or Plane as one row of its exact table, world space; None for any other object
     and for a sphere scaled unevenly (an ellipsoid, left to the tessellation)."""
     matrix = obj.transform()
