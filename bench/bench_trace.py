@@ -1,6 +1,6 @@
 """Ray-tracing benchmark: whole ``shadelab render`` processes at 1920x1080, one sample per pixel.
 
-The three scenes of the issue, each an example file: three spheres on a plane with a point
+Three scenes, each an example file: three spheres on a plane with a point
 light, hard shadows and reflections to depth 5 (``raytrace_spheres``); the same under a
 16-sample spherical light (``raytrace_area_light``); a 200,000-triangle mesh on a plane with
 shadows (``raytrace_mesh``). Each is timed as a whole process (start-up, scene load, render,
