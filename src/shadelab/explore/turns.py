@@ -7,7 +7,7 @@ dropped, so only the latest request of each kind is kept however many a page sen
 
 A piece of work is ``function(work)``, called in the thread: it returns the work's value, or
 a generator whose steps end where the work can stop (between the rasterizer's steps, after a
-pass of the path tracer, a batch of radiosity's shots); what a step yields is handed to the
+tile of the path or ray tracer, a batch of radiosity's form factors or shots); what a step yields is handed to the
 page in the event loop at once, what the generator returns is the work's value. A slice runs
 steps until it has taken SLICE_S (or the work is done), and the thread takes the owners in
 turn (round robin), one slice each, and the kinds of one owner in turn, so a page's long
