@@ -144,8 +144,19 @@ def albedo(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
 
 
 def albedo_arrays(materials, ids):
-    """(P, 3): ``albedo`` of the material rows ids (P,), as arrays."""
-    return materials[ids, KD, None] * materials[ids, OD:OD + 3]
+    """(P, 3): ``albedo`` of the material rows ids (P,)."""
+    ids = np.ascontiguousarray(ids, dtype=np.int64).reshape(-1)
+    out = np.empty((len(ids), 3))
+    _albedo_many(np.ascontiguousarray(materials, dtype=np.float64), ids, out)
+    return out
+
+
+def _albedo_many(materials: cython.double[:, ::1], ids: cython.longlong[::1], out: cython.double[:, ::1]):
+    k: cython.Py_ssize_t
+    a: vec3
+    for k in prange(ids.shape[0], nogil=True):
+        a = albedo(materials, ids[k])
+        out[k, 0], out[k, 1], out[k, 2] = a[0], a[1], a[2]
 
 
 @cython.cfunc

@@ -111,9 +111,7 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     covered = buffer.ids.ravel() >= 0
     points, normals, _ = surface_arrays(buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), packed,
                                         smooth=mode != "flat")
-    camera = packed.camera
-    # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
-    depth = np.where(covered, np.einsum("ij,j->i", points - camera.position, camera.basis()[2]), np.inf)
+    depth = np.where(covered, packed.camera.depth(points), np.inf)
     return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, (height, width))
 
 
@@ -197,9 +195,7 @@ def radiosity_image(shown, patches, packed, width, height, settings, aovs=False)
     covered = ids >= 0
     points, normals, _ = surface_arrays(ids, buffer.b1.ravel(), buffer.b2.ravel(), patches.packed(packed),
                                         smooth=False)
-    camera = packed.camera
-    # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
-    depth = np.where(covered, np.einsum("ij,j->i", points - camera.position, camera.basis()[2]), np.inf)
+    depth = np.where(covered, packed.camera.depth(points), np.inf)
     out = _images(shape, intrinsic=shown.intrinsic, ambient=shown.ambient, diffuse=shown.diffuse,
                   specular=shown.specular, normal=normals)
     out["depth"] = depth.reshape(shape).astype(np.float32)

@@ -72,6 +72,11 @@ class Camera:
         right = unit(np.cross(forward, self.up))
         return right, np.cross(right, forward), forward
 
+    def depth(self, points):
+        """(P,): the eye-space distance of points (P, 3) along the view axis, (p - eye).forward
+        (einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside a render)."""
+        return np.einsum("ij,j->i", np.asarray(points, dtype=np.float64) - self.position, self.basis()[2])
+
     def view_matrix(self):
         """(4, 4): world space -> eye space."""
         right, up, forward = self.basis()

@@ -491,6 +491,16 @@ def _route(parts: cython.double[:, :, ::1], q: cython.Py_ssize_t, first: cython.
         parts[q, _INDIRECT, 2] += added[2]
 
 
+def route(parts: cython.double[:, :, ::1], path: cython.longlong[::1], first_lobe: cython.schar[::1],
+          diffused: cython.uchar[::1], light: cython.double[:, ::1], integral: cython.bint):
+    """``_route`` for many: light (n, 3) that reached paths ``path`` (n,) beyond their primary
+    hits, with their first lobes and diffuse flags (n,); ``integral``: it came by the integral
+    itself (next-event estimation of an emitter), so it is INDIRECT whatever the flag."""
+    k: cython.Py_ssize_t
+    for k in range(path.shape[0]):
+        _route(parts, path[k], first_lobe[k], diffused[k] or integral, (light[k, 0], light[k, 1], light[k, 2]))
+
+
 def emitter_table(packed):
     """(E, EMITTER_COLUMNS), (T + S + Q,) int64: a row for every surface of ``packed`` that
     emits (ki Od > 0), picked with probability proportional to its power ki mean(Od) area, and

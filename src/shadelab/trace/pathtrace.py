@@ -30,10 +30,6 @@ from . import paths
 from . import rays as rk
 from .geometry import Geometry, Surface, tile_size
 
-# the part of a path's light by the lobe it left its primary hit by (paths.NONE .. TRANSMITTED)
-_PART_OF_LOBE = np.array([paths.INTEGRAL, paths.INTEGRAL, paths.REFLECTED, paths.TRANSMITTED_PART])
-
-
 class PathTraced(NamedTuple):
     """A path-traced image, flattened to (H*W, ...), each value the mean over the samples.
 
@@ -206,10 +202,8 @@ class PathTracer:
 
     def _primary(self, pixels, surface):
         """The geometric AOVs of primary hits."""
-        camera = self.packed.camera
         self.normal[pixels] += surface.normals
-        # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
-        self.depth[pixels] += np.einsum("ij,j->i", surface.points - camera.position, camera.basis()[2])
+        self.depth[pixels] += self.packed.camera.depth(surface.points)
         self.albedo[pixels] += albedo_arrays(self.packed.materials, surface.material_ids)
         self.hits[pixels] += 1
 
@@ -264,6 +258,5 @@ class _Tile:
             if integral:
                 self.parts[path, paths.INDIRECT] += light
             return
-        self.parts[path, _PART_OF_LOBE[self.first_lobe[rows]]] += light
-        through = self.diffused[rows] | integral
-        self.parts[path[through], paths.INDIRECT] += light[through]
+        paths.route(self.parts, path, np.ascontiguousarray(self.first_lobe[rows]),
+                    np.ascontiguousarray(self.diffused[rows]).view(np.uint8), np.ascontiguousarray(light), integral)

@@ -159,8 +159,7 @@ class _Accumulators:
         """The geometric AOVs of primary hits (one per pixel and sample)."""
         self.factors[pixels] += factors
         self.normal[pixels] += surface.normals
-        # einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside this render
-        self.depth[pixels] += np.einsum("ij,j->i", surface.points - camera.position, camera.basis()[2])
+        self.depth[pixels] += camera.depth(surface.points)
         self.hits[pixels] += 1
 
     def result(self, samples):
