@@ -292,3 +292,16 @@ def test_form_factors_computed_in_batches_are_those_computed_at_once():
     assert steps > 1 and radiosity_cache.pending_geometry(packed, 0.4, 16) is batched, "kept once done"
     whole = radiosity.form_factors(radiosity.split(packed, 0.4), 16)
     assert np.array_equal(batched.form_factors.FT, whole.FT) and np.array_equal(batched.form_factors.sky, whole.sky)
+
+
+@pytest.mark.parametrize("line, message", [
+    ("patch_size = 0", "radiosity.patch_size: must be greater than 0, got 0"),
+    ("hemicube = 4", "radiosity.hemicube: must be between 8 and 1024, got 4"),
+    ("tolerance = 2", "radiosity.tolerance: must be between 0 and 1, got 2"),
+    ("max_shots = -1", "radiosity.max_shots: must be between 0 and 2147483647, got -1"),
+    ("color = 1", "radiosity.color: unknown key (expected one of patch_size, hemicube, tolerance, max_shots)"),
+])
+def test_a_bad_radiosity_key_is_one_line_naming_it(line, message):
+    with pytest.raises(shadelab.SceneError) as error:
+        shadelab.parse_scene(f"[radiosity]\n{line}\n", source="s.toml")
+    assert str(error.value) == f"s.toml: {message}"
