@@ -17,8 +17,9 @@ def reference(N, L, V, IL, Ia, ki, ka, kd, ks, n, Od, Os, blinn=False):
     """The lecture's equation for one directional light, written out in NumPy."""
     n_dot_l = np.sum(N * L, axis=-1, keepdims=True)
     if blinn:
-        H = L + V
-        H = H / np.linalg.norm(H, axis=-1, keepdims=True)
+        H = L + V                       # where L = -V, H has no direction: N.H is taken as 0
+        length = np.linalg.norm(H, axis=-1, keepdims=True)
+        H = np.divide(H, length, out=np.zeros_like(H), where=length > 0)
         cosine = np.sum(N * H, axis=-1, keepdims=True)
     else:
         R = 2 * n_dot_l * N - L

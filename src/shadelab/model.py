@@ -4,7 +4,7 @@
     R = 2 (N.L) N - L            (the specular term is 0 where N.L <= 0)
 
 Products of colours are channel by channel (9.3). With ``specular = "blinn"`` the highlight is
-max(N.H, 0)^n with H = (L + V) / |L + V|. ``vis`` is the renderer's visibility factor for the
+max(N.H, 0)^n with H = (L + V) / |L + V| (N.H taken as 0 where L = -V). ``vis`` is the renderer's visibility factor for the
 light (1 without shadows).
 
 What arrives from a light row (``incident``): the unit vector L towards it, the distance d (inf
