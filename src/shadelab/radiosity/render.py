@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import packed as pk
 from ..budget import refuse
-from ..scene.fields import SceneError
+from ..scene.fields import integer
 from ..scene.scene import MAX_HEMICUBE
 from .display import display
 from ..progress import progress_bar
@@ -75,8 +75,7 @@ def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True, max_me
 def pending_geometry(packed, patch_size=None, hemicube=128, max_memory=None):
     """The kept RadiosityGeometry of ``packed``, or where there is none a PendingGeometry that
     computes it a batch of patches at a time (so that an explorer serves other pages between)."""
-    if not 8 <= int(hemicube) <= MAX_HEMICUBE:
-        raise SceneError(f"must be from 8 to {MAX_HEMICUBE}, got {hemicube}", "radiosity.hemicube")
+    hemicube = integer(hemicube, "radiosity.hemicube", 8, MAX_HEMICUBE)     # the scene key's own check
     key = (_digest(packed.triangles, packed.material_ids), patch_size, int(hemicube))
     kept = _cache.get(key)
     if kept is not None:
