@@ -5,6 +5,7 @@ x, y, z in [-1, 1]. Pixel (col, row) has its centre at (col + 0.5, row + 0.5) an
 top of the image, so x_pixel = (x_ndc + 1) W / 2 and y_pixel = (1 - y_ndc) H / 2.
 """
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -14,6 +15,7 @@ from .fields import LENGTH, SceneError, choice, length, number, vector3
 from ..vec import unit
 
 MIN_FOV = 1e-3   # degrees: 1 / tan(fov / 2) times a coordinate stays finite
+POLE = 1.0       # degrees: an orbit's pitch stops this far from up and -up, where the frame turns over
 
 
 @dataclass(kw_only=True)
@@ -71,6 +73,41 @@ class Camera:
         forward = unit(self.look_at - self.position)
         right = unit(np.cross(forward, self.up))
         return right, np.cross(right, forward), forward
+
+    def orbit(self, yaw, pitch=0.0):
+        """The camera turned about ``look_at``: ``yaw`` degrees around ``up`` (counter-clockwise
+        seen from above), then ``pitch`` degrees around its right axis (positive: up), stopping
+        POLE degrees short of ``up`` and ``-up``. The distance to ``look_at`` is kept.
+
+        p' = a + Ry(yaw) Rx(pitch) (p - a), with a = look_at (Rodrigues' rotation)."""
+        axis = unit(self.up)
+        offset = _rotated(self.position - self.look_at, axis, math.radians(yaw))
+        elevation = math.degrees(math.acos(np.clip(np.dot(unit(offset), axis), -1.0, 1.0)))   # from up
+        pitch = float(np.clip(pitch, elevation - (180.0 - POLE), elevation - POLE))
+        right = unit(np.cross(axis, offset))
+        offset = _rotated(offset, right, -math.radians(pitch))
+        return dataclasses.replace(self, position=self.look_at + offset)
+
+    def pan(self, dx, dy):
+        """The camera and ``look_at`` moved together by dx along its right axis and dy along its
+        up axis, in scene units (``view_height`` converts from a fraction of the picture)."""
+        right, up, _ = self.basis()
+        shift = dx * right + dy * up
+        return dataclasses.replace(self, position=self.position + shift, look_at=self.look_at + shift)
+
+    def zoom(self, factor):
+        """The view magnified ``factor`` times (> 0): a perspective camera moves to 1 / factor of
+        its distance to ``look_at``, an orthographic one shows 1 / factor of its height."""
+        if self.orthographic:
+            return dataclasses.replace(self, ortho_height=self.ortho_height / factor)
+        return dataclasses.replace(self, position=self.look_at + (self.position - self.look_at) / factor)
+
+    def view_height(self):
+        """The height in scene units that the picture spans at ``look_at``:
+        2 |look_at - position| tan(fov / 2), or ``ortho_height``."""
+        if self.orthographic:
+            return self.ortho_height
+        return 2 * float(np.linalg.norm(self.look_at - self.position)) * math.tan(math.radians(self.fov) / 2)
 
     def depth(self, points):
         """(P,): the eye-space distance of points (P, 3) along the view axis, (p - eye).forward
@@ -133,3 +170,10 @@ class Camera:
         directions = (forward + (x_ndc * tan_half * aspect)[..., None] * right
                       + (y_ndc * tan_half)[..., None] * up)
         return np.broadcast_to(self.position, directions.shape).copy(), unit(directions)
+
+
+def _rotated(v, axis, angle):
+    """(3,): v turned ``angle`` radians about the unit ``axis`` (right-handed), by Rodrigues'
+    formula v cos a + (k x v) sin a + k (k.v)(1 - cos a)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return v * c + np.cross(axis, v) * s + axis * np.dot(axis, v) * (1 - c)
