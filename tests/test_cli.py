@@ -119,3 +119,46 @@ def test_the_installed_command_runs(tmp_path, examples_dir):
     result = subprocess.run([sys.executable, "-m", "shadelab.cli", "render", str(examples_dir / "slide08_ambient.toml"),
                              "-o", str(output), "-q"], capture_output=True, text=True)
     assert result.returncode == 0 and result.stdout == "" and output.exists()
+
+
+def test_version(capsys):
+    import shadelab
+
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out == f"shadelab {shadelab.__version__}\n"
+    assert shadelab.__version__.count(".") == 2
+
+
+def test_figures_help_lists_every_figure(capsys):
+    from shadelab.figures import FIGURES
+
+    with pytest.raises(SystemExit):
+        main(["figures", "--help"])
+    listing = capsys.readouterr().out.split("figures:\n", 1)[1]
+    names = [line.split()[0] for line in listing.splitlines() if line.startswith("  ") and not line.startswith("   ")]
+    assert names == list(FIGURES)
+    assert "Slide 8: ambient light only" in listing
+
+
+def test_render_without_output_writes_into_the_current_folder(capsys, tmp_path, examples_dir, monkeypatch):
+    """A scene in a shared or read-only folder renders beside the user, not beside the scene."""
+    monkeypatch.chdir(tmp_path)
+    status, out, err = run(capsys, "render", examples_dir / "slide08_ambient.toml", "--width", 32, "--height", 24)
+    assert status == 0, err
+    assert out == "slide08_ambient.png\n" and (tmp_path / "slide08_ambient.png").exists()
+    assert not (examples_dir / "slide08_ambient.png").exists()
+
+
+def test_quiet_writes_nothing_even_a_warning(tmp_path):
+    """-q: no progress, no path, no warning (radiosity warns that it leaves kr and kt out)."""
+    scene = tmp_path / "mirror.toml"
+    scene.write_text('[render]\nwidth = 24\nheight = 16\nrenderer = "radiosity"\n[radiosity]\nhemicube = 8\n'
+                     '[materials.m]\nkr = 0.5\n[[objects]]\ntype = "sphere"\nmaterial = "m"\nsubdivisions = 1\n'
+                     '[[lights]]\ntype = "point"\nposition = [2, 2, 2]\n')
+    command = [sys.executable, "-m", "shadelab.cli", "render", str(scene), "-o", str(tmp_path / "m.png")]
+    loud = subprocess.run(command, capture_output=True, text=True)
+    assert loud.returncode == 0 and "warning" in loud.stderr, loud.stderr
+    quiet = subprocess.run(command + ["-q"], capture_output=True, text=True)
+    assert (quiet.returncode, quiet.stdout, quiet.stderr) == (0, "", "")

@@ -407,6 +407,21 @@ def test_progress_waits_a_second_before_drawing():
     assert "ray tracing" not in "".join(stream.text)
 
 
+def test_a_shown_bar_is_drawn_again_every_half_second_while_a_tile_runs(monkeypatch):
+    """One tile may take seconds: the bar still reports, every REFRESH seconds, without an update."""
+    import shadelab.progress as progress
+
+    monkeypatch.setattr(progress, "REFRESH", 0.05)
+    stream = _Terminal(True)
+    with progress_bar(10, "ray tracing", stream=stream, delay=0) as bar:
+        bar.update(1)
+        drawn = len(stream.text)
+        time.sleep(0.5)               # a long tile: no update meanwhile
+        assert len(stream.text) >= drawn + 4
+        bar.update(9)
+    assert not bar.thread.is_alive()
+
+
 def test_a_many_sample_area_light_is_traced_in_tiles_its_visibility_fits():
     """Each ray holds the visibility of every light row: a 4096-sample light gets smaller tiles,
     so the memory of a render stays bounded (the whole 96 x 96 image's (ray, row) table would

@@ -12,6 +12,8 @@ import importlib
 import os
 import sys
 
+__version__ = "0.1.0"
+
 # The kernels' OpenMP workers sleep between parallel loops instead of spinning (unless the
 # environment says otherwise): spinning takes a core from Embree's threads and the Python code
 # between the loops, and on a busy machine a spinning worker waits for a core at every loop.

@@ -15,7 +15,8 @@ from pathlib import Path
 # product; shadelab's work is in its own kernels. Read when NumPy loads, so set before it does.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from .scene.fields import SceneError  # noqa: E402 (after the environment it reads)
+from . import __version__  # noqa: E402 (after the environment it reads)
+from .scene.fields import SceneError  # noqa: E402
 from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX (their float values in .exr "
@@ -28,11 +29,13 @@ AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="shadelab", description="Render the classical lighting "
                                      "and shading models of computer graphics.")
-    commands = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"shadelab {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     render = commands.add_parser("render", help="render a scene file to an image")
     render.add_argument("scene", help="the scene file (TOML)")
-    render.add_argument("-o", "--output", default=None, help="the image to write (default: SCENE.png)")
+    render.add_argument("-o", "--output", default=None, help="the image to write (default: the scene file's name "
+                        "with .png, in the current folder)")
     render.add_argument("--shading", choices=SHADING_MODES, help="override [render] shading")
     render.add_argument("--width", type=int, help="override [render] width")
     render.add_argument("--height", type=int, help="override [render] height")
@@ -46,13 +49,16 @@ def main(argv=None):
     render.add_argument("--max-memory", type=_bytes, default=None, metavar="SIZE",
                         help="allow a render this much memory, e.g. 8G or 512M (default: what the machine has free)")
     render.add_argument("--aov", default="", help=AOV_HELP)
-    render.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    render.add_argument("-q", "--quiet", action="store_true", help="print nothing (no progress, paths or "
+                        "warnings), only an error that stops the command")
     render.set_defaults(run=_render)
 
-    figures = commands.add_parser("figures", help="regenerate every figure of the lecture")
+    figures = commands.add_parser("figures", help="regenerate every figure of the lecture",
+                                  listing=_figure_listing)
     figures.add_argument("-o", "--output", default="figures", help="the folder to write (default: figures)")
     figures.add_argument("--only", default="", help="comma-separated figure names (default: all)")
-    figures.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+    figures.add_argument("-q", "--quiet", action="store_true", help="print nothing (no progress, paths or "
+                         "warnings), only an error that stops the command")
     figures.set_defaults(run=_figures)
 
     explore = commands.add_parser("explore", help="change every parameter of the model live, in a web browser")
@@ -65,6 +71,8 @@ def main(argv=None):
 
     args = parser.parse_args(argv)
     warnings.showwarning = _warning_line
+    if getattr(args, "quiet", False):
+        warnings.simplefilter("ignore")
     try:
         args.run(args)
     except SceneError as error:
@@ -74,6 +82,34 @@ def main(argv=None):
         print("shadelab: interrupted", file=sys.stderr)
         return 130
     return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """A command's parser; ``listing``, if given, returns text that its --help ends with (made
+    only when help is asked for, so that a command's start imports nothing it does not use)."""
+
+    def __init__(self, *args, listing=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.listing = listing
+
+    def format_help(self):
+        text = super().format_help()
+        return text + "\n" + self.listing() if self.listing else text
+
+
+def _figure_listing():
+    """The figures: each name and its title, wrapped to the terminal."""
+    import shutil
+    import textwrap
+
+    from .figures import FIGURES
+
+    titles = {name: make().title for name, make in FIGURES.items()}
+    indent = 2 + max(map(len, titles)) + 2
+    columns = max(shutil.get_terminal_size().columns - 2, indent + 30)
+    return "figures:\n" + "".join(
+        textwrap.fill(title, columns, initial_indent=f"  {name:<{indent - 4}}  ", subsequent_indent=" " * indent) + "\n"
+        for name, title in titles.items())
 
 
 def _warning_line(message, category, filename, lineno, file=None, line=None):
@@ -124,7 +160,7 @@ def _render(args):
     from .scene.scene import MAX_DEPTH, MAX_SAMPLES
 
     scene = load_scene(args.scene)
-    output = check_output(args.output or Path(args.scene).with_suffix(".png"))
+    output = check_output(args.output or Path(Path(args.scene).stem + ".png"))
     for name, value in (("--width", args.width), ("--height", args.height)):
         if value is not None:
             integer(value, name, 1, MAX_SIZE)

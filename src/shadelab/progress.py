@@ -2,13 +2,16 @@
 
 A bar appears once a render has run for ``DELAY`` seconds, so quick renders print nothing; it
 never appears when stderr is not a terminal (a pipe, a log file, a notebook) or when the caller
-asks for quiet.
+asks for quiet. Once shown, it is drawn again every ``REFRESH`` seconds, with the elapsed time
+and the rate, even while one tile of work takes longer than that.
 """
 
 import sys
+import threading
 from contextlib import contextmanager
 
-DELAY = 1.0   # seconds a render runs before its bar appears
+DELAY = 1.0     # seconds a render runs before its bar appears
+REFRESH = 0.5   # seconds between two drawings of a shown bar, at most
 
 _silenced = False
 
@@ -38,8 +41,38 @@ def progress_bar(total, description, unit="px", quiet=False, stream=None, delay=
         return _Silent()
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=description, unit=unit, unit_scale=True, file=stream, delay=delay,
-                leave=False, dynamic_ncols=True)
+    return _Ticking(tqdm(total=total, desc=description, unit=unit, unit_scale=True, file=stream, delay=delay,
+                         leave=False, dynamic_ncols=True, mininterval=REFRESH / 5))
+
+
+class _Ticking:
+    """A tqdm bar and a thread that draws it again every REFRESH seconds once its delay has
+    passed (tqdm itself draws only when ``update`` is called)."""
+
+    def __init__(self, bar):
+        self.bar, self.done = bar, threading.Event()
+        self.thread = threading.Thread(target=self._tick, name="shadelab-progress", daemon=True)
+        self.thread.start()
+
+    def _tick(self):
+        while not self.done.wait(REFRESH):
+            if self.bar._time() >= self.bar.start_t + self.bar.delay:
+                self.bar.refresh()
+
+    def update(self, n=1):
+        self.bar.update(n)
+
+    def close(self):
+        self.done.set()
+        self.thread.join()
+        self.bar.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
 
 
 @contextmanager
