@@ -1,5 +1,5 @@
-"""The command line: ``shadelab render``, ``shadelab figures``, ``shadelab explore``. A thin
-layer over the API.
+"""The command line: ``shadelab render``, ``shadelab figures``, ``shadelab explore``,
+``shadelab sweep``, ``shadelab animate``. A thin layer over the API.
 
 Bad input never ends in a traceback: the one-line SceneError goes to stderr and the exit
 status is 2.
@@ -16,6 +16,7 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from . import __version__  # noqa: E402 (after the environment it reads)
+from .process import tune_process as _tune_process  # noqa: E402
 from .scene.fields import SceneError  # noqa: E402
 from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 
@@ -24,6 +25,11 @@ AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX 
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
             "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray and path "
             "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all")
+SET_HELP = ("KEY=VALUES: a field by its path (materials.NAME.ks, lights[0].intensity, camera.position, "
+            "render.shading, ...) and its values: a,b,c, or a:b:k for k evenly spaced values from a to b (vectors "
+            "component by component); each value as a scene file writes it, or a bare word; repeat for more keys")
+QUIET_HELP = "print nothing (no progress, paths or warnings), only an error that stops the command"
+CLUSTER_FIELDS = ("workers", "scheduler")      # errors of where the work runs, not of the scene file
 
 
 def main(argv=None):
@@ -49,16 +55,17 @@ def main(argv=None):
     render.add_argument("--max-memory", type=_bytes, default=None, metavar="SIZE",
                         help="allow a render this much memory, e.g. 8G or 512M (default: what the machine has free)")
     render.add_argument("--aov", default="", help=AOV_HELP)
-    render.add_argument("-q", "--quiet", action="store_true", help="print nothing (no progress, paths or "
-                        "warnings), only an error that stops the command")
+    render.add_argument("--tiles", type=int, default=None, metavar="N", help="render the image as N bands of rows "
+                        "at once and put them together (the same image, bit for bit)")
+    _cluster_arguments(render, "the tiles")
+    render.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     render.set_defaults(run=_render)
 
     figures = commands.add_parser("figures", help="regenerate every figure of the lecture",
                                   listing=_figure_listing)
     figures.add_argument("-o", "--output", default="figures", help="the folder to write (default: figures)")
     figures.add_argument("--only", default="", help="comma-separated figure names (default: all)")
-    figures.add_argument("-q", "--quiet", action="store_true", help="print nothing (no progress, paths or "
-                         "warnings), only an error that stops the command")
+    figures.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     figures.set_defaults(run=_figures)
 
     explore = commands.add_parser("explore", help="change every parameter of the model live, in a web browser")
@@ -68,6 +75,36 @@ def main(argv=None):
     explore.add_argument("--port", type=int, default=0, help="the port (default: a free one)")
     explore.add_argument("--no-browser", action="store_true", help="print the address, do not open a browser")
     explore.set_defaults(run=_explore)
+
+    sweep = commands.add_parser("sweep", help="render a scene for every combination of --set values: the frames, "
+                                "sweep.csv and a labelled contact sheet")
+    sweep.add_argument("scene", help="the scene file (TOML)")
+    sweep.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUES", help=SET_HELP)
+    sweep.add_argument("-o", "--output", default=None, help="the folder to write (default: the scene file's name "
+                       "with _sweep, in the current folder)")
+    sweep.add_argument("--force", action="store_true", help="render every frame again, also those the folder "
+                       "holds already for the same scene and values")
+    _cluster_arguments(sweep, "the frames")
+    sweep.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    sweep.set_defaults(run=_sweep)
+
+    animate = commands.add_parser("animate", help="render frames of a scene whose --set fields go from a to b, "
+                                  "the camera turning by --orbit, to a video or a folder of frames")
+    animate.add_argument("scene", help="the scene file (TOML)")
+    animate.add_argument("--frames", type=int, default=60, help="how many frames (default: 60)")
+    animate.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUE",
+                         help="KEY=a..b: the field goes from a at the first frame to b at the last, linearly "
+                         "(vectors component by component); KEY=VALUE: every frame has it")
+    animate.add_argument("--orbit", type=float, default=0.0, metavar="DEG", help="turn the camera DEG degrees about "
+                         "its look_at around its up over the animation (360: a turntable that loops)")
+    animate.add_argument("--fps", type=float, default=30.0, help="frames a second of the video (default: 30)")
+    animate.add_argument("-o", "--output", default=None, help="a .mp4, .webm or .gif file, or a folder (a name "
+                         "without a suffix) of PNG frames (default: the scene file's name with .mp4, in the "
+                         "current folder)")
+    animate.add_argument("--force", action="store_true", help="render every frame of a folder again")
+    _cluster_arguments(animate, "the frames")
+    animate.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    animate.set_defaults(run=_animate)
 
     args = parser.parse_args(argv)
     warnings.showwarning = _warning_line
@@ -112,6 +149,14 @@ def _figure_listing():
         for name, title in titles.items())
 
 
+def _cluster_arguments(parser, work):
+    parser.add_argument("--workers", type=int, default=None, metavar="K", help=f"render {work} on K worker "
+                        "processes of this machine (default: one per core); 1 renders them in this process, "
+                        "without Dask")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help=f"render {work} on the workers of the "
+                        "Dask cluster at ADDRESS, as tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
+
+
 def _warning_line(message, category, filename, lineno, file=None, line=None):
     """A warning as one line on stderr (not Python's two, with the source line)."""
     print(f"shadelab: warning: {message}", file=sys.stderr if file is None else file)
@@ -131,26 +176,6 @@ def _bytes(text):
     return int(value)
 
 
-def _tune_process():
-    """Settings for a shadelab process, made before any kernel runs.
-
-    glibc keeps the memory a render frees instead of handing it back to the kernel: the ray
-    tracer allocates and frees the arrays of each tile and bounce, and the rasterizer those of
-    each frame, and by default each freed block is unmapped or trimmed and the next tile or
-    frame faults the same pages in again (some 10^5 page faults, a quarter of a 1920x1080 ray
-    trace on a 2-core machine, a fifth of a rasterized frame). (The package itself has the
-    kernels' OpenMP workers sleep between loops.)"""
-    import ctypes
-
-    try:
-        libc = ctypes.CDLL("libc.so.6")
-    except OSError:
-        return
-    m_trim_threshold, m_mmap_threshold = -1, -3
-    libc.mallopt(m_mmap_threshold, 32 << 20)
-    libc.mallopt(m_trim_threshold, 1 << 30)
-
-
 def _render(args):
     _tune_process()
     from .image import check_output, save_aov, save_image
@@ -167,6 +192,10 @@ def _render(args):
     for name, value, high in (("--samples", args.samples, MAX_SAMPLES), ("--max-depth", args.max_depth, MAX_DEPTH)):
         if value is not None:
             integer(value, name, 1 if name == "--samples" else 0, high)
+    _check_cluster(args)
+    if args.tiles is None and (args.workers, args.scheduler) != (None, None):
+        raise SceneError("render the image in --tiles to render it on workers", "--workers" if args.workers else
+                         "--scheduler")
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
     for name in [] if names == ["all"] else names:     # the files beside too, before any work
         check_output(_beside(output, name))
@@ -176,9 +205,13 @@ def _render(args):
 
     def rendered(**more):
         try:
-            return render(scene, **options, **more)
+            if args.tiles is None:
+                return render(scene, **options, **more)
+            from .scale.tiles import render_tiled
+
+            return render_tiled(scene, args.tiles, workers=args.workers, scheduler=args.scheduler, **options, **more)
         except SceneError as error:      # a scene that cannot be rendered: its file named
-            raise (error if error.source else error.in_file(args.scene)) from None
+            raise (error if error.source or error.field in CLUSTER_FIELDS else error.in_file(args.scene)) from None
 
     if not names:
         save_image(rendered(), output)
@@ -199,6 +232,57 @@ def _render(args):
 
 def _beside(output, name):
     return output.with_name(f"{output.stem}_{name}{output.suffix}")
+
+
+def _check_cluster(args):
+    from .scene.fields import integer
+
+    if getattr(args, "tiles", None) is not None:
+        integer(args.tiles, "--tiles", 1, MAX_SIZE)
+    if args.workers is not None:
+        integer(args.workers, "--workers", 1)
+
+
+def _set_values(args, read):
+    """The --set arguments as ``read`` (params.sweep_values or animation_values) gives them; a
+    bad one is an error naming the scene file."""
+    from .scale.params import parse_setting
+
+    try:
+        return read([parse_setting(text) for text in args.settings])
+    except SceneError as error:
+        raise error.in_file(args.scene) from None
+
+
+def _sweep(args):
+    _tune_process()
+    from .scale.params import sweep_values
+    from .scale.sweep import sweep
+
+    _check_cluster(args)
+    result = sweep(args.scene, _set_values(args, sweep_values), workers=args.workers, scheduler=args.scheduler,
+                   output=args.output or Path(Path(args.scene).stem + "_sweep"), force=args.force,
+                   progress=not args.quiet)
+    if not args.quiet:
+        for path in result.files:
+            print(path)
+
+
+def _animate(args):
+    _tune_process()
+    from .scale.animate import MAX_FPS, MAX_FRAMES, animate
+    from .scale.params import animation_values
+    from .scene.fields import integer, number
+
+    _check_cluster(args)
+    integer(args.frames, "--frames", 1, MAX_FRAMES)
+    number(args.orbit, "--orbit")
+    number(args.fps, "--fps", 0, MAX_FPS, low_open=True)
+    output = args.output or Path(Path(args.scene).stem + ".mp4")
+    animate(args.scene, _set_values(args, animation_values), frames=args.frames, orbit=args.orbit, fps=args.fps,
+            output=output, workers=args.workers, scheduler=args.scheduler, force=args.force, progress=not args.quiet)
+    if not args.quiet:
+        print(output)
 
 
 def _figures(args):

@@ -12,6 +12,7 @@ from contextlib import contextmanager
 
 DELAY = 1.0     # seconds a render runs before its bar appears
 REFRESH = 0.5   # seconds between two drawings of a shown bar, at most
+WHOLE = ("frame", "tile")   # units counted one by one (others as 1.2M px)
 
 _silenced = False
 
@@ -41,8 +42,8 @@ def progress_bar(total, description, unit="px", quiet=False, stream=None, delay=
         return _Silent()
     from tqdm import tqdm
 
-    return _Ticking(tqdm(total=total, desc=description, unit=unit, unit_scale=True, file=stream, delay=delay,
-                         leave=False, dynamic_ncols=True, mininterval=REFRESH / 5))
+    return _Ticking(tqdm(total=total, desc=description, unit=unit, unit_scale=unit not in WHOLE, file=stream,
+                         delay=delay, leave=False, dynamic_ncols=True, mininterval=REFRESH / 5))
 
 
 class _Ticking:

@@ -13,7 +13,8 @@ from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MO
 
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
-           samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None, max_memory=None):
+           samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None, max_memory=None,
+           rows=None):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -41,6 +42,12 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     rasterizing. ``progress`` False keeps a long render from drawing its progress bar on the
     terminal. A render whose memory, estimated before it starts (``budget``), exceeds
     ``max_memory`` bytes (default: what the machine has free) is refused with one line.
+
+    ``rows`` (first, end): only those rows of the image, an (end - first, W, 3) image (and AOVs)
+    exactly as the whole image has them, for a render split into bands (``scale.tiles``): the
+    tracers trace only their pixels, the rasterizer shades only their pixels of the whole
+    frame's visibility buffer, radiosity solves and shows the whole frame. A denoised image
+    is filtered whole and has no rows.
     """
     settings = scene.render
     renderer = choice(settings.renderer if renderer is None else renderer, "renderer", RENDERERS)
@@ -53,6 +60,9 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     denoise = settings.denoise if denoise is None else boolean(denoise, "denoise")
     if denoise and renderer != "pathtrace":
         raise SceneError(f'only the path tracer\'s images are denoised (the renderer is "{renderer}")', "denoise")
+    band = _rows(rows, height)
+    if denoise and rows is not None:
+        raise SceneError("the denoiser filters the whole image at once: it has no rows", "denoise")
     check(scene, renderer, width, height, aovs or denoise, max_memory)
     exact = renderer in TRACERS
     if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
@@ -60,23 +70,46 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     # a value past float32 is reported once, below, not as NumPy's warnings on the way
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         if renderer == "raytrace":
-            result = _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth)
+            result = _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, band)
         elif renderer == "pathtrace":
-            result = _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise)
+            result = _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise,
+                                  band)
         elif renderer == "radiosity":
             result = _radiosity(packed, scene.radiosity, aovs, width, height, mode, shadows, progress, settings,
                                 max_memory)
+            if rows is not None:
+                result = _rows_of(result, aovs, *band)
         else:
-            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer)
-    _report_non_finite(result[0] if aovs else result)
+            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, band)
+    _report_non_finite(result[0] if aovs else result, band[0])
     return result
 
 
-def _report_non_finite(image):
-    """One warning naming the first pixel, where some pixel is not a finite number."""
+def _rows(rows, height):
+    """(first, end) of ``rows``, whole numbers with 0 <= first < end <= height (all rows for None)."""
+    if rows is None:
+        return 0, height
+    if not (isinstance(rows, (tuple, list)) and len(rows) == 2):
+        raise SceneError(f"expected (first, end), the rows of a band, got {rows!r}", "rows")
+    first = integer(rows[0], "rows", 0, height - 1)
+    return first, integer(rows[1], "rows", first + 1, height)
+
+
+def _rows_of(result, aovs, first, end):
+    """Rows first .. end - 1 of a render's image (and AOVs)."""
+    if not aovs:
+        return result[first:end]
+    image, out = result
+    return image[first:end], {name: value[first:end] for name, value in out.items()}
+
+
+def _report_non_finite(image, first_row=0):
+    """One warning naming the first pixel, where some pixel is not a finite number (the image's
+    first row the whole image's ``first_row``)."""
     bad = ~np.isfinite(np.asarray(image)).all(axis=-1)
     if bad.any():
         y, x = np.unravel_index(np.argmax(bad), bad.shape)
+        y += first_row
         warnings.warn(f"{int(bad.sum())} pixels are not finite numbers (the first at pixel x = {x}, y = {y})",
                       RuntimeWarning, stacklevel=3)
 
@@ -88,9 +121,9 @@ def visibility(packed, width, height):
     return rasterize(packed, width, height)
 
 
-def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer):
+def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows):
     from .model import surface_arrays
-    from .raster import SHADERS, rasterize, sample_points
+    from .raster import SHADERS, VisibilityBuffer, rasterize, sample_points
 
     if buffer is None:
         buffer = rasterize(packed, width, height)
@@ -98,29 +131,36 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
         raise ValueError(f"buffer: expected the visibility buffer of this packing at {width} x {height} "
                          f"(rendering.visibility(packed, {width}, {height})), got one of "
                          f"{buffer.ids.shape[1]} x {buffer.ids.shape[0]} with triangle ids up to {buffer.ids.max()}")
+    first, end = rows
+    pixels = None if (first, end) == (0, height) else np.arange(first * width, end * width)
     vis = None
     if shadows and len(packed.lights):
         from .raster.shadows import visibility_at
 
-        vis = visibility_at(packed, *sample_points(buffer, packed, mode), quiet=not progress)
-    terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis)
+        vis = visibility_at(packed, *sample_points(buffer, packed, mode, pixels=pixels), quiet=not progress)
+    terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis,
+                                   pixels=pixels)
+    shape = (end - first, width)
     if not aovs:
-        return Image(terms.reshape(height, width, 3), settings.gamma)
-    image = Image(_term_sum(terms).reshape(height, width, 3), settings.gamma)
-    image[buffer.ids < 0] = settings.background
-    covered = buffer.ids.ravel() >= 0
-    points, normals, _ = surface_arrays(buffer.ids.ravel(), buffer.b1.ravel(), buffer.b2.ravel(), packed,
+        return Image(terms.reshape(shape + (3,)), settings.gamma)
+    band = VisibilityBuffer(*(part[first:end] for part in buffer))
+    image = Image(_term_sum(terms).reshape(shape + (3,)), settings.gamma)
+    image[band.ids < 0] = settings.background
+    covered = band.ids.ravel() >= 0
+    points, normals, _ = surface_arrays(band.ids.ravel(), band.b1.ravel(), band.b2.ravel(), packed,
                                         smooth=mode != "flat")
     depth = np.where(covered, packed.camera.depth(points), np.inf)
-    return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, (height, width))
+    return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
 
 
-def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth):
+def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, rows):
     from .trace import trace_image
 
+    first, end = rows
     traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
-                         background=settings.background, aovs=aovs, quiet=not progress, bailout=settings.adc_bailout)
-    return ray_traced_image(traced, width, height, settings, aovs)
+                         background=settings.background, aovs=aovs, quiet=not progress, bailout=settings.adc_bailout,
+                         span=(first * width, end * width))
+    return ray_traced_image(traced, width, end - first, settings, aovs)
 
 
 def ray_traced_image(traced, width, height, settings, aovs=False):
@@ -136,13 +176,14 @@ def ray_traced_image(traced, width, height, settings, aovs=False):
     return image, out
 
 
-def _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise):
+def _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise, rows):
     from .trace.pathtrace import PathTracer
 
+    first, end = rows
     tracer = PathTracer(packed, width, height, max_depth=max_depth, shadows=shadows,
-                        background=settings.background, aovs=aovs or denoise)
+                        background=settings.background, aovs=aovs or denoise, span=(first * width, end * width))
     tracer.trace(samples, quiet=not progress)
-    return path_traced_image(tracer.result(), packed, width, height, settings, aovs, denoise)
+    return path_traced_image(tracer.result(), packed, width, end - first, settings, aovs, denoise)
 
 
 def path_traced_image(traced, packed, width, height, settings, aovs=False, denoise=False):

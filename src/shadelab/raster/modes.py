@@ -12,7 +12,10 @@ Each returns ``(terms, factors)``: terms (H*W, T, 3), with T = 1 the float32 ima
 background where no surface is), with ``split`` the model's T = term_count(J) separate terms
 in float64 (zero there); factors (H*W, J, FACTORS) with ``factors``, else None (see
 ``model.shade``). Gouraud and flat interpolate or copy the factors like the terms, in the
-terms' dtype.
+terms' dtype. With ``pixels`` (P,), flat indices row * W + col, each gives those P pixels
+only, each exactly as the whole image has it (Gouraud's vertices keep the sides and the
+triangles they take in the whole buffer), evaluating the model only where those pixels need
+it: so a probe reads one pixel, and an edit of one material shades its pixels again.
 """
 
 from __future__ import annotations
@@ -26,57 +29,83 @@ from ..model import FACTORS, shade_hits
 real = cython.fused_type(cython.float, cython.double)
 
 
-def phong(buffer, packed, background, split=False, factors=False, vis=None):
+def phong(buffer, packed, background, split=False, factors=False, vis=None, pixels=None):
     """Normals interpolated and renormalized, the model evaluated at every covered pixel.
 
-    ``vis`` (H*W, K): visibility of each light row per pixel, or None."""
-    image, terms, fac = shade_hits(buffer.ids.reshape(-1), buffer.b1.reshape(-1), buffer.b2.reshape(-1), packed,
-                                   True, vis=vis, split=split, factors=factors, background=background)
+    ``vis`` (H*W or P, K): visibility of each light row per pixel, or None."""
+    ids, b1, b2 = _pixel_hits(buffer, pixels)
+    image, terms, fac = shade_hits(ids.reshape(-1), b1.reshape(-1), b2.reshape(-1), packed, True, vis=vis,
+                                   split=split, factors=factors, background=background)
     return (terms if split else image[:, None]), fac
 
 
-def gouraud(buffer, packed, background, split=False, factors=False, vis=None):
+def gouraud(buffer, packed, background, split=False, factors=False, vis=None, pixels=None):
     """The model evaluated once at each vertex of the visible triangles with its vertex normal,
     the resulting intensities interpolated (perspective-correct) across each triangle. On a
     two-sided surface a vertex takes its side from the first visible triangle that uses it.
 
     ``vis`` (U, K): visibility per shaded vertex (see ``sample_points``)."""
-    visible, index = visible_triangles(buffer.ids, len(packed.triangles))
-    corner_rows, ids, b1, b2 = shared_vertices(visible, packed.vertex_ids)
+    index, corner_rows, ids, b1, b2 = _shaded_vertices(buffer, packed, pixels)
     values, empty, shape = _model_values(ids, b1, b2, True, packed, background, split, factors, vis)
-    out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
-    interpolate_corners(buffer.ids, buffer.b1, buffer.b2, index, corner_rows, values, empty, out)
+    pixel_ids, pixel_b1, pixel_b2 = _pixel_hits(buffer, pixels)
+    out = np.empty((pixel_ids.size, values.shape[1]), np.float64 if split else np.float32)
+    interpolate_corners(pixel_ids, pixel_b1, pixel_b2, index, corner_rows, values, empty, out)
     return _unflatten(out, shape)
 
 
-def flat(buffer, packed, background, split=False, factors=False, vis=None):
+def flat(buffer, packed, background, split=False, factors=False, vis=None, pixels=None):
     """One intensity per triangle: the model at its centroid with the face normal.
 
     ``vis`` (V, K): visibility per centroid of the visible triangles (see ``sample_points``)."""
-    visible, index = visible_triangles(buffer.ids, len(packed.triangles))
+    pixel_ids = _pixel_hits(buffer, pixels)[0]
+    visible, index = visible_triangles(pixel_ids, len(packed.triangles))
     values, empty, shape = _model_values(*sample_points(buffer, packed, "flat", visible), packed, background, split,
                                          factors, vis)
-    out = np.empty((buffer.ids.size, values.shape[1]), np.float64 if split else np.float32)
-    gather_faces(buffer.ids, index, values, empty, out)
+    out = np.empty((pixel_ids.size, values.shape[1]), np.float64 if split else np.float32)
+    gather_faces(pixel_ids, index, values, empty, out)
     return _unflatten(out, shape)
 
 
 SHADERS = {"flat": flat, "gouraud": gouraud, "phong": phong}
 
 
-def sample_points(buffer, packed, mode, visible=None):
+def sample_points(buffer, packed, mode, visible=None, pixels=None):
     """Where shading ``mode`` evaluates the model, as hits (ids, b1, b2) and whether it uses the
     interpolated normals, in the order its ``vis`` takes: every pixel for phong (id -1 where
     empty), the vertices of the visible triangles for gouraud, their centroids for flat.
-    ``visible``: the visible triangles, if already known."""
+    ``visible``: the visible triangles, if already known; ``pixels``: only where those pixels
+    need the model (see the module)."""
     if mode == "phong":
-        return buffer.ids.reshape(-1), buffer.b1.reshape(-1), buffer.b2.reshape(-1), True
-    if visible is None:
-        visible = visible_triangles(buffer.ids, len(packed.triangles))[0]
+        return (*(a.reshape(-1) for a in _pixel_hits(buffer, pixels)), True)
     if mode == "gouraud":
-        return (*shared_vertices(visible, packed.vertex_ids)[1:], True)
+        return (*_shaded_vertices(buffer, packed, pixels)[2:], True)
+    if visible is None:
+        visible = visible_triangles(_pixel_hits(buffer, pixels)[0], len(packed.triangles))[0]
     third = np.full(len(visible), 1.0 / 3.0)
     return visible, third, third, False
+
+
+def _pixel_hits(buffer, pixels):
+    """(ids, b1, b2) of the buffer, (H, W) each, or of its ``pixels`` only, (1, P) each."""
+    if pixels is None:
+        return buffer.ids, buffer.b1, buffer.b2
+    return tuple(np.ascontiguousarray(a.reshape(-1)[pixels]).reshape(1, -1) for a in buffer[:3])
+
+
+def _shaded_vertices(buffer, packed, pixels):
+    """Gouraud's vertices: (index, corner_rows, ids, b1, b2), ``visible_triangles``' index of the
+    whole buffer, each visible triangle's corner rows among the vertices, and the vertices as
+    hits (see ``shared_vertices``); with ``pixels`` only the corners of their triangles, the
+    rows renumbered into them (-1 for the corners of the other triangles)."""
+    visible, index = visible_triangles(buffer.ids, len(packed.triangles))
+    corner_rows, ids, b1, b2 = shared_vertices(visible, packed.vertex_ids)
+    if pixels is None:
+        return index, corner_rows, ids, b1, b2
+    triangles = buffer.ids.reshape(-1)[pixels]
+    used = np.unique(corner_rows[index[triangles[triangles >= 0]]])
+    renumbered = np.full(len(ids), -1, np.int32)
+    renumbered[used] = np.arange(len(used), dtype=np.int32)
+    return index, renumbered[corner_rows], ids[used], b1[used], b2[used]
 
 
 def _model_values(ids, b1, b2, smooth, packed, background, split, factors, vis):

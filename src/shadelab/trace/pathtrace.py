@@ -66,12 +66,15 @@ class PathTracer:
     d, ``shadows`` False to treat every light as visible, ``background`` (RGB) for the primary
     rays that leave the scene; ``aovs`` to keep the parts of the light (see PathTraced);
     ``geometry``, the trace.Geometry of packed to reuse; ``tile``, the most paths traced
-    together (default: as the ray tracer's tiles), smaller for a render that must answer soon.
+    together (default: as the ray tracer's tiles), smaller for a render that must answer soon;
+    ``span`` (first, end), only the pixels first .. end - 1 (row * W + col), each as in the
+    whole image (its paths' numbers are those of its pixel), the sums holding theirs.
     """
 
     def __init__(self, packed, width, height, *, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                 aovs=False, geometry=None, tile=None):
+                 aovs=False, geometry=None, tile=None, span=None):
         self.packed, self.width, self.height, self.tile = packed, width, height, tile
+        self.offset, end = span or (0, width * height)      # offset: the image's pixel of the sums' first
         self.stopped, self.next = False, 0          # next: the first pixel of the next tile of a pass begun
         self.max_depth, self.shadows, self.aovs = max_depth, shadows, aovs
         self.background = np.asarray(background, dtype=np.float64)
@@ -82,7 +85,7 @@ class PathTracer:
         self.direct_materials[:, pk.KI] = 0.0
         self.emitters, self.emitter_of = paths.emitter_table(packed)
         self.samples, self.bad, self.first_bad = 0, 0, -1
-        pixels = width * height
+        pixels = end - self.offset
         self.sum, self.square = np.zeros((pixels, 3)), np.zeros((pixels, 3))
         if aovs:
             self.terms = np.zeros((pixels, term_count(packed.n_lights), 3))
@@ -96,7 +99,7 @@ class PathTracer:
         given, is asked before each tile: when it says True, tracing ends there, ``stopped``
         says so, and the next ``trace`` goes on from that tile (the pixels before it have one
         sample more meanwhile; ``result`` counts each pixel's own)."""
-        pixels = self.width * self.height
+        pixels = len(self.sum)
         self.stopped = False
         with progress_bar(count * pixels - self.next, "path tracing", quiet=quiet) as bar:
             for s in range(self.samples, self.samples + count):
@@ -114,7 +117,7 @@ class PathTracer:
 
     def result(self):
         """The PathTraced of the samples so far (``samples`` the whole passes)."""
-        n = np.full(self.width * self.height, float(max(self.samples, 1)))
+        n = np.full(len(self.sum), float(max(self.samples, 1)))
         if self.next:
             n[:self.next] = self.samples + 1
         n = n[:, None]
@@ -135,13 +138,14 @@ class PathTracer:
                           self.albedo / hits, depth, self.hits / n[:, 0])
 
     def _trace_tile(self, s, first, size, lights):
-        """Sample pass s of pixels first .. first + size - 1: one path each, to the end."""
+        """Sample pass s of the sums' pixels first .. first + size - 1: one path each, to the end."""
         packed, geometry, aovs, max_depth = self.packed, self.geometry, self.aovs, self.max_depth
         pixels = np.arange(first, first + size)
         keys, jitter = np.empty(size, np.uint64), np.empty((size, 2))
-        paths.path_keys(packed.seed, s, pixels, keys, jitter)
+        paths.path_keys(packed.seed, s, pixels + self.offset, keys, jitter)
         origins, dirs = np.empty((size, 3)), np.empty((size, 3))
-        rk.primary_rays(first, self.width, self.height, jitter, self.frame, packed.camera.orthographic, origins, dirs)
+        rk.primary_rays(self.offset + first, self.width, self.height, jitter, self.frame, packed.camera.orthographic,
+                        origins, dirs)
         tile = _Tile(size, packed.n_lights, aovs)
         path = np.arange(size)                      # each ray's path, in the tile
         throughput, pdfs = np.ones((size, 3)), np.zeros(size)
@@ -212,7 +216,7 @@ class PathTracer:
         bad = ~np.isfinite(light).all(axis=1)
         if bad.any():
             if self.first_bad < 0:
-                self.first_bad = int(pixels[np.argmax(bad)])
+                self.first_bad = self.offset + int(pixels[np.argmax(bad)])
             self.bad += int(bad.sum())
             light[bad] = 0.0
         self.sum[pixels] += light

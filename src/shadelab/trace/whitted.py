@@ -52,7 +52,7 @@ class Traced(NamedTuple):
 
 
 def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                aovs=False, quiet=False, bailout=1.0 / 1024):
+                aovs=False, quiet=False, bailout=1.0 / 1024, span=None):
     """Ray trace ``packed`` (from ``pack(scene, renderer="raytrace")``), seen from
     packed.camera, into a Traced (see there) of height x width pixels.
 
@@ -61,11 +61,12 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     bounces of reflection and refraction, a branch whose weight in its pixel falls below
     ``bailout`` not traced; ``shadows`` False treats every light as visible; ``background``
     (RGB) is what a ray leaving the scene sees. Samples are summed as they come: memory does
-    not grow with their number.
+    not grow with their number. ``span`` (first, end): only those pixels (see ``trace_tiles``).
     """
     steps = trace_tiles(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
-                        background=background, aovs=aovs, bailout=bailout)
-    with progress_bar(width * height * samples, "ray tracing", quiet=quiet) as bar:
+                        background=background, aovs=aovs, bailout=bailout, span=span)
+    first, end = span or (0, width * height)
+    with progress_bar((end - first) * samples, "ray tracing", quiet=quiet) as bar:
         while True:
             try:
                 bar.update(next(steps))
@@ -74,26 +75,32 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
 
 
 def trace_tiles(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                aovs=False, bailout=1.0 / 1024, tile=None):
+                aovs=False, bailout=1.0 / 1024, tile=None, pixel=None, span=None):
     """``trace_image``'s work as a generator: after each tile of at most ``tile`` rays (default
     as large as the lights allow) it yields the pixels the tile held, where its caller may do
-    other work, or stop; it returns the Traced."""
+    other work, or stop; it returns the Traced. With ``span`` (first, end) only the pixels
+    first .. end - 1 (row * W + col) are traced, each as in the whole image (its rays those of
+    the whole image's tiles, cut at the span, with the same jitter), and the Traced has their
+    rows; ``pixel`` is the span of that one pixel."""
     geometry = Geometry(packed)
     camera = packed.camera
     frame = camera_frame(camera, width, height)
     pixels = width * height
-    acc = _Accumulators(pixels, packed.n_lights, aovs)
+    start, end = (pixel, pixel + 1) if pixel is not None else span or (0, pixels)
+    acc = _Accumulators(end - start, packed.n_lights, aovs)
     background = np.asarray(background, dtype=np.float64)
     grid = _strata(samples)
     tile = min(tile or pixels, tile_size(len(packed.lights)))
     for s in range(samples):
         lights = packed.light_pass(s)
-        for first in range(0, pixels, tile):
-            count = min(tile, pixels - first)
-            jitter = _jitter(grid, s, packed.seed, first, count) if samples > 1 else np.zeros((0, 2))
+        for whole in range(start - start % tile, end, tile):     # the first pixel of a tile of the whole image
+            first, last = max(start, whole), min(end, whole + tile)
+            count = last - first
+            jitter = (_jitter(grid, s, packed.seed, whole, last - whole)[first - whole:] if samples > 1
+                      else np.zeros((0, 2)))
             origins, dirs = np.empty((count, 3)), np.empty((count, 3))
             rk.primary_rays(first, width, height, jitter, frame, camera.orthographic, origins, dirs)
-            rays = Rays(origins, dirs, np.ones(count), np.arange(first, first + count), np.zeros(count, np.int8))
+            rays = Rays(origins, dirs, np.ones(count), np.arange(first - start, last - start), np.zeros(count, np.int8))
             _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc)
             yield count
     return acc.result(samples)

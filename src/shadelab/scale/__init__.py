@@ -1,0 +1,12 @@
+"""Many renders at once, on one machine or many, on Dask's distributed scheduler.
+
+- ``sweep.sweep`` (``shadelab.sweep``): a frame for every combination of some fields' values,
+  with a labelled contact sheet, as the lecture's tables of spheres;
+- ``animate.animate`` (``shadelab.animate``): fields going from one value to another over the
+  frames, the camera turning about its ``look_at``, to a video or a folder of frames;
+- ``tiles.render_tiled``: one image rendered as bands of rows at once, bit for bit the whole one.
+
+``params`` reads the ``--set`` values, ``cluster`` says where the work runs, ``jobs`` what a
+worker receives and does, ``folder`` keeps a folder of frames resumable, ``sheet`` lays out a
+contact sheet. Dask is imported only when work goes to a cluster.
+"""

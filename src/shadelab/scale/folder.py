@@ -1,0 +1,81 @@
+"""A folder of frames: ``frame_0000.png`` ..., a table of each frame's values (``sweep.csv``:
+the frame's number, then one column per key), and ``frames.jsonl``, the record of the frames
+written: one line per frame once its file is in place (its file, the hash of its scene, its
+values).
+
+Each file is written beside its name and renamed over it, so the folder holds only complete
+frames whatever stops the run. Run again, the frames whose file is there and whose record
+names the same scene and values are kept; the others are rendered. Before the first frame is
+written, the records that no longer hold are dropped, so a record never speaks for a file
+that another run has replaced.
+"""
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from ..image import _replace, output_folder
+from .params import label
+
+RECORDS = "frames.jsonl"
+
+
+class FrameFolder:
+    """The frames ``folder`` (made by ``start`` if missing) of ``count`` frames: ``table`` (a file
+    name) lists each frame's value of ``keys``."""
+
+    def __init__(self, folder, count, keys, table="sweep.csv"):
+        self.folder, self.keys, self.table = Path(folder), list(keys), table
+        self.width = max(4, len(str(count - 1)))
+
+    def path(self, index):
+        return self.folder / f"frame_{index:0{self.width}d}.png"
+
+    def start(self, digests, params, force=False):
+        """Write the table of the frames' ``params`` (dicts), keep the records that still hold
+        for the scenes' ``digests`` (one per frame) unless ``force``, and return the frames to
+        render: those without one."""
+        output_folder(self.folder)
+        text = io.StringIO()
+        writer = csv.writer(text, lineterminator="\n")
+        writer.writerow(["frame", *self.keys])
+        writer.writerows([index, *(label(values[key]) for key in self.keys)] for index, values in enumerate(params))
+        _replace(self.folder / self.table, lambda stream: stream.write(text.getvalue().encode()))
+        wanted = {self.path(i).name: _record(self.path(i).name, digest, values)
+                  for i, (digest, values) in enumerate(zip(digests, params))}
+        kept = []
+        for line in [] if force else self._records():
+            name = json.loads(line)["file"]
+            if wanted.get(name) == line and (self.folder / name).is_file():
+                kept.append(line)
+        _replace(self.folder / RECORDS, lambda stream: stream.write("".join(kept).encode()))
+        done = {json.loads(line)["file"] for line in kept}
+        return [index for index in range(len(params)) if self.path(index).name not in done]
+
+    def write(self, index, png, digest, params):
+        """Frame ``index``'s PNG bytes, then its record."""
+        path = self.path(index)
+        _replace(path, lambda stream: stream.write(png))
+        with open(self.folder / RECORDS, "a", encoding="utf-8") as records:
+            records.write(_record(path.name, digest, params))
+
+    def _records(self):
+        """The record lines on disk, complete ones only (a line cut short by a stop is not one)."""
+        try:
+            text = (self.folder / RECORDS).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            return []
+        lines = []
+        for line in text.splitlines(keepends=True):
+            try:
+                if line.endswith("\n") and isinstance(json.loads(line).get("file"), str):
+                    lines.append(line)
+            except (ValueError, AttributeError):
+                continue
+        return lines
+
+
+def _record(name, digest, params):
+    """A frame's record line: its file name, its scene's digest and its values, as JSON."""
+    return json.dumps({"file": name, "scene": digest, "params": params}, sort_keys=True) + "\n"
