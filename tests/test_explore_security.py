@@ -1,9 +1,11 @@
 """The explorer as a hostile site or client would try it: another site's page (DNS rebinding:
 its name in Host and Origin), requests without the session's token, and messages built to
-break the parser (huge numbers, deep nesting, NUL bytes, unknown keys), each refused with one
-line naming what is wrong, and nothing reaching the log but what is asked."""
+break the parser (huge numbers, deep nesting, NUL bytes, unknown keys; camera moves, lessons,
+links and uploads among them), each refused with one line naming what is wrong, and nothing
+reaching the log but what is asked."""
 
 import asyncio
+import base64
 import dataclasses
 import json
 import socket
@@ -22,6 +24,7 @@ pytest.importorskip("starlette", reason="the explorer's server needs the explore
 
 from shadelab.explore.access import Access  # noqa: E402
 from shadelab.explore.server import create_app, prepared  # noqa: E402
+from shadelab.explore.session import apply  # noqa: E402
 
 PORT = 8765
 ROOT = "127.0.0.1"
@@ -326,7 +329,16 @@ GOOD = {"field": st.sampled_from(FIELDS), "value": st.sampled_from([0.3, 1, [0.2
         "light": st.sampled_from([0, 1, "all"]), "compare": st.booleans(), "gain": st.sampled_from([1, 4, 3]),
         "pair": st.sampled_from([["flat", "phong"], ["phong"]]), "index": st.sampled_from([0, 1, -1]),
         "path": st.sampled_from(["scene.toml", "../scene.toml", "/etc/hostname", "missing.toml", "."]),
-        "x": st.integers(-2, 50), "y": st.integers(-2, 50), "shading": st.sampled_from([None, "flat", "smooth"])}
+        "x": st.integers(-2, 50), "y": st.integers(-2, 50), "shading": st.sampled_from([None, "flat", "smooth"]),
+        "viewport": st.sampled_from([[640, 480], [0, 10], [4096, 10], "640x480"]),
+        "orbit": st.sampled_from([[10, 5], [-720, 0], [0, 89.5], [1]]), "pan": st.sampled_from([[0.1, -0.2], [1e6, 0]]),
+        "zoom": st.sampled_from([2, 0.5, 0, 1e9, -1]), "reset": st.sampled_from([True, False]),
+        "name": st.sampled_from(["slide14_specular", "section95_shading", "terms", "nothing"]),
+        "panel": st.sampled_from([0, 2, 99, -1]),
+        "query": st.sampled_from(["lesson=slide14_specular&materials.right.n=200&view=specular", "scene=scene.toml",
+                                  "scene=../x.toml", "lights=3&lights[2].type=spot", "materials.left.ks=7",
+                                  "camera.position=[0,0,1e999]", "a=1&a=2", "&" * 300, "view=image&" * 40]),
+        "files": st.sampled_from([[], [{"name": "scene.toml", "data": "W3JlbmRlcl0K"}], [{"name": "../x", "data": ""}]])}
 
 
 OPS = ["set"] * 6 + ["display"] * 2 + list(MESSAGES)       # the edits most often
@@ -364,10 +376,40 @@ def test_fuzz_a_message_is_refused_naming_its_field_or_leaves_a_valid_state(tmp_
     state = ExplorerState(small_default(), root)
     try:
         message = parse_message(text)
-        if message["op"] not in ("probe", "scene_toml", "png"):
-            state.handle(message)
+        if message["op"] not in ("probe", "scene_toml", "png", "upload", "lessons", "hello"):
+            apply(state, message)
     except shadelab.SceneError as error:
         assert error.field and "\n" not in str(error) and str(error).isprintable(), str(error)
         return
     parse_scene(dump_scene(state.scene))            # what the page holds is a valid scene
     json.dumps(state.snapshot().display.__dict__)
+
+
+names = st.one_of(st.sampled_from(["scene.toml", "../scene.toml", "m.mtl", "a/b/m.obj", "C:\\x\\m.OBJ", "m.obj",
+                                   "/etc/passwd", ".x.toml", "x" * 200 + ".toml", "con.ply", ""]), control_text)
+datas = st.one_of(st.sampled_from(["", "W3JlbmRlcl0K", "%%", "W3JlbmRlcl0Kd2lkdGggPSA0MDk2Cg==", "AAAA",
+                                   base64.b64encode(b"[render").decode(), base64.b64encode(b"\xff\xfe").decode(),
+                                   base64.b64encode(b'[[objects]]\ntype = "mesh"\npath = "m.obj"\n').decode(),
+                                   base64.b64encode(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").decode()]),
+                  st.binary(max_size=64).map(lambda b: base64.b64encode(b).decode()))
+item = st.fixed_dictionaries({"name": names, "data": datas})
+items = st.one_of(item, values)
+
+
+@settings(derandomize=True, max_examples=300, deadline=None)
+@given(files=st.one_of(values, st.lists(items, max_size=5), st.lists(item, min_size=1, max_size=4)))
+def test_fuzz_an_upload_is_refused_naming_its_file_or_opens_within_its_folder(files):
+    from shadelab.explore.upload import Uploads
+
+    uploads = Uploads()
+    try:
+        scene = uploads.scene(uploads.check(files))
+    except shadelab.SceneError as error:
+        assert (error.field or error.source) and "\n" not in str(error) and str(error).isprintable(), str(error)
+        assert "shadelab-upload" not in str(error), "the server's own folder is not shown"
+    else:
+        parse_scene(dump_scene(scene))
+        written = [p for p in uploads.folder.rglob("*") if p.is_file()]
+        assert all(p.parent.parent == uploads.folder for p in written), "only in the upload's own folder"
+    finally:
+        uploads.close()

@@ -51,6 +51,44 @@ def test_default_scene_is_slide_14_first_row():
     assert len(scene.objects) == 3
 
 
+def test_the_default_spheres_are_coarse_enough_to_show_facets_when_shaded_flat():
+    from shadelab.rendering import visibility
+
+    scene = default_scene()
+    assert [obj.triangle_count() for obj in scene.objects] == [320] * 3
+    ids = visibility(shadelab.pack(scene), scene.render.width, scene.render.height).ids
+    seen, pixels = np.unique(ids[ids >= 0], return_counts=True)
+    assert np.median(pixels) >= 50, "a facet is large enough to see"
+    for mode, colours in (("flat", len(seen)), ("phong", 10 * len(seen))):
+        image = encode(shadelab.render(dataclasses.replace(scene, render=dataclasses.replace(scene.render,
+                                                                                             shading=mode))))
+        pairs = np.unique(np.c_[ids[ids >= 0], image[ids >= 0]], axis=0)
+        assert (len(pairs) == colours) if mode == "flat" else (len(pairs) > colours), mode
+
+
+def test_one_control_sets_the_tessellation_of_every_sphere_beside_the_shading(state):
+    rows = controls(state)[0]["controls"]
+    fields = [control["field"] for control in rows]
+    tessellation = rows[fields.index("render.shading") + 1]
+    assert tessellation["field"] == "objects[*].subdivisions" and tessellation["label"] == "tessellation"
+    assert tessellation["value"] == 2 and (tessellation["min"], tessellation["max"]) == (0, 7)
+    assert state.set("objects[*].subdivisions", 3) is False
+    assert [obj.subdivisions for obj in state.scene.objects] == [3, 3, 3]
+    with pytest.raises(shadelab.SceneError) as error:
+        state.set("objects[*].subdivisions", 8)
+    assert str(error.value) == ("objects[0].subdivisions: the explorer allows at most 7, got 8 "
+                                "(more would take too long to render)")
+    assert [obj.subdivisions for obj in state.scene.objects] == [3, 3, 3]
+
+
+def test_controls_give_their_units(state):
+    state.set("lights[0].type", "spot")
+    units = {control["field"]: control.get("unit") for group in controls(state) for control in group["controls"]}
+    assert units["lights[0].cutoff"] == "\u00b0" and units["camera.fov"] == "\u00b0"
+    assert units["objects[0].rotate"] == "\u00b0" and units["objects[0].radius"] == "scene units"
+    assert units["render.width"] == units["render.height"] == "px" and units["materials.left.ks"] is None
+
+
 def test_inline_materials_get_names_the_page_can_address():
     material = shadelab.Material(ks=0.5)
     scene = shadelab.Scene(objects=[shadelab.Sphere(material=material), shadelab.Sphere(material=material)])
@@ -81,9 +119,9 @@ def test_light_and_ambient_edits_patch_the_packed_arrays(state):
 
 def test_geometry_edit_packs_again(state):
     state.packed_arrays()
-    state.set("objects[1].subdivisions", 2)
+    state.set("objects[1].subdivisions", 4)
     assert state.packed is None
-    assert len(state.packed_arrays().triangles) == 2 * 20 * 4 ** 5 + 20 * 4 ** 2
+    assert len(state.packed_arrays().triangles) == 2 * 20 * 4 ** 2 + 20 * 4 ** 4
 
 
 def test_identical_materials_are_packed_again_rather_than_patched_wrongly(tmp_path):
@@ -161,6 +199,23 @@ def test_display_settings_are_checked(state):
                             (dict(pair=["flat"]), "pair: expected two"), (dict(gain=3), "gain: expected one of")):
         with pytest.raises(shadelab.SceneError, match=message):
             state.set_display(**change)
+
+
+@pytest.mark.parametrize("viewport, message", [
+    ([800], 'viewport: expected [width, height] in device pixels, got [800]'),
+    ([800.5, 600], 'viewport: expected [width, height] in device pixels, got [800.5, 600]'),
+    ([True, 600], 'viewport: expected [width, height] in device pixels, got [true, 600]'),
+    ("800x600", 'viewport: expected [width, height] in device pixels, got "800x600"'),
+    ([0, 600], "viewport: the width must be between 1 and 65536, got 0"),
+    ([800, 65537], "viewport: the height must be between 1 and 65536, got 65537")])
+def test_the_viewport_is_checked(state, viewport, message):
+    state.handle({"op": "display", "viewport": [3840, 900]})
+    assert state.display.viewport == (2048, 900), "clamped to CAPS"
+    state.handle({"op": "display", "viewport": [1200, 900]})
+    assert state.display.viewport == (1200, 900)
+    with pytest.raises(shadelab.SceneError) as error:
+        state.handle(parse_message(json.dumps({"op": "display", "viewport": viewport})))
+    assert str(error.value) == message and state.display.viewport == (1200, 900)
 
 
 def test_every_parameter_of_the_model_has_a_control(state):
@@ -588,39 +643,8 @@ def test_the_downloaded_scene_renders_the_same_image(state, tmp_path):
     (frame,) = views.frames(state.scene, state.packed_arrays(), state.display)
     path = tmp_path / "downloaded.toml"
     path.write_text(shadelab.dump_scene(state.scene))
-    assert main(["render", str(path), "-q"]) == 0
+    assert main(["render", str(path), "-q", "-o", str(path.with_suffix(".png"))]) == 0
     assert np.array_equal(decoded(path.with_suffix(".png").read_bytes()), decoded(frame.png))
-
-
-# --- the notebook ---------------------------------------------------------------------------------
-
-def test_the_notebook_widgets_drive_the_same_state(tmp_path):
-    pytest.importorskip("ipywidgets")
-    explorer = shadelab.explore(small_default(), tmp_path)
-    explorer.fields["materials.left.ks"].value = 0.3
-    assert explorer.state.scene.materials["left"].ks == 0.3
-    (image,) = explorer.images.children
-    assert np.array_equal(decoded(image.children[1].value), encode(shadelab.render(with_ks(0.3))))
-    explorer.fields["lights[0].attenuation"].children[1].value = 0.0
-    assert "lights[0].attenuation: expected [c1, c2, c3]" in explorer.message.value
-    explorer.fields["lights[0].type"].value = "spot"
-    assert "lights[0].cutoff" in explorer.fields, "a new kind of light brings its own controls"
-    explorer.compare.value = True
-    assert len(explorer.images.children) == 4
-
-
-def test_the_notebook_refines_the_path_traced_picture(examples_dir, tmp_path):
-    pytest.importorskip("ipywidgets")
-    explorer = shadelab.explore(small_cornell(examples_dir, samples=8, renderer="pathtrace"), tmp_path)
-    explorer.wait(60)
-    (image,) = explorer.images.children
-    assert explorer.progress.value == "8 samples"
-    assert np.array_equal(decoded(image.children[1].value), encode(shadelab.render(explorer.state.scene)))
-    explorer.fields["materials.white.kd"].value = 0.5
-    explorer.wait(60)
-    (image,) = explorer.images.children
-    assert np.array_equal(decoded(image.children[1].value), encode(shadelab.render(explorer.state.scene)))
-    assert explorer.probe(12, 30)["refined"] == {"samples": 1}
 
 
 # --- the server ------------------------------------------------------------------------------------
@@ -900,9 +924,9 @@ def test_hundreds_of_png_and_probe_requests_do_not_delay_another_page(server):
 
 
 def test_past_its_budget_a_frame_comes_smaller_first_marked_partial(server, monkeypatch):
-    from shadelab.explore import server as served
+    from shadelab.explore import session
 
-    monkeypatch.setattr(served, "FRAME_BUDGET_S", 0.0)
+    monkeypatch.setattr(session, "FRAME_BUDGET_S", 0.0)
     with Page(server) as page:
         seq = page.send(op="set", field="materials.left.ks", value=0.45)
         first = page.receive(lambda kind, v: kind == "frame" and v[0]["seq"] == seq)[0]

@@ -78,8 +78,18 @@ class Renders:
 
 @dataclass
 class Figure:
+    """A figure: its title (the slide's caption), rows of Panels, and the fields its panels
+    vary, as the explorer names them (``materials.left.n``; ``view`` for a term shown alone):
+    the controls a lesson of it (``explore/lessons.py``) points to."""
+
     title: str
     rows: list
+    varies: tuple = ()
+
+
+def _each(key, names=("left", "center", "right")):
+    """The fields ``key`` of the three spheres' materials."""
+    return tuple(f"materials.{name}.{key}" for name in names)
 
 
 def _three_spheres(materials, Ia, lights, captions, shading="phong", subdivisions=5):
@@ -103,7 +113,7 @@ def slide08_ambient():
     kas = (0.4, 0.8, 0.6)
     materials = [Material(ka=ka, kd=0, ks=0) for ka in kas]
     return Figure("Slide 8: ambient light only, I = Ia ka (Ia = 1)",
-                  [[_three_spheres(materials, 1.0, [], [f"ka = {ka}" for ka in kas])]])
+                  [[_three_spheres(materials, 1.0, [], [f"ka = {ka}" for ka in kas])]], _each("ka"))
 
 
 def slide11_diffuse():
@@ -113,7 +123,7 @@ def slide11_diffuse():
         rows.append([_three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
                                     [f"ka = {ka}, kd = {kd}" for ka, kd in pairs])])
     return Figure("Slide 11: ambient + Lambert diffuse, I = Ia ka + IL kd (N.L)  "
-                  "(Ia = 0.5, IL = 0.8 at (2, 2, 2))", rows)
+                  "(Ia = 0.5, IL = 0.8 at (2, 2, 2))", rows, _each("ka") + _each("kd"))
 
 
 def slide14_specular():
@@ -123,7 +133,8 @@ def slide14_specular():
         rows.append([_three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
                                     [f"ka = {ka}, ks = {ks}, n = {n}" for ka, ks, n in triples])])
     return Figure("Slide 14: Phong specular, I = Ia ka + IL (kd (N.L) + ks (R.V)^n)  "
-                  "(Ia = 0.5, IL = 0.8 at (2, 2, 2); kd = 0.4, which the slide leaves open)", rows)
+                  "(Ia = 0.5, IL = 0.8 at (2, 2, 2); kd = 0.4, which the slide leaves open)", rows,
+                  _each("n") + _each("ks"))
 
 
 def section93_colour():
@@ -136,7 +147,8 @@ def section93_colour():
         rows.append([_three_spheres(materials, np.multiply(0.3, light_colour), [light],
                                     [f"Od = {n} {c}\nIL = {light_name} {light_colour}" for n, c in zip(names, colours)])])
     return Figure("Section 9.3: light and surface colours, I = IL Od channel by channel "
-                  "(Ia = 0.3 IL; ka = 0.3, kd = 0.6, ks = 0.5, n = 30)", rows)
+                  "(Ia = 0.3 IL; ka = 0.3, kd = 0.6, ks = 0.5, n = 30)", rows,
+                  ("lights[0].intensity", *_each("color"), "ambient.intensity"))
 
 
 def section94_lights():
@@ -148,7 +160,8 @@ def section94_lights():
     material = Material(ka=0.2, kd=0.7, ks=0.6, n=40)
     rows = [[_three_spheres([material] * 3, 0.1, [light], ["", name, ""]) for light, name in zip(lights, names)],
             [_three_spheres([material] * 3, 0.1, lights, ["", "all three lights: the sum of the panels above", ""])]]
-    return Figure("Section 9.4: several lights, I = Ia ka + sum over lights of fatt IL (kd (N.L) + ks (R.V)^n)", rows)
+    return Figure("Section 9.4: several lights, I = Ia ka + sum over lights of fatt IL (kd (N.L) + ks (R.V)^n)", rows,
+                  ("lights[0].type", "lights[0].intensity"))
 
 
 def section95_shading():
@@ -163,7 +176,8 @@ def section95_shading():
                                     "Phong: normals interpolated, the model at every pixel")):
         panel.labels = [(None, text)]
     return Figure("Section 9.5: one 80-triangle sphere shaded flat, Gouraud and Phong "
-                  "(Gouraud misses the highlight inside large triangles and shows Mach bands)", [panels])
+                  "(Gouraud misses the highlight inside large triangles and shows Mach bands)", [panels],
+                  ("render.shading", "objects[0].subdivisions"))
 
 
 def attenuation():
@@ -182,7 +196,8 @@ def attenuation():
                                f"c1, c2, c3 = {c[0]}, {c[1]}, {c[2]}\nfatt = {fatt:.2f} at d = {d:.2f}", Ia=0.2))
         rows.append(row)
     return Figure("Distance attenuation: fatt = min(1, 1 / (c1 + c2 d + c3 d^2)); first row varies c2 and c3, "
-                  "second row the light's distance d (to the nearest point of the sphere)", rows)
+                  "second row the light's distance d (to the nearest point of the sphere)", rows,
+                  ("lights[0].attenuation", "lights[0].position"))
 
 
 def spot():
@@ -197,7 +212,7 @@ def spot():
             row.append(_single(objects, [light], f"cutoff = {cutoff} deg, p = {exponent}", Ia=0.15, camera=camera))
         rows.append(row)
     return Figure("Spot light (Warn): spot = (-L.D)^p inside the cone of half-angle cutoff, 0 outside; "
-                  "first row varies the cutoff, second the exponent", rows)
+                  "first row varies the cutoff, second the exponent", rows, ("lights[0].cutoff", "lights[0].exponent"))
 
 
 def terms():
@@ -212,7 +227,7 @@ def terms():
         panel.term = term
         rows.append([panel])
     return Figure("Each term of the equation on its own: I = Ia ka Od + fatt IL (kd Od (N.L) + ks Os (R.V)^n), "
-                  "slide 14's first row (ka = 0.4, kd = 0.4, ks = 0.8)", rows)
+                  "slide 14's first row (ka = 0.4, kd = 0.4, ks = 0.8)", rows, ("view",))
 
 
 # --- shadows and inter-reflection (ray traced) ------------------------------------------------
@@ -248,7 +263,8 @@ def shadows_hard():
     materials = [_matte(c) for c in SPHERE_COLOURS]
     return Figure("Hard shadows: a shadow ray from every visible point to the point light (IL = 0.8 at (2, 2, 2), "
                   "Ia = 0.3); where it is blocked, only Ia ka Od remains",
-                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: hard shadows")])
+                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: hard shadows")],
+                  ("render.renderer", "render.shadows"))
 
 
 AREA_SAMPLES = 16       # point lights per area light, drawn anew for each ray of a pixel
@@ -266,7 +282,7 @@ def shadows_soft():
     return Figure(f"Soft shadows: an area light is {AREA_SAMPLES} point lights over its extent, each "
                   f"IL / {AREA_SAMPLES} with its own shadow ray, drawn anew for each of the {RAYS_PER_PIXEL} rays "
                   f"per pixel ({AREA_SAMPLES * RAYS_PER_PIXEL} points per pixel); the penumbra is where only some "
-                  "of them are blocked", [row])
+                  "of them are blocked", [row], ("lights[0].type", "lights[0].radius", "render.samples"))
 
 
 def mirror():
@@ -274,7 +290,8 @@ def mirror():
                  _matte(SPHERE_COLOURS[2])]
     return Figure("Inter-reflection: the middle sphere is a mirror (kr = 0.8), I = local + kr I(R) with "
                   "R = 2 (N.V) N - V, traced up to 5 bounces",
-                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: reflection and shadows")])
+                  [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: reflection and shadows")],
+                  ("render.renderer", "materials.object1.kr"))
 
 
 def _checker_floor(tiles=8, size=1.5):
@@ -290,7 +307,8 @@ def glass():
     return Figure("Refraction: the middle sphere is glass (kt = 0.85, ior = 1.5, kr = 0.1); the floor seen "
                   "through it is bent by Snell's law and turned upside down, and its shadow is lighter (kt per surface)",
                   [_beside_raster(materials, [PointLight(**LECTURE_LIGHT)], "ray traced: refraction",
-                                  floor=_checker_floor())])
+                                  floor=_checker_floor())],
+                  ("render.renderer", "materials.object1.kt", "materials.object1.ior"))
 
 
 
@@ -365,7 +383,8 @@ def cornell_box():
                   [[Panel(local, [(None, f"local model: Ia ka Od, Ia = {CORNELL_IA}")]),
                     Panel(radiosity, [(None, "radiosity (hemicube form factors)")]),
                     Panel(traced, [(None, f"path traced, {PATHS} paths per pixel")]),
-                    Panel(traced, [(None, "(path traced - local) x 3, grey: equal")], minus=local, gain=3.0)]])
+                    Panel(traced, [(None, "(path traced - local) x 3, grey: equal")], minus=local, gain=3.0)]],
+                  ("render.renderer", "ambient.intensity"))
 
 
 def ambient_term():
@@ -375,7 +394,8 @@ def ambient_term():
                   "where the environment is hidden (under the spheres, in the corner) and carries the wall's red",
                   [[Panel(_ambient_scene("raytrace"), [(None, "Ia ka Od: the same everywhere")]),
                     Panel(scene, [(None, "path traced")]),
-                    Panel(scene, [(None, "what came by the integral (ambient AOV)")], term="ambient")]])
+                    Panel(scene, [(None, "what came by the integral (ambient AOV)")], term="ambient")]],
+                  ("render.renderer", "view"))
 
 
 def _ambient_scene(renderer):
@@ -403,7 +423,8 @@ def radiosity_shots():
                   "the most to all the patches it sees (the form factors): first the quad's 32 patches, then the "
                   "walls they lit, until what is left unshot is below a thousandth of the light emitted",
                   [[Panel(_cornell_box("radiosity", radiosity=dataclasses.replace(RADIOSITY, max_shots=n)),
-                          [(None, f"{n} shot{'s' if n > 1 else ''}" if n else "converged")]) for n in shots]])
+                          [(None, f"{n} shot{'s' if n > 1 else ''}" if n else "converged")]) for n in shots]],
+                  ("radiosity.max_shots",))
 
 
 def path_samples():
@@ -412,7 +433,7 @@ def path_samples():
                   f"{PATHS} random paths per pixel (next-event estimation and cosine-weighted bounces, "
                   "weighted against each other by the power heuristic)",
                   [[Panel(_cornell_box("pathtrace", n), [(None, f"{n} path{'s' if n > 1 else ''} per pixel")])
-                    for n in counts]])
+                    for n in counts]], ("render.samples",))
 
 
 FIGURES = {

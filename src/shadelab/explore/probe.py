@@ -1,81 +1,100 @@
 """The probe: everything the lighting model used at one pixel, in the lecture's notation.
 
-The terms and factors are the renderer's own (``render(scene, aovs=True)`` at that pixel), so
-they sum to the pixel's intensity. The geometry comes from the hit record: the point p, N and V
-from ``model.surface_arrays``, L and d from ``model.incident_arrays``, for each point where the
-shading mode evaluates the model (the pixel for Phong, the triangle's centroid for flat, its
-three corners for Gouraud, whose intensities the pixel interpolates with weights b0, b1, b2;
-each corner's terms come from ``model.shade``, with the renderer's shadow rays when it casts
-them). Under the ray tracers the point is found on the tessellated surface the rasterizer sees.
-The path tracer's and radiosity's terms are those of the picture as the page's refinement has
-it (``progressive.py``): the path tracer's ambient term is the light that came by the integral,
-radiosity's the light of the other patches (B - E).
+The terms and factors are the renderer's own at that pixel (what ``render(scene, aovs=True)``
+gives there), so they sum to the pixel's intensity, and only that pixel is evaluated: the
+rasterizer's shading mode at that pixel of the visibility buffer (the page's kept one,
+``views.kept_buffer``), the ray tracer's rays of that pixel. The geometry comes from the hit
+record: the point p, N and V from ``model.surface_arrays``, L and d from
+``model.incident_arrays``, for each point where the shading mode evaluates the model (the pixel
+for Phong, the triangle's centroid for flat, its three corners for Gouraud, whose intensities
+the pixel interpolates with weights b0, b1, b2; each corner's terms come from ``model.shade``,
+with the renderer's shadow rays when it casts them). Under the ray tracers the point is found
+on the tessellated surface the rasterizer sees. The path tracer's and radiosity's terms are
+those of the picture as the page's refinement has it (``progressive.py``): the path tracer's
+ambient term is the light that came by the integral, radiosity's the light of the other
+patches (B - E).
 """
 
 import numpy as np
 
 from .. import packed as pk
 from ..image import encode
-from ..model import FACTOR_NAMES, incident_arrays, reflect_arrays, shade, surface_arrays
+from ..model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot, incident_arrays, reflect_arrays, shade, \
+    surface_arrays
 from ..packed import pack
-from ..raster import rasterize
+from ..raster import SHADERS, rasterize, sample_points
 from ..raster.shadows import visibility_at
-from ..rendering import render
 from ..scene.fields import SceneError
 from ..scene.lights import LIGHT_TYPES
 from ..scene.material import SPECULAR_MODELS
 from .progressive import PROGRESSIVE, refinement
 from .state import Display, jsonable
+from .views import RAY_TILE, finished, kept_buffer
 
 # The names of the terms, by renderer where they differ from the lecture's local model's.
 AMBIENT_TERM = {"pathtrace": "kd Od (1/\u03c0) \u222b I(w) (N\u00b7w) dw",
                 "radiosity": "\u03c1 \u03a3 F B (B \u2212 E)"}
 
 
-def probe(scene, packed, x, y, shading=None, refined=None):
-    """A dict (JSON-ready) of what made pixel (x, y) of ``scene`` (row 0 at the top);
-    ``refined``: the page's progressive.Refinement of this scene, whose picture so far the
-    path tracer's and radiosity's terms come from."""
+def probe(scene, packed, x, y, shading=None, refined=None, buffers=None):
+    """A dict (JSON-ready) of what made pixel (x, y) of ``scene`` at its render size (row 0 at
+    the top; the page's frames are of ``views.shown_scene``); ``refined``: the page's
+    progressive.Refinement of this scene, whose picture so far the path tracer's and
+    radiosity's terms come from; ``buffers``: the page's kept visibility buffers.
+
+    The dict: x, y, width, height, shading, renderer, pixel (RGB, the pixel's intensity),
+    clipped, encoded (its 8-bit value), Ia, hit; where nothing is hit background, else terms
+    [{name, aov, light, value}] (the model's terms, which sum to pixel), sum, lights [{light,
+    kind, IL, n_dot_l, r_dot_v, fatt, spot}], material {name, Od, Os, ki, ka, kd, ks, n,
+    specular}, samples [{where, weight, point, N, V, I, lights [{light, L, R, d, samples}]}]
+    (where the model was evaluated), and for a refining picture ``refined`` (its samples or
+    shots)."""
     settings = scene.render
+    width, height = settings.width, settings.height
     mode = shading or settings.shading
-    for name, value, size in (("x", x, settings.width), ("y", y, settings.height)):
+    for name, value, size in (("x", x, width), ("y", y, height)):
         if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < size:
             raise SceneError(f"expected a pixel between 0 and {size - 1}, got {value!r}", name)
     progressive = settings.renderer in PROGRESSIVE
+    if len(packed.spheres) or len(packed.planes):   # the ray tracer's exact ones: the point on their tessellation
+        geometry = pack(scene, "raster")
+        buffer = rasterize(geometry, width, height)
+    else:
+        geometry = packed
+        buffer = rasterize(packed, width, height) if buffers is None else kept_buffer(buffers, packed, width, height)
     if progressive:
         image, aovs, count = (refined or refinement(scene, packed, Display())).rendered()
+        pixel, at = image[y, x], {name: aov[y, x] for name, aov in aovs.items()}
+    elif settings.renderer == "raytrace":
+        pixel, at = _traced_pixel(scene, packed, y * width + x)
     else:
-        image = render(scene, packed=packed, shading=mode, progress=False)
-    pixel = np.asarray(image[y, x], dtype=np.float64)
-    result = {"x": x, "y": y, "shading": mode, "pixel": pixel, "clipped": bool(np.any(pixel > 1)),
-              "encoded": encode(pixel[None, None], settings.gamma)[0, 0], "Ia": packed.ambient}
+        pixel, at = _shaded_pixel(scene, packed, mode, buffer, y * width + x)
+    pixel = np.asarray(pixel, dtype=np.float64)
+    result = {"x": x, "y": y, "width": width, "height": height, "shading": mode, "pixel": pixel,
+              "clipped": bool(np.any(pixel > 1)), "encoded": encode(pixel[None, None], settings.gamma)[0, 0],
+              "Ia": packed.ambient}
     if progressive:
         result["refined"] = count
-    geometry = pack(scene, "raster") if len(packed.spheres) or len(packed.planes) \
-        else packed     # the ray tracer's exact spheres and planes: find the point on their tessellation
-    buffer = rasterize(geometry, settings.width, settings.height)
     t = int(buffer.ids[y, x])
     result["hit"] = t >= 0
     if t < 0:
         result["background"] = settings.background
         return jsonable(result)
-    if not progressive:
-        _, aovs = render(scene, aovs=True, packed=packed, shading=mode, progress=False)
     kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
     terms = [("ki Od", "intrinsic", None), (AMBIENT_TERM.get(settings.renderer, "Ia ka Od"), "ambient", None)]
-    if "diffuse_0" in aovs or not packed.n_lights:
+    if "diffuse_0" in at or not packed.n_lights:
         for j in range(packed.n_lights):
             terms += [("fatt spot IL kd Od (N.L)", f"diffuse_{j}", j),
                       ("fatt spot IL ks Os (R.V)^n", f"specular_{j}", j)]
     else:                       # radiosity: the lights' terms summed
         terms += [("\u03a3 fatt spot IL kd Od (N.L)", "diffuse", None),
                   ("\u03a3 fatt spot IL ks Os (R.V)^n", "specular", None)]
-    terms += [(name, aov, None) for name, aov in (("kr I(R)", "reflected"), ("kt I(T)", "transmitted")) if aov in aovs]
-    result["terms"] = [{"name": name, "aov": aov, "light": j, "value": aovs[aov][y, x]} for name, aov, j in terms]
-    result["sum"] = np.sum([aovs[aov][y, x].astype(np.float64) for _, aov, _ in terms], axis=0)
+    terms += [(name, aov, None) for name, aov in (("kr I(R)", "reflected"), ("kt I(T)", "transmitted")) if aov in at]
+    result["terms"] = [{"name": name, "aov": aov, "light": j, "value": at[aov]} for name, aov, j in terms]
+    result["sum"] = np.sum([np.asarray(at[aov], dtype=np.float64) for _, aov, _ in terms], axis=0)
     result["lights"] = [{"light": j, "kind": kinds[type(light)], "IL": light.intensity,
-                         **{name: float(aovs[f"{name}_{j}"][y, x]) for name in FACTOR_NAMES}}
-                        for j, light in enumerate(scene.lights) if f"{FACTOR_NAMES[0]}_{j}" in aovs]
+                         **{name: float(at[f"{name}_{j}"]) for name in FACTOR_NAMES}}
+                        for j, light in enumerate(scene.lights) if f"{FACTOR_NAMES[0]}_{j}" in at]
     m = int(geometry.material_ids[t])
     row = geometry.materials[m]
     names = [name for name, r in geometry.material_rows.items() if r == m]
@@ -94,6 +113,40 @@ def probe(scene, packed, x, y, shading=None, refined=None):
     if traced:
         result["samples"][0]["where"] = "the primary ray's hit"
     return jsonable(result)
+
+
+def _shaded_pixel(scene, packed, mode, buffer, k):
+    """(pixel (3,) float32, {AOV name: value}) of the rasterizer's pixel k (row * W + col) of
+    ``buffer`` shaded with ``mode``: what ``render`` and ``render(aovs=True)`` give there."""
+    settings = scene.render
+    pixels = np.array([k])
+    vis = None
+    if settings.casts_shadows() and len(packed.lights):
+        vis = visibility_at(packed, *sample_points(buffer, packed, mode, pixels=pixels), quiet=True)
+    shader = SHADERS[mode]
+    pixel = shader(buffer, packed, settings.background, vis=vis, pixels=pixels)[0][0, 0]
+    terms, factors = shader(buffer, packed, settings.background, split=True, factors=True, vis=vis, pixels=pixels)
+    terms, factors = terms[0].astype(np.float32), factors[0].astype(np.float32)
+    at = {"intrinsic": terms[INTRINSIC], "ambient": terms[AMBIENT]}
+    for j in range(packed.n_lights):
+        at[f"diffuse_{j}"], at[f"specular_{j}"] = terms[diffuse_slot(j)], terms[diffuse_slot(j) + 1]
+        at.update({f"{name}_{j}": factors[j, f] for f, name in enumerate(FACTOR_NAMES)})
+    return pixel, at
+
+
+def _traced_pixel(scene, packed, k):
+    """(pixel (3,) float32, {AOV name: value}) of the ray tracer's pixel k (row * W + col), its
+    rays traced as in the page's frames: what ``render`` and ``render(aovs=True)`` give there."""
+    from ..rendering import ray_traced_image
+    from ..trace import trace_tiles
+
+    settings = scene.render
+    options = dict(samples=settings.samples, max_depth=settings.max_depth, shadows=settings.casts_shadows(),
+                   background=settings.background, bailout=settings.adc_bailout, tile=RAY_TILE, pixel=k)
+    color = finished(trace_tiles(packed, settings.width, settings.height, **options)).color
+    _, aovs = ray_traced_image(finished(trace_tiles(packed, settings.width, settings.height, aovs=True, **options)),
+                               1, 1, settings, True)
+    return color[0], {name: aov[0, 0] for name, aov in aovs.items()}
 
 
 def _samples(packed, mode, t, b1, b2, shadows):

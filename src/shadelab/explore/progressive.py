@@ -185,9 +185,18 @@ class PathRefinement(Refinement):
         picture = term_picture(display, image, aovs, settings.gamma)
         return framed({"main": picture}, display, tracer.width, tracer.height)
 
-    def download(self):
-        """The Frames of the image (whatever the view) as refined so far, at full size."""
-        return self.frames(self.traced(aovs=self.scene.render.denoise), Display())
+    def download(self, scene):
+        """The Frames of the image (whatever the view) as refined so far, of ``scene`` (this
+        one at its own size): at the size refined, or traced again at ``scene``'s size with
+        as many passes; a generator yielding None after each pass, returning the Frames."""
+        settings, denoise = scene.render, self.scene.render.denoise
+        if (settings.width, settings.height) == (self.width, self.height):
+            return self.frames(self.traced(aovs=denoise), Display())
+        tracer = self.path_tracer(settings.width, settings.height, aovs=denoise)
+        for _ in range(max(self.samples, 1)):
+            tracer.trace(1)
+            yield
+        return self.frames(tracer, Display())
 
     def rendered(self):
         """(image, aovs, {"samples": n}) of the full-size picture so far, as ``render`` gives
@@ -296,10 +305,12 @@ class RadiosityRefinement(Refinement):
                               shadows, shadow, max_shots=0)
         return True
 
-    def download(self):
-        """The Frames of the image (whatever the view) as solved so far."""
+    def download(self, scene):
+        """The Frames of the image (whatever the view) as solved so far, of ``scene`` (this one
+        at its own size); a generator (of no steps) returning them."""
         self.prepare()
-        return self.frames(Display())
+        yield from ()
+        return self.frames(Display(), scene.render.width, scene.render.height)
 
     def rendered(self):
         """(image, aovs, {"shots": n}) of the solution so far (solved to the end when no shot
@@ -312,30 +323,34 @@ class RadiosityRefinement(Refinement):
                                       self.width, self.height, settings, True)
         return image, aovs, {"shots": self.solution.shots}
 
-    def frames(self, display=None):
+    def frames(self, display=None, width=None, height=None):
+        """The Frames of the solution so far as ``display`` shows it (default the refinement's),
+        at width x height (default the refinement's size)."""
         settings, display = self.scene.render, display or self.display
+        width, height = width or self.width, height or self.height
         modes = SHADING_MODES if display.compare else (settings.shading,)
         pictures, made = {}, {}
         for mode in modes:
             smooth = mode != "flat"                     # radiosity shows phong as gouraud: made once
             if smooth not in made:
                 wanted = display.view not in IMAGE_VIEWS
-                made[smooth] = image_and_aovs(radiosity_image(self.display_of(mode), self.geometry.patches,
-                                                               self.packed, self.width, self.height, settings, wanted),
-                                               wanted)
+                made[smooth] = image_and_aovs(radiosity_image(self.display_of(mode, width, height),
+                                                               self.geometry.patches, self.packed, width, height,
+                                                               settings, wanted), wanted)
             pictures[mode if display.compare else "main"] = term_picture(display, *made[smooth], settings.gamma)
-        return framed(pictures, display, self.width, self.height)
+        return framed(pictures, display, width, height)
 
-    def display_of(self, shading):
-        """The radiosity Display of the solution so far with ``shading``, on the kept
-        rasterization of the patches."""
+    def display_of(self, shading, width=None, height=None):
+        """The radiosity Display of the solution so far with ``shading`` at width x height
+        (default the refinement's size), on the kept rasterization of the patches."""
         from ..radiosity import display as shown
 
+        width, height = width or self.width, height or self.height
         patches, camera = self.geometry.patches, self.packed.camera
-        key = (id(patches), id(camera), self.width, self.height)
+        key = (id(patches), id(camera), width, height)
         buffer = self.buffers.get(key, (None, None, None))[2]
         settings = self.scene.render
-        result = shown(self.packed, patches, self.solution, self.width, self.height, shading, settings.casts_shadows(),
+        result = shown(self.packed, patches, self.solution, width, height, shading, settings.casts_shadows(),
                        settings.background, buffer=buffer)
         if buffer is None:
             self.buffers.clear()

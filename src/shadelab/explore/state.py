@@ -12,6 +12,11 @@ SceneError a scene file would get (``materials.left.ks: must be between 0 and 1,
 the state stays as it was. Parts are replaced, never changed in place, so a snapshot taken for a
 render stays valid while later edits arrive.
 
+Besides the edits, ``display`` says what the page shows (and the device pixels it has for the
+picture, ``viewport``) and ``camera`` turns, moves and magnifies the camera (``move_camera``);
+lessons (``lessons.py``), links (``link.py``) and uploads (``upload.py``) open scenes
+(``open_scene``), as ``open`` opens a scene file of the root folder.
+
 Packing is done once per geometry: an edit of a material, a light, the ambient light or the
 camera goes through the PackedScene's own ``with_material``, ``with_lights`` and
 ``with_camera``; an edit of an object (its tessellation, its placement, its material) or of
@@ -35,7 +40,7 @@ from ..scene.fields import SceneError, quoted
 from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
 from ..scene.lights import LIGHT_TYPES, PointLight
 from ..scene.material import BOUNDS, SPECULAR_MODELS, Material
-from ..scene.objects import MeshObject, Plane
+from ..scene.objects import MeshObject, Plane, Sphere
 from ..scene.scene import GAMMAS, RENDERERS, SHADING_MODES, RenderSettings, Scene
 from ..vec import unit
 
@@ -43,6 +48,9 @@ from ..vec import unit
 CAPS = {"width": 2048, "height": 2048, "samples": 64, "max_depth": 8, "depth": 8,
         "subdivisions": 7, "segments": 2048, "tube_segments": 1024, "hemicube": 512}
 CAPS_BY_KIND = {(Plane, "subdivisions"): 512}
+MAX_LIGHTS = 16         # lights a page may add up to
+DEFAULT_SUBDIVISIONS = 2    # of the default scene's spheres: 320 triangles, facets a class can see
+MAX_VIEWPORT = 65536    # device pixels a page may say it has on a side (the picture stays within CAPS)
 SAMPLE_CAPS = {"raytrace": 16, "pathtrace": 4096}       # render.samples by renderer (others: the ray tracer's)
 PATH_SAMPLES = 256      # paths per pixel the path tracer refines to, at least, when the page switches to it
 
@@ -50,15 +58,21 @@ VIEWS = ("image", "ambient", "diffuse", "specular", "normal", *FACTOR_NAMES, "cl
 PER_LIGHT = FACTOR_NAMES                                      # views that need one light
 SPLIT_BY_LIGHT = ("diffuse", "specular")                      # views of all lights or one
 GAINS = (1, 2, 4, 8, 16, 32)
-DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain")
+DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain", "viewport")
 MAX_MESSAGE = 64 * 1024      # characters of a message
+MAX_UPLOAD = 16 * 1024 * 1024      # bytes of the files of one upload, together (and so of each)
+MAX_UPLOAD_FILES = 16              # files in one upload
+MAX_UPLOAD_MESSAGE = 4 * MAX_UPLOAD // 3 + MAX_MESSAGE     # characters of an upload's message (base64)
+ORBIT_MAX, PAN_MAX, ZOOM_MAX = 360, 10, 100      # one camera message's degrees, picture heights and factor
 MAX_NESTING = 3              # levels of lists and objects in a message, the message itself the first
 MAX_WHOLE = 2 ** 53          # the largest whole number of a message (every one up to it is exact as a float)
 # The keys each operation's message may hold, besides "op" and "seq" (the page's count of its
 # messages, given back in the replies).
 MESSAGES = {"set": ("field", "value", "preview"), "display": DISPLAY_KEYS, "add_light": (),
             "remove_light": ("index",), "open": ("path",), "reset": (), "probe": ("x", "y", "shading"),
-            "scene_toml": (), "png": ()}
+            "scene_toml": (), "png": (), "camera": ("orbit", "pan", "zoom", "reset", "preview"),
+            "lessons": (), "lesson": ("name", "panel"), "upload": ("files",), "link": ("query",), "hello": ()}
+ALL_SUBDIVISIONS = "objects[*].subdivisions"      # the field of every sphere's tessellation at once
 
 _PART = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.(\w+)|(render|radiosity|camera)\.(\w+)",
                    re.ASCII)
@@ -68,13 +82,19 @@ _PART = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.(\w+)
 class Display:
     """What the page shows: the final image or one term (``view``, of light ``light`` or all
     lights when None), or with ``compare`` flat, Gouraud and Phong side by side and the
-    difference of the shading modes ``pair`` times ``gain``."""
+    difference of the shading modes ``pair`` times ``gain``. ``viewport``: the device pixels
+    (width, height) the page has for the picture, or None (the scene's own render size)."""
 
     view: str = "image"
     light: int | None = None
     compare: bool = False
     pair: tuple = ("gouraud", "phong")
     gain: int = 4
+    viewport: tuple | None = None
+
+
+SAVED = ("scene", "packed", "display", "initial", "initial_packed", "initial_display", "base")   # ExplorerState.saved
+UPLOADED = ("upload",)      # the base of a scene the page uploaded
 
 
 class Snapshot(NamedTuple):
@@ -88,15 +108,20 @@ class Snapshot(NamedTuple):
 
 
 class ExplorerState:
-    """The scene of one page and what it shows; ``root`` is the only folder it reads files from."""
+    """The scene of one page and what it shows; ``root`` is the only folder it reads files from.
+
+    ``initial`` is the scene as opened and ``initial_display`` what it showed (``reset`` returns
+    to them); ``base`` says where it came from, for the page's link (``link.py``): None (the
+    scene the state was made with, ``first``), ("scene", a path relative to the root),
+    ("lesson", name, panel) or UPLOADED."""
 
     def __init__(self, scene, root=".", packed=None):
         self.root = Path(root).resolve()
-        self.initial = named_materials(scene)
-        self.initial_packed = packed
+        self.first = scene, packed          # the scene the state was made with
         self.version = 0
         self.buffers = {}       # the rasterizer's visibility buffers, kept for re-shading (views.py)
-        self.reset()
+        self.display = Display()
+        self.open_scene(scene, packed)
 
     @classmethod
     def from_file(cls, path):
@@ -105,8 +130,27 @@ class ExplorerState:
         return cls(load_scene(path), path.resolve().parent)
 
     def reset(self):
+        """Back to the scene and display as opened (the page's viewport stays)."""
         self.scene, self.packed = self.initial, self.initial_packed
-        self.display = Display()
+        self.display = dataclasses.replace(self.initial_display, viewport=self.display.viewport)
+        self.version += 1
+
+    def open_scene(self, scene, packed=None, base=None, display=None):
+        """Replace the scene by ``scene`` (its packed arrays ``packed`` if known), opened from
+        ``base`` (see the class), showing ``display`` (a dict of ``set_display``'s keys)."""
+        self.initial, self.initial_packed, self.base = named_materials(scene), packed, base
+        self.scene, self.packed = self.initial, packed
+        self.display = Display(viewport=self.display.viewport)
+        self.set_display(**display or {})
+        self.initial_display = dataclasses.replace(self.display, viewport=None)
+
+    def saved(self):
+        """What ``restore`` needs to put the state back as it is now."""
+        return {key: getattr(self, key) for key in SAVED}
+
+    def restore(self, saved):
+        """Put the state back as it was when ``saved`` was taken."""
+        self.__dict__.update(saved)
         self.version += 1
 
     def snapshot(self):
@@ -130,6 +174,8 @@ class ExplorerState:
             self.set_display(**{k: message[k] for k in DISPLAY_KEYS if k in message})
             return False
         if op == "add_light":
+            if len(self.scene.lights) >= MAX_LIGHTS:
+                raise SceneError(f"the explorer allows at most {MAX_LIGHTS} lights", "lights")
             self._replace_scene(lights=self.scene.lights + [PointLight(position=[2, 2, 2], intensity=0.5)])
             return True
         if op == "remove_light":
@@ -144,7 +190,34 @@ class ExplorerState:
         if op == "reset":
             self.reset()
             return True
+        if op == "camera":
+            self.move_camera(**{k: message[k] for k in ("orbit", "pan", "zoom", "reset") if k in message})
+            return message.get("preview") is not True      # the camera's controls show where it went
         raise _unknown_operation(op)
+
+    def move_camera(self, orbit=None, pan=None, zoom=None, reset=None):
+        """Turn the camera about look_at (``orbit``: [yaw, pitch] degrees, Camera.orbit), move it
+        (``pan``: [dx, dy] in picture heights, positive moving the scene right and up) and
+        magnify (``zoom``: a factor, > 1 nearer), in that order; or (``reset``: true) go back
+        to the camera of the scene as opened."""
+        camera = self.scene.camera
+        if reset is not None:
+            if reset is not True or orbit is not None or pan is not None or zoom is not None:
+                raise SceneError("expected true, alone (the camera of the scene as opened)", "reset")
+            camera = self.initial.camera
+        if orbit is not None:
+            yaw, pitch = _pair(orbit, "orbit", "[yaw, pitch] in degrees", ORBIT_MAX)
+            camera = camera.orbit(yaw, pitch)
+        if pan is not None:
+            dx, dy = _pair(pan, "pan", "[dx, dy] in picture heights", PAN_MAX)
+            height = camera.view_height()
+            camera = _moved(camera.pan, -dx * height, -dy * height)
+        if zoom is not None:
+            if isinstance(zoom, bool) or not isinstance(zoom, (int, float)) or not 1 / ZOOM_MAX <= zoom <= ZOOM_MAX:
+                raise SceneError(f"expected a factor between {1 / ZOOM_MAX:g} and {ZOOM_MAX}, got {shown_value(zoom)}",
+                                 "zoom")
+            camera = _moved(camera.zoom, zoom)
+        self._replace_scene(camera=camera)
 
     def set(self, field, value):
         """Set one field (its scene-file path) to ``value``; see the module docstring."""
@@ -152,10 +225,19 @@ class ExplorerState:
         if field == "ambient.intensity":
             self._replace_scene(ambient=value)
             return False
+        if field == ALL_SUBDIVISIONS:
+            spheres = [i for i, obj in enumerate(scene.objects) if isinstance(obj, Sphere)]
+            if not spheres:
+                raise SceneError("the scene has no sphere", field)
+            objects = list(scene.objects)
+            for i in spheres:
+                objects[i] = _rebuilt(objects[i], "subdivisions", value, f"objects[{i}]")
+            self._replace_scene(objects=objects)
+            return False
         match = _PART.fullmatch(field)
         if not match:
             raise SceneError("unknown field (expected ambient.intensity, render.*, radiosity.*, camera.*, "
-                             "materials.NAME.*, lights[J].*, objects[K].*)", _field_name(field))
+                             f"materials.NAME.*, lights[J].*, objects[K].*, {ALL_SUBDIVISIONS})", field_name(field))
         many, index, key, material, material_key, single, single_key = match.groups()
         if single:
             part = getattr(scene, single)
@@ -181,7 +263,7 @@ class ExplorerState:
         self._replace_scene(**{many: parts[:index] + [new] + parts[index + 1:]})
         return key in ("type", "material")
 
-    def set_display(self, view=None, light=None, compare=None, pair=None, gain=None):
+    def set_display(self, view=None, light=None, compare=None, pair=None, gain=None, viewport=None):
         """Change what the page shows; any argument left None keeps its value (light = "all"
         chooses all lights)."""
         display = self.display
@@ -204,12 +286,16 @@ class ExplorerState:
             if gain not in GAINS or isinstance(gain, bool):
                 raise SceneError(f"expected one of {', '.join(map(str, GAINS))}, got {gain!r}", "gain")
             display = dataclasses.replace(display, gain=int(gain))
+        if viewport is not None:
+            display = dataclasses.replace(display, viewport=_viewport(viewport))
         self.display = display
         self.version += 1
 
     def open(self, path):
         """Replace the scene by the scene file ``path`` (inside the root folder)."""
         file = confined(self.root, path, "path")
+        if file.suffix != ".toml":
+            raise SceneError(f"refused: {quoted(path)} is not a scene file (*.toml)", "path")
         try:
             text = file.read_text(encoding="utf-8")
         except OSError as error:       # the cause, not the server's own path to the file
@@ -219,8 +305,11 @@ class ExplorerState:
             raise SceneError("cannot read the file: it is not UTF-8 text", "path", source=path) from None
         scene = parse_scene(text, source=path, base=file.parent,
                             mesh_path=lambda folder, mesh, field: confined(self.root, folder / mesh, field, shown=mesh))
-        self.initial, self.initial_packed = named_materials(scene), None
-        self.reset()
+        try:
+            check_caps(scene)
+        except SceneError as error:
+            raise error.in_file(path) from None
+        self.open_scene(scene, base=("scene", file.relative_to(self.root).as_posix()))
 
     def scene_files(self):
         """The scene files a page may open: *.toml in the root folder, by name."""
@@ -266,12 +355,48 @@ class ExplorerState:
         self.version += 1
 
 
+def value_of(scene, field):
+    """The value (as ``jsonable`` gives it) of ``field`` in ``scene``, the field named as
+    ``ExplorerState.set`` takes it (a light's ``type`` is its kind's name); a SceneError if
+    ``scene`` has no such field."""
+    if field == "ambient.intensity":
+        return jsonable(scene.ambient)
+    part, key = part_of(scene, field)
+    kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
+    if key == "type" and type(part) in kinds:
+        return kinds[type(part)]
+    if part is None or key not in [f.name for f in file_fields(type(part))]:
+        raise SceneError("no such field in the scene", field)
+    return jsonable(getattr(part, key))
+
+
+def part_of(scene, field):
+    """(the part of ``scene`` that holds ``field``, the field's key in it): the part None when
+    ``scene`` has none of that name or index (and for ambient.intensity, which is no part)."""
+    match = _PART.fullmatch(field)
+    if not match:
+        if field == "ambient.intensity":
+            return None, "intensity"
+        raise SceneError("unknown field", field_name(field))
+    many, index, key, material, material_key, single, single_key = match.groups()
+    if single:
+        return getattr(scene, single), single_key
+    if material is not None:
+        return scene.materials.get(material), material_key
+    parts = getattr(scene, many)
+    return (parts[int(index)] if int(index) < len(parts) else None), key
+
+
 def default_scene():
     """The lecture's three spheres with the first row of slide 14's parameters (the specular
-    figure): ka = 0.4, ks = 0.8 and n = 20, 5, 40 from left to right, Ia = 0.5, IL = 0.8."""
+    figure): ka = 0.4, ks = 0.8 and n = 20, 5, 40 from left to right, Ia = 0.5, IL = 0.8; each
+    sphere of DEFAULT_SUBDIVISIONS (320 triangles), so that flat shading shows its facets and
+    Gouraud its Mach bands beside Phong (as in the section 9.5 figure)."""
     from ..figures import slide14_specular
 
-    return slide14_specular().rows[0][0].scene
+    scene = slide14_specular().rows[0][0].scene
+    return dataclasses.replace(scene, objects=[dataclasses.replace(obj, subdivisions=DEFAULT_SUBDIVISIONS)
+                                               for obj in scene.objects])
 
 
 def named_materials(scene):
@@ -305,19 +430,23 @@ def confined(root, path, field, shown=None):
 
 
 def parse_message(text):
-    """One WebSocket text message -> a dict with an "op" and only the keys of that operation
+    """One text message of the page -> a dict with an "op" and only the keys of that operation
     (``MESSAGES``), its numbers within what a float holds (a whole number within 2^53), nested
-    at most MAX_NESTING deep; a SceneError naming the field otherwise."""
+    at most MAX_NESTING deep, at most MAX_MESSAGE characters long (an upload MAX_UPLOAD_MESSAGE);
+    a SceneError naming the field otherwise."""
     if not isinstance(text, str):
         raise SceneError("expected a text message holding a JSON object", "message")
-    if len(text) > MAX_MESSAGE:
-        raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE})", "message")
+    if len(text) > MAX_UPLOAD_MESSAGE:
+        raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE}, an upload at most "
+                         f"{MAX_UPLOAD_MESSAGE})", "message")
     try:
-        message = json.loads(text, parse_int=_whole, parse_float=_real, parse_constant=_Unrepresentable)
+        message = parse_json(text)
     except json.JSONDecodeError as error:
         raise SceneError(f"malformed JSON: {error}", "message") from None
     except RecursionError:
         raise SceneError(f"nested too deeply (at most {MAX_NESTING} levels)", "message") from None
+    if len(text) > MAX_MESSAGE and not (isinstance(message, dict) and message.get("op") == "upload"):
+        raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE})", "message")
     if not isinstance(message, dict) or not isinstance(message.get("op"), str):
         raise SceneError('expected a JSON object with an "op", as {"op": "set", "field": ..., "value": ...}',
                          "message")
@@ -325,22 +454,28 @@ def parse_message(text):
     if op not in MESSAGES:
         raise _unknown_operation(op)
     for key, value in message.items():
-        field = _field_name(message["field"] if key == "value" and isinstance(message.get("field"), str) else key)
+        field = field_name(message["field"] if key == "value" and isinstance(message.get("field"), str) else key)
         if key not in MESSAGES[op] and key not in ("op", "seq"):
             raise SceneError(f"unknown key (expected one of {', '.join(('op', 'seq', *MESSAGES[op]))})", field)
-        _check_json(value, field)
+        check_json(value, field)
     for key, kind in (("seq", int), ("preview", bool)):
         if message.get(key) is not None and (not isinstance(message[key], kind) or
                                               (kind is int and isinstance(message[key], bool))):
             raise SceneError(f"expected {'a whole number' if kind is int else 'true or false'}, got "
-                             f"{_shown(message[key])}", key)
+                             f"{shown_value(message[key])}", key)
     if message.get("shading") is not None:
         _choice(message["shading"], "shading", SHADING_MODES)
     return message
 
 
+def parse_json(text):
+    """The value of JSON ``text``, a number that no float holds left as an _Unrepresentable (its
+    text) for ``check_json`` to refuse; json.JSONDecodeError or RecursionError otherwise."""
+    return json.loads(text, parse_int=_whole, parse_float=_real, parse_constant=_Unrepresentable)
+
+
 class _Unrepresentable(str):
-    """A number of a message that no float holds (its text), which ``_check_json`` refuses."""
+    """A number of a message that no float holds (its text), which ``check_json`` refuses."""
 
 
 def _whole(text):
@@ -353,7 +488,7 @@ def _real(text):
     return value if math.isfinite(value) else _Unrepresentable(text)
 
 
-def _check_json(value, field):
+def check_json(value, field):
     """SceneError naming ``field`` for a number in ``value`` that no float holds, or for
     lists and objects nested deeper than MAX_NESTING (the message itself the first level)."""
     stack = [(value, 2)]
@@ -365,7 +500,7 @@ def _check_json(value, field):
                 raise SceneError(f"a whole number of {digits} digits is too large to compute with "
                                  f"(at most 2^53 = {MAX_WHOLE})", field)
             if value[-1:].isdigit():
-                raise SceneError(f"{_shown(str(value))} is too large a number (at most {sys.float_info.max:g})",
+                raise SceneError(f"{shown_value(str(value))} is too large a number (at most {sys.float_info.max:g})",
                                  field)
             raise SceneError(f"expected a finite number, got {value}", field)
         if isinstance(value, (list, dict)):
@@ -374,17 +509,17 @@ def _check_json(value, field):
             stack.extend((item, depth + 1) for item in (value.values() if isinstance(value, dict) else value))
 
 
-def _field_name(name):
+def field_name(name):
     """``name`` (from a message) as an error names a field: itself where it is printable text,
     else quoted (``"ks\\n"``, ``""``)."""
     return name if name.isprintable() and name.strip() == name and name else quoted(name)
 
 
 def _unknown_operation(op):
-    return SceneError(f"unknown operation {_shown(op)} (expected one of {', '.join(MESSAGES)})", "op")
+    return SceneError(f"unknown operation {shown_value(op)} (expected one of {', '.join(MESSAGES)})", "op")
 
 
-def _shown(value):
+def shown_value(value):
     """A value of a message as an error shows it, on one line: as JSON writes it (a string
     quoted and escaped), at most 60 characters of it."""
     text = value if isinstance(value, str) else json.dumps(value)
@@ -396,14 +531,45 @@ def _required(message, key, kind):
     if key not in message:
         raise SceneError("missing", key)
     if not isinstance(message[key], kind) or (kind is int and isinstance(message[key], bool)):
-        raise SceneError(f"expected {'a whole number' if kind is int else 'a string'}, got {_shown(message[key])}", key)
+        raise SceneError(f"expected {'a whole number' if kind is int else 'a string'}, got "
+                         f"{shown_value(message[key])}", key)
     return message[key]
 
 
 def _choice(value, field, options):
     if not isinstance(value, str) or value not in options:
-        raise SceneError(f"expected one of {' | '.join(options)}, got {_shown(value)}", field)
+        raise SceneError(f"expected one of {' | '.join(options)}, got {shown_value(value)}", field)
     return value
+
+
+def _viewport(value):
+    """A display's viewport: [width, height], whole device pixels from 1 to MAX_VIEWPORT, as a
+    tuple within CAPS (the largest picture of the scene's aspect in it is within CAPS too)."""
+    if (not isinstance(value, list) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, int) for v in value)):
+        raise SceneError(f"expected [width, height] in device pixels, got {shown_value(value)}", "viewport")
+    for v, side in zip(value, ("width", "height")):
+        if not 1 <= v <= MAX_VIEWPORT:
+            raise SceneError(f"the {side} must be between 1 and {MAX_VIEWPORT}, got {v}", "viewport")
+    return tuple(min(v, CAPS[side]) for v, side in zip(value, ("width", "height")))
+
+
+def _pair(value, field, what, bound):
+    """Two numbers of a camera message, each within +-``bound``."""
+    if (not isinstance(value, list) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+        raise SceneError(f"expected {what}, got {shown_value(value)}", field)
+    if any(abs(v) > bound for v in value):
+        raise SceneError(f"each must be between -{bound} and {bound}, got {shown_value(value)}", field)
+    return value
+
+
+def _moved(move, *args):
+    """The camera ``move(*args)`` makes, its refusal naming the camera's field."""
+    try:
+        return move(*args)
+    except SceneError as error:
+        raise error.within("camera") from None
 
 
 def _cap(part, key):
@@ -411,6 +577,18 @@ def _cap(part, key):
     if isinstance(part, RenderSettings) and key == "samples":
         return SAMPLE_CAPS.get(part.renderer, SAMPLE_CAPS["raytrace"])
     return CAPS_BY_KIND.get((type(part), key), CAPS.get(key))
+
+
+def check_caps(scene):
+    """SceneError naming the first field of ``scene`` (a scene file the page opens) beyond what
+    the explorer allows (``CAPS``, ``MAX_LIGHTS``)."""
+    if len(scene.lights) > MAX_LIGHTS:
+        raise SceneError(f"the explorer allows at most {MAX_LIGHTS} lights, got {len(scene.lights)}", "lights")
+    parts = [(scene.render, "render"), (scene.radiosity, "radiosity")]
+    parts += [(part, f"{many}[{i}]") for many in ("lights", "objects") for i, part in enumerate(getattr(scene, many))]
+    for part, where in parts:
+        for f in file_fields(type(part)):
+            _check_cap(part, f.name, getattr(part, f.name), f"{where}.{f.name}")
 
 
 def _check_cap(part, key, value, field):
@@ -488,6 +666,7 @@ FIELD_LOOK = {
     "specular": ("highlight", "(R.V)^n, the lecture's, or Blinn's (N.H)^n", "choice", SPECULAR_MODELS),
     "intensity": ("IL", "intensity and colour of the light", "intensity", 0, 2, 0.01),
     "position": ("position", "where the light is", "vector", -10, 10, 0.1),
+    "Camera.position": ("position", "where the eye is", "vector", -10, 10, 0.1),
     "direction": ("direction", "the direction the light travels", "vector", -1, 1, 0.01),
     "attenuation": ("c1 c2 c3", "fatt = min(1, 1 / (c1 + c2 d + c3 d^2))", "triple", 0, 2, 0.01),
     "cutoff": ("cutoff", "half-angle of the spot's cone, degrees", "number", 0.5, 90, 0.5),
@@ -498,8 +677,8 @@ FIELD_LOOK = {
     "end": ("end", "", "vector", -10, 10, 0.1),
     "shading": ("shading", "where the model is evaluated: per triangle, per vertex, per pixel", "choice",
                 SHADING_MODES),
-    "width": ("width", "pixels", "int", 16, CAPS["width"]),
-    "height": ("height", "pixels", "int", 16, CAPS["height"]),
+    "RenderSettings.width": ("width", "of the image", "int", 16, CAPS["width"]),
+    "RenderSettings.height": ("height", "of the image", "int", 16, CAPS["height"]),
     "background": ("background", "", "colour"),
     "gamma": ("encoding", "linear is the lecture's: pixel = I * 255", "choice", GAMMAS),
     "fov": ("fov", "vertical field of view, degrees", "number", 1, 120, 0.5),
@@ -507,6 +686,8 @@ FIELD_LOOK = {
     "look_at": ("look at", "", "vector", -10, 10, 0.1),
     "up": ("up", "", "vector", -1, 1, 0.01),
     "subdivisions": ("tessellation", "subdivisions of the primitive into triangles", "int", 0, CAPS["subdivisions"]),
+    "spheres.subdivisions": ("tessellation", "of every sphere: 20 x 4^k triangles (1: 80, 3: 1,280, 5: 20,480)",
+                             "int", 0, CAPS["subdivisions"]),
     "segments": ("segments", "tessellation around the axis", "int", 3, 512),
     "tube_segments": ("tube segments", "tessellation around the tube", "int", 3, 256),
     "center": ("center", "", "vector", -5, 5, 0.05),
@@ -532,6 +713,9 @@ FIELD_LOOK = {
     "max_shots": ("max shots", "stop after this many shots (empty: when converged)", "optional", 1),
     "denoise": ("denoise", "Intel Open Image Denoise, guided by the albedo and the normals", "bool"),
 }
+# The unit shown after a field's number boxes.
+UNITS = {"cutoff": "\u00b0", "fov": "\u00b0", "rotate": "\u00b0", "RenderSettings.width": "px",
+         "RenderSettings.height": "px", "radius": "scene units", "patch_size": "scene units"}
 # How the path tracer and radiosity show a field where it means something else there.
 LOOK_IN = {
     ("pathtrace", "RenderSettings.samples"): ("samples", "paths per pixel: the image refines up to this many",
@@ -572,7 +756,13 @@ def controls(state):
     (those the scene's renderer uses, see ``USED_BY``)."""
     scene = state.scene
     renderer = scene.render.renderer
-    groups = [{"title": "Shading and image", "controls": _part_controls(scene.render, "render", renderer)}]
+    shading = _part_controls(scene.render, "render", renderer)
+    spheres = [obj for obj in scene.objects if isinstance(obj, Sphere)]
+    after = [i for i, control in enumerate(shading) if control["field"] == "render.shading"]
+    if spheres and after:         # what flat and Gouraud shading look like depends on the triangles
+        shading.insert(after[0] + 1, _control(ALL_SUBDIVISIONS, "subdivisions", spheres[0].subdivisions, renderer,
+                                              part_kind="spheres"))
+    groups = [{"title": "Shading and image", "controls": shading}]
     if renderer == "radiosity":
         groups.append({"title": "Radiosity", "controls": _part_controls(scene.radiosity, "radiosity", renderer)})
     groups.append({"title": "Ambient light", "controls": [
@@ -637,6 +827,9 @@ def _control(field, name, value, renderer, label=None, hint=None, options=None, 
             control["labels"] = list(extra[1])
     if widget == "triple":
         control["names"] = ["c1", "c2", "c3"]
+    unit = UNITS.get(f"{part_kind}.{name}", UNITS.get(name))
+    if unit is not None:
+        control["unit"] = unit
     return control
 
 

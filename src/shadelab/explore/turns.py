@@ -14,6 +14,14 @@ turn (round robin), one slice each, and the kinds of one owner in turn, so a pag
 render gets one slice between every other page's slices, and a short request gets in within
 one slice of each other page. ``Work.superseded`` tells the work that it has been replaced:
 it stops at its next tile, and its generator is closed.
+
+A stream of requests (the frames while a hand moves a control or the camera, each ``steady``)
+would never show a picture if each dropped the one in progress whenever pictures take longer
+than the hand's events come: a steady request replaces a steady work that has begun only once
+that work is done (it waits in the slot's ``next``, itself replaced by a later request), so
+the pictures come as fast as they can be made, each of a recent state. Work done while nothing
+else is asked for (``idle``: the antialiased frames) takes slices of one step each, so that a
+request that comes meanwhile (a probe) waits one step at most.
 """
 
 import asyncio
@@ -32,11 +40,12 @@ class Work:
     loop with each value its generator yields, and ``future``, its value (or exception),
     cancelled when the work is dropped. ``threads``: the cores its slices use (None: all)."""
 
-    def __init__(self, function, shown, threads):
-        self.function, self.shown, self.threads = function, shown, threads
+    def __init__(self, function, shown, threads, steady=False, idle=False):
+        self.function, self.shown, self.threads, self.steady, self.idle = function, shown, threads, steady, idle
         self.future = asyncio.get_running_loop().create_future()
         self.superseded = False
         self.steps = None           # its generator, once its first slice has made one
+        self.next = None            # the steady Work that follows it, once it is done
 
     def close(self):
         if self.steps is not None:
@@ -54,14 +63,22 @@ class Turns:
         self.wake = asyncio.Event()
         self.task = None
 
-    def submit(self, owner, kind, function, shown=None, threads=None):
-        """Put the work ``function(work)`` in ``owner``'s slot ``kind``, dropping the work there;
-        returns the Work."""
+    def submit(self, owner, kind, function, shown=None, threads=None, steady=False, idle=False):
+        """Put the work ``function(work)`` in ``owner``'s slot ``kind``, dropping the work there
+        (a ``steady`` work after a steady one that has begun: once that is done; ``idle``: in
+        slices of one step; see the module); returns the Work."""
         slots = self.slots.setdefault(owner, {})
-        old = slots.pop(kind, None)
+        work = Work(function, shown, threads, steady, idle)
+        old = slots.get(kind)
+        if old is not None and steady and old.steady and old.steps is not None and not old.superseded:
+            if old.next is not None:
+                old.next.future.cancel()
+            old.next = work
+            return work
+        slots.pop(kind, None)
         if old is not None:
             self._drop(old)
-        work = slots[kind] = Work(function, shown, threads)
+        slots[kind] = work
         if owner not in self.order:
             self.order.append(owner)
         self.wake.set()
@@ -103,18 +120,27 @@ class Turns:
                     work.future.set_exception(value)
                 else:
                     work.future.set_result(value)
+                if work.next is not None and not work.next.future.cancelled():
+                    self._follow(owner, kind, work.next)
 
     def _next(self):
-        """(owner, kind, work) of the next slice: the first owner's next kind, which then goes
-        last (the owner goes last once its slice is done, after those that came meanwhile)."""
+        """(owner, kind, work) of the next slice: the first owner's next kind (idle work only
+        when it has no other), which then goes last (the owner goes last once its slice is
+        done, after those that came meanwhile)."""
         if not self.order:
             return None
         owner = self.order[0]
         slots = self.slots[owner]
-        kind, work = next(iter(slots.items()))
+        kind, work = next((item for item in slots.items() if not item[1].idle), next(iter(slots.items())))
         del slots[kind]
         slots[kind] = work
         return owner, kind, work
+
+    def _follow(self, owner, kind, work):
+        """Put ``work`` (the steady Work that waited) in ``owner``'s slot ``kind``."""
+        self.slots.setdefault(owner, {})[kind] = work
+        if owner not in self.order:
+            self.order.append(owner)
 
     def _remove(self, owner, kind):
         slots = self.slots[owner]
@@ -123,7 +149,10 @@ class Turns:
             self.order.remove(owner)
 
     def _drop(self, work):
-        """Mark ``work`` superseded and close it (after its slice, when one is running)."""
+        """Mark ``work`` superseded and close it (after its slice, when one is running), and
+        the steady work that waited on it."""
+        if work.next is not None:
+            work.next.future.cancel()
         work.superseded = True
         work.future.cancel()
         if work is not self.running:
@@ -148,5 +177,5 @@ def _advance(work, loop):
             return True, stop.value
         if value is not None and work.shown is not None:
             loop.call_soon_threadsafe(work.shown, value)
-        if work.superseded or time.perf_counter() - start >= SLICE_S:
+        if work.superseded or work.idle or time.perf_counter() - start >= SLICE_S:
             return False, None
