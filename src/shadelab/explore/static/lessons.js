@@ -1,0 +1,81 @@
+// The lessons: the lecture's figures (``shadelab figures``) as scenes to open, each with its
+// caption, the fields its panels vary highlighted among the controls, and buttons that step
+// through the panels and the lessons in the lecture's order.
+
+import {element, format, notation} from "./dom.js";
+
+// Ask for the list (once connected).
+export function askLessons(ctx) {
+  ctx.send({op: "lessons"});
+}
+
+// The list arrived: fill the chooser.
+export function showLessons(ctx, reply) {
+  ctx.lessons = reply.lessons;
+  ctx.explorer.lessons = reply.lessons.map((l) => l.name);
+  ctx.$("lesson").replaceChildren(new Option("(none)", ""),
+                                  ...reply.lessons.map((l) => new Option(`${l.title}: ${l.caption}`, l.name)));
+  showLesson(ctx, ctx.lesson ?? null);
+}
+
+// The lesson open (the scene reply's ``lesson``, or null): the chooser, the caption, the
+// highlighted controls, the stepping buttons.
+export function showLesson(ctx, lesson) {
+  ctx.lesson = lesson;
+  ctx.explorer.lesson = lesson;
+  const choose = ctx.$("lesson");
+  choose.value = lesson ? lesson.name : "";
+  const box = ctx.$("lesson-caption");
+  const listed = lesson && (ctx.lessons ?? []).find((l) => l.name === lesson.name);
+  if (!lesson) {
+    box.hidden = true;
+    box.replaceChildren();
+  } else {
+    box.hidden = false;
+    const panel = listed && listed.panels[lesson.panel];
+    box.replaceChildren(element("strong", {textContent: `${lesson.title}: `}), element("span", {innerHTML: notation(lesson.caption)}),
+      ...(lesson.panels > 1 ? [element("span", {className: "panel", textContent:
+        ` \u2014 panel ${lesson.panel + 1} of ${lesson.panels}${panel ? `: ${panel}` : ""}`})] : []),
+      ...(lesson.fields.length ? [element("div", {className: "varies", textContent: `the slide varies ${lesson.fields.map((f, i) =>
+        f + (listed && listed.values[i] ? ` (${listed.values[i].map(format).join(", ")})` : "")).join("; ")}`})] : []));
+  }
+  for (const row of Object.values(ctx.rows ?? {})) row.classList.remove("lesson-field");
+  for (const field of lesson ? lesson.fields : []) {
+    const row = ctx.rows?.[field];
+    if (!row) continue;
+    row.classList.add("lesson-field");
+    row.closest("details").open = true;
+  }
+  const [previous, next] = [step(ctx, -1), step(ctx, 1)];
+  ctx.$("lesson-previous").disabled = !previous;
+  ctx.$("lesson-next").disabled = !next;
+}
+
+// The lesson and panel one step before (-1) or after (+1) the one open, or null; with no lesson
+// open the first lesson is the next.
+function step(ctx, by) {
+  const list = ctx.lessons ?? [];
+  if (!list.length) return null;
+  const lesson = ctx.lesson;
+  const at = lesson ? list.findIndex((l) => l.name === lesson.name) : -1;
+  if (at < 0) return by > 0 ? {name: list[0].name, panel: 0} : null;
+  const panel = lesson.panel + by;
+  if (panel >= 0 && panel < list[at].panels.length) return {name: lesson.name, panel};
+  const other = list[at + by];
+  if (!other) return null;
+  return {name: other.name, panel: by > 0 ? 0 : other.panels.length - 1};
+}
+
+// The chooser and the stepping buttons.
+export function wireLessons(ctx) {
+  ctx.$("lesson").addEventListener("change", () => {
+    const name = ctx.$("lesson").value;
+    ctx.send(name ? {op: "lesson", name} : {op: "link", query: ""});     // (none): the scene the explorer started with
+  });
+  for (const [id, by] of [["lesson-previous", -1], ["lesson-next", 1]]) {
+    ctx.$(id).addEventListener("click", () => {
+      const target = step(ctx, by);
+      if (target) ctx.send({op: "lesson", ...target});
+    });
+  }
+}

@@ -1,0 +1,141 @@
+"""The explorer's layout from 800x600 to 4K, in headless Chromium, by the boxes of its elements:
+the picture keeps at least 60 % of the width, is rendered at its displayed size times the
+device pixel ratio (sent as the display's viewport, again after a resize) and shown at that size;
+folded sections have a disclosure marker; the probe's tables fit; number boxes show their whole
+value; controls show their unit."""
+
+import pytest
+
+from explore_page import (browser, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
+                          probe_of, record_messages, serving, settled, shown, shown_size)
+
+pytestmark = needs_chromium
+WINDOWS = [(800, 600), (1400, 900), (3840, 2160)]
+PICTURE_SHARE = 0.6
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with serving(tmp_path_factory) as url:
+        yield url
+
+
+def box(page, selector):
+    return page.locator(selector).first.bounding_box()
+
+
+@pytest.mark.parametrize("window", WINDOWS, ids=lambda w: f"{w[0]}x{w[1]}")
+def test_the_picture_keeps_most_of_the_width_and_is_shown_at_its_own_size(browser, server, window):
+    page = open_page(browser, server, window={"width": window[0], "height": window[1]})
+    settled(page)
+    stage, panel = box(page, "#stage"), box(page, "#controls")
+    assert stage["width"] >= PICTURE_SHARE * window[0]
+    assert panel["x"] >= stage["x"] + stage["width"] and panel["x"] + panel["width"] <= window[0] + 0.5
+    viewport = page.evaluate("window.explorer.viewport")
+    pictures = page.evaluate("document.getElementById('pictures').clientWidth")
+    assert viewport[0] == pictures, "the viewport is the picture's room, in device pixels"
+    width, height = shown_size(page)
+    assert width <= viewport[0] and height <= viewport[1]
+    image = box(page, "#image-main")
+    assert image["width"] >= PICTURE_SHARE * window[0]
+    if width == viewport[0] or height == viewport[1]:
+        assert (image["width"], image["height"]) == (width, height), "one image pixel per CSS pixel at ratio 1"
+    else:           # the server's largest picture fills neither side: shown as large as fits
+        assert max(width, height) == 2048
+        assert image["width"] == pytest.approx(viewport[0], abs=1) or image["height"] == pytest.approx(viewport[1], abs=1)
+    close_page(page)
+
+
+def test_at_ratio_2_the_picture_has_twice_the_pixels(browser, server):
+    page = open_page(browser, server, window={"width": 1400, "height": 900}, scale=2)
+    settled(page)
+    viewport = page.evaluate("window.explorer.viewport")
+    assert viewport[0] == 2 * page.evaluate("document.getElementById('pictures').clientWidth")
+    width, height = shown_size(page)
+    image = box(page, "#image-main")
+    assert (image["width"], image["height"]) == (width / 2, height / 2)
+    close_page(page)
+
+
+def test_a_resize_sends_the_new_viewport(browser, server):
+    page = open_page(browser, server, window={"width": 1400, "height": 900})
+    settled(page)
+    record_messages(page)
+    before = page.evaluate("window.explorer.viewport")
+    page.set_viewport_size({"width": 1000, "height": 700})
+    page.wait_for_function("() => window.sentMessages.some((m) => m.op === 'display' && m.viewport)")
+    displays = messages_sent(page, "display")
+    assert len(displays) == 1, "once, when the size settles"
+    viewport = displays[0]["viewport"]
+    assert viewport != before and viewport == [page.evaluate("document.getElementById('pictures').clientWidth"),
+                                               viewport[1]]
+    shown(page, after=displays[0]["seq"])
+    assert shown_size(page)[0] <= viewport[0] and shown_size(page)[1] <= viewport[1]
+    close_page(page)
+
+
+def test_the_splitter_narrows_the_parameters_but_not_below_the_picture_s_share(browser, server):
+    page = open_page(browser, server, window={"width": 1400, "height": 900})
+    splitter = box(page, "#splitter")
+    page.mouse.move(splitter["x"] + 3, 400)
+    page.mouse.down()
+    page.mouse.move(200, 400, steps=5)       # far to the left: the panel stops at 40 %
+    page.mouse.up()
+    assert box(page, "#stage")["width"] >= PICTURE_SHARE * 1400 - 1
+    page.mouse.move(box(page, "#splitter")["x"] + 3, 400)
+    page.mouse.down()
+    page.mouse.move(1300, 400, steps=5)
+    page.mouse.up()
+    assert box(page, "#controls")["width"] == pytest.approx(240, abs=1)
+    close_page(page)
+
+
+@pytest.mark.parametrize("window", [*WINDOWS[:2], (1100, 800)], ids=lambda w: f"{w[0]}x{w[1]}")
+def test_folds_numbers_units_and_the_probe_s_tables_fit(browser, server, window):
+    page = open_page(browser, server, window={"width": window[0], "height": window[1]})
+    settled(page)
+    markers = page.evaluate("""() => [...document.querySelectorAll('#groups details')].map((d) =>
+        [d.open, getComputedStyle(d.querySelector('summary'), '::before').content])""")
+    assert ([False, '"\u25b8"'] in markers) and ([True, '"\u25be"'] in markers)
+    assert all(content == ('"\u25be"' if open_ else '"\u25b8"') for open_, content in markers)
+
+    page.select_option('[data-field="lights[0].type"] select', label="spot")
+    page.wait_for_selector('[data-field="lights[0].cutoff"]')
+    settled(page)
+    page.evaluate("""() => { const b = document.querySelector('[data-field="lights[0].direction"] input[type=number]');
+                             b.value = "-0.484"; b.dispatchEvent(new Event("change")); }""")
+    settled(page)
+    page.evaluate("() => document.querySelectorAll('#groups details').forEach((d) => { d.open = true; })")
+    clipped = page.evaluate("""() => [...document.querySelectorAll('#groups input[type=number]')]
+        .filter((b) => b.scrollWidth > b.clientWidth).map((b) => [b.closest('[data-field]').dataset.field, b.value])""")
+    assert not clipped, f"number boxes cut their values: {clipped}"
+    assert page.evaluate("(() => { const a = document.getElementById('controls'); return a.scrollWidth <= a.clientWidth; })()"), \
+        "the parameters fit their panel's width"
+    assert page.input_value('[data-field="lights[0].direction"] input[type=number]') == "-0.484"
+    units = page.evaluate("""() => Object.fromEntries([...document.querySelectorAll('#groups .unit')]
+        .map((u) => [u.closest('[data-row]').dataset.row, u.textContent]))""")
+    assert units["lights[0].cutoff"] == "\u00b0" and units["camera.fov"] == "\u00b0" and units["render.width"] == "px"
+    assert units["objects[0].rotate"] == "\u00b0"
+    row, unit = box(page, '[data-row="lights[0].cutoff"]'), box(page, '[data-field="lights[0].cutoff"] .unit')
+    assert unit["x"] + unit["width"] <= row["x"] + row["width"] + 0.5, "the unit is inside its row"
+
+    width, height = shown_size(page)
+    click_pixel(page, width // 6, height // 2)
+    probe_of(page)
+    page.wait_for_selector("#probe table.geometry")
+    panel = box(page, "#probe")
+    for table in ("terms", "factors", "geometry"):
+        right = box(page, f"#probe table.{table}")
+        assert right["x"] + right["width"] <= panel["x"] + panel["width"] + 0.5, f"the {table} table is cut off"
+    if window[0] >= 1400:
+        assert page.evaluate("(() => { const s = document.querySelector('#probe .scroll'); return s.scrollWidth <= s.clientWidth; })()")
+    close_page(page)
+
+
+def test_a_narrow_window_puts_the_parameters_below_the_picture(browser, server):
+    page = open_page(browser, server, window={"width": 640, "height": 800})
+    settled(page)
+    stage, panel = box(page, "#stage"), box(page, "#controls")
+    assert panel["y"] >= stage["y"] + stage["height"] - 0.5 and stage["width"] == pytest.approx(640, abs=1)
+    assert box(page, "#image-main")["width"] >= PICTURE_SHARE * 640
+    close_page(page)

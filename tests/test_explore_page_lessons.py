@@ -1,0 +1,99 @@
+"""The lessons on the explorer's page, in headless Chromium: the lecture's figures in a list,
+each opening its scene with its caption and the fields its panels vary highlighted; next and
+previous walk through the panels and the lessons in the lecture's order."""
+
+import numpy as np
+import pytest
+
+import shadelab
+from shadelab.explore import lessons
+from shadelab.explore.state import ExplorerState
+from shadelab.figures import FIGURES
+from shadelab.image import encode
+
+from explore_page import (browser, close_page, messages_sent, needs_chromium, open_page, record_messages,  # noqa: F401
+                          scene_with, serving, settled, shown, shown_size, sized)
+
+pytestmark = needs_chromium
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with serving(tmp_path_factory) as url:
+        yield url
+
+
+@pytest.fixture
+def page(browser, server):
+    page = open_page(browser, server)
+    page.wait_for_function("() => window.explorer.lessons")
+    settled(page)
+    record_messages(page)
+    yield page
+    close_page(page)
+
+
+def lesson_scene(name, panel=0):
+    state = ExplorerState(scene_with())
+    lessons.open_lesson(state, name, panel)
+    return state
+
+
+def highlighted(page):
+    return page.evaluate("() => [...document.querySelectorAll('.row.lesson-field')].map((r) => r.dataset.row)")
+
+
+def test_the_list_is_the_lecture_s_figures_in_order(page):
+    assert page.evaluate("window.explorer.lessons") == list(FIGURES)
+    options = page.evaluate("() => [...document.querySelectorAll('#lesson option')].map((o) => o.value)")
+    assert options == ["", *FIGURES]
+    assert page.is_hidden("#lesson-caption") and page.is_disabled("#lesson-previous") and page.is_enabled("#lesson-next")
+
+
+def test_a_lesson_opens_its_scene_with_its_caption_and_fields(page):
+    name = "slide14_specular"
+    listed = next(item for item in lessons.listing() if item["name"] == name)
+    page.select_option("#lesson", name)
+    page.wait_for_function("(name) => window.explorer.lesson && window.explorer.lesson.name === name", arg=name)
+    sent = messages_sent(page, "lesson")
+    assert sent == [{"op": "lesson", "name": name, "seq": sent[0]["seq"]}]
+    settled(page)
+    caption = page.inner_text("#lesson-caption")
+    assert caption.startswith(f"{listed['title']}: ") and f"panel 1 of {len(listed['panels'])}" in caption
+    fields = [f for f in listed["fields"] if page.locator(f'[data-row="{f}"]').count()]
+    assert fields and sorted(highlighted(page)) == sorted(fields), "the controls of the fields the slide varies"
+    state = lesson_scene(name)
+    assert state.display.view == "image"
+    assert np.array_equal(shown(page, after=sent[0]["seq"]),
+                          encode(shadelab.render(sized(state.scene, *shown_size(page)))))
+
+    page.click("#lesson-next")
+    page.wait_for_function("() => window.explorer.lesson.panel === 1")
+    assert messages_sent(page, "lesson")[-1] == {"op": "lesson", "name": name, "panel": 1,
+                                                 "seq": messages_sent(page, "lesson")[-1]["seq"]}
+    assert f"panel 2 of {len(listed['panels'])}" in page.inner_text("#lesson-caption")
+    page.click("#lesson-previous")
+    page.wait_for_function("() => window.explorer.lesson.panel === 0")
+
+
+def test_next_walks_past_a_lesson_s_last_panel_to_the_next_lesson(page):
+    names = list(FIGURES)
+    first = next(item for item in lessons.listing() if item["name"] == names[0])
+    last_panel = len(first["panels"]) - 1
+    page.evaluate("([name, panel]) => window.explorer.ctx.send({op: 'lesson', name, panel})", [names[0], last_panel])
+    page.wait_for_function("(p) => window.explorer.lesson && window.explorer.lesson.panel === p", arg=last_panel)
+    page.click("#lesson-next")
+    page.wait_for_function("(name) => window.explorer.lesson.name === name", arg=names[1])
+    assert messages_sent(page, "lesson")[-1]["panel"] == 0
+    page.click("#lesson-previous")
+    page.wait_for_function("([name, p]) => window.explorer.lesson.name === name && window.explorer.lesson.panel === p",
+                           arg=[names[0], last_panel])
+    page.click("#reset")                        # the lesson's scene without its edits: still the lesson
+    settled(page)
+    assert page.evaluate("window.explorer.lesson.name") == names[0] and page.is_visible("#lesson-caption")
+    page.select_option("#lesson", "")
+    page.wait_for_function("() => window.explorer.lesson === null")
+    assert messages_sent(page)[-1] == {"op": "link", "query": "", "seq": messages_sent(page)[-1]["seq"]}
+    assert page.is_hidden("#lesson-caption") and not highlighted(page)
+    assert np.array_equal(shown(page, after=messages_sent(page)[-1]["seq"]),
+                          encode(shadelab.render(sized(scene_with(), *shown_size(page))))), "the scene it started with"
