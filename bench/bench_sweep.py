@@ -5,7 +5,8 @@ the cluster costs per frame.
    of 20,480 triangles, Phong shading) at 640 x 480, n and ks of the left sphere over 8 values
    each, written to a folder as ``shadelab sweep`` writes them (the frames, sweep.csv, the
    contact sheet): on a LocalCluster of 2 workers (one thread each) against ``workers=1``
-   (this process, the kernels on both cores). Target: >= 1.7x the frames per second.
+   (this process, the kernels on both cores). Target: >= 1.7x the frames per second. Also
+   against ``workers=1`` with the kernels on one core (one worker's share of the machine).
 2. The same sweep of 256 frames at 64 x 64, where a frame's render is small beside what the
    cluster adds to it (scheduling, sending the task and the PNG back, writing it): the wall
    time per frame on the 2 workers, less a frame's render (``render()`` alone, timed here on
@@ -84,11 +85,19 @@ def main():
             def here():
                 shadelab.sweep(SCENE, sweep_values, workers=1, output=folder / "here", force=True, progress=False)
 
-            on_cluster(), here()                     # warm-up
-            times = {"cluster": [], "here": []}
+            def here_on_one_core():
+                set_threads(1)
+                try:
+                    shadelab.sweep(SCENE, sweep_values, workers=1, output=folder / "one", force=True, progress=False)
+                finally:
+                    set_threads()
+
+            on_cluster(), here(), here_on_one_core()    # warm-up
+            times = {"cluster": [], "here": [], "one core": []}
             for _ in range(args.runs):
                 times["cluster"].append(timed(on_cluster))
                 times["here"].append(timed(here))
+                times["one core"].append(timed(here_on_one_core))
             results[name] = {way: (statistics.median(t) / count, min(t) / count) for way, t in times.items()}
             with distributed.get_task_stream(client) as stream:      # once more, to see where the time goes
                 start = time.process_time()
@@ -125,6 +134,9 @@ def main():
     (here, here_best), (there, there_best) = results["640 x 480"]["here"], results["640 x 480"]["cluster"]
     print(f"640 x 480: {1 / there:.1f} frames/s on {WORKERS} workers, {1 / here:.1f} in 1 process: {here / there:.2f}x "
           f"(fastest runs {here_best / there_best:.2f}x; target >= {TARGETS['speed-up']}x)")
+    single, single_best = results["640 x 480"]["one core"]
+    print(f"640 x 480: against 1 process with its kernels on one core ({1 / single:.1f} frames/s): "
+          f"{single / there:.2f}x (fastest runs {single_best / there_best:.2f}x)")
     there, there_best = results["64 x 64"]["cluster"]
     added, added_best = there - one / WORKERS, there_best - one / WORKERS
     print(f"64 x 64: {there * 1e3:.1f} ms a frame on {WORKERS} workers ({there_best * 1e3:.1f} fastest), of which the "
