@@ -27,7 +27,6 @@ packs again.
 import dataclasses
 import json
 import math
-import re
 import sys
 from pathlib import Path
 from typing import NamedTuple
@@ -36,6 +35,7 @@ import numpy as np
 
 from ..model import FACTOR_NAMES
 from ..packed import PackedScene, pack, packing
+from ..scene.edit import FIELD_PATH, rebuilt
 from ..scene.fields import SceneError, quoted
 from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
 from ..scene.lights import LIGHT_TYPES, PointLight
@@ -74,8 +74,6 @@ MESSAGES = {"set": ("field", "value", "preview"), "display": DISPLAY_KEYS, "add_
             "lessons": (), "lesson": ("name", "panel"), "upload": ("files",), "link": ("query",), "hello": ()}
 ALL_SUBDIVISIONS = "objects[*].subdivisions"      # the field of every sphere's tessellation at once
 
-_PART = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.(\w+)|(render|radiosity|camera)\.(\w+)",
-                   re.ASCII)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -234,7 +232,7 @@ class ExplorerState:
                 objects[i] = _rebuilt(objects[i], "subdivisions", value, f"objects[{i}]")
             self._replace_scene(objects=objects)
             return False
-        match = _PART.fullmatch(field)
+        match = FIELD_PATH.fullmatch(field)
         if not match:
             raise SceneError("unknown field (expected ambient.intensity, render.*, radiosity.*, camera.*, "
                              f"materials.NAME.*, lights[J].*, objects[K].*, {ALL_SUBDIVISIONS})", field_name(field))
@@ -373,7 +371,7 @@ def value_of(scene, field):
 def part_of(scene, field):
     """(the part of ``scene`` that holds ``field``, the field's key in it): the part None when
     ``scene`` has none of that name or index (and for ambient.intensity, which is no part)."""
-    match = _PART.fullmatch(field)
+    match = FIELD_PATH.fullmatch(field)
     if not match:
         if field == "ambient.intensity":
             return None, "intensity"
@@ -608,15 +606,11 @@ def _samples_for(settings):
 
 
 def _rebuilt(part, key, value, where):
-    """``part`` with field ``key`` set to ``value``, through its constructor (its checks)."""
+    """``part`` with field ``key`` set to ``value``, through its constructor (its checks),
+    within the explorer's caps."""
     check_known_keys({key: value}, [f.name for f in file_fields(type(part))], where)
     _check_cap(part, key, value, f"{where}.{key}")
-    try:
-        return dataclasses.replace(part, **{key: value})
-    except SceneError as error:
-        raise error.within(where) from None
-    except TypeError as error:
-        raise SceneError(str(error), f"{where}.{key}") from None
+    return rebuilt(part, {key: value}, where)
 
 
 def _light_of_kind(light, kind, where):

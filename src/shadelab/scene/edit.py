@@ -18,8 +18,9 @@ from .fields import SceneError, key, quoted
 from .file import check_known_keys, file_fields
 from .objects import MeshObject
 
+# A field's path: (lights|objects)[index].key, materials.NAME.key or (render|radiosity|camera).key.
 FORMS = "ambient.intensity, render.*, radiosity.*, camera.*, materials.NAME.*, lights[J].*, objects[K].*"
-_PATH = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.(\w+)|(render|radiosity|camera)\.(\w+)",
+FIELD_PATH = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.(\w+)|(render|radiosity|camera)\.(\w+)",
                    re.ASCII)
 
 
@@ -60,7 +61,7 @@ def rebuilt(part, changes, where):
 def _locate(scene, field):
     """(part, key, where, place) for ``field``: the part holding it, the key in that part,
     the part's own path, and ``place(new_part)``, the Scene with the part replaced."""
-    match = _PATH.fullmatch(field) if isinstance(field, str) else None
+    match = FIELD_PATH.fullmatch(field) if isinstance(field, str) else None
     if not match:
         raise SceneError(f"unknown field (expected one of {FORMS})", field if isinstance(field, str) else None)
     many, index, name, material, material_key, single, single_key = match.groups()
