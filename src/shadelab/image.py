@@ -117,12 +117,12 @@ def save_image(image, path, gamma=None):
         pixels = np.asarray(image.convert("RGB"), np.float32) / 255 if hasattr(image, "save") else image
         values = np.ascontiguousarray(pixels, dtype=np.float32)
         write = _write_exr if suffix == ".exr" else _write_npy
-        _replace(path, lambda stream: write(stream, values))
+        replace_file(path, lambda stream: write(stream, values))
     else:
         picture = image if hasattr(image, "save") else to_pil(image, gamma or getattr(image, "gamma", "linear"))
         image_format = PICTURES[suffix]
         options = PNG if image_format == "PNG" else {}
-        _replace(path, lambda stream: picture.save(stream, format=image_format, **options))
+        replace_file(path, lambda stream: picture.save(stream, format=image_format, **options))
     return path
 
 
@@ -206,7 +206,7 @@ def _write_exr(stream, values):
     OpenEXR.File(header, channels).write(stream)
 
 
-def _replace(path, write):
+def replace_file(path, write):
     """Call ``write(stream)`` on a new file beside ``path``, then rename it over ``path``; on
     any failure remove the new file and leave ``path`` as it was."""
     try:

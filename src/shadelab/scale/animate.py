@@ -18,7 +18,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..image import _replace, output_folder
+from ..image import output_folder, replace_file
 from ..scene.edit import field_value, with_field
 from ..scene.fields import SceneError, integer, number
 from .cluster import check
@@ -100,7 +100,7 @@ def save_video(pixels, path, fps):
         from PIL import Image
 
         pictures = [Image.fromarray(p, "RGB") for p in pixels]
-        _replace(path, lambda stream: pictures[0].save(stream, format="GIF", save_all=True,
+        replace_file(path, lambda stream: pictures[0].save(stream, format="GIF", save_all=True,
                                                        append_images=pictures[1:], duration=round(1000 / fps), loop=0))
         return path
     try:
@@ -118,7 +118,7 @@ def save_video(pixels, path, fps):
             writer.send(frame)
         writer.close()
         with open(encoded, "rb") as source:
-            _replace(path, lambda stream: shutil.copyfileobj(source, stream))
+            replace_file(path, lambda stream: shutil.copyfileobj(source, stream))
     return path
 
 

@@ -15,7 +15,7 @@ import io
 import json
 from pathlib import Path
 
-from ..image import _replace, output_folder
+from ..image import output_folder, replace_file
 from .params import label
 
 RECORDS = "frames.jsonl"
@@ -41,7 +41,7 @@ class FrameFolder:
         writer = csv.writer(text, lineterminator="\n")
         writer.writerow(["frame", *self.keys])
         writer.writerows([index, *(label(values[key]) for key in self.keys)] for index, values in enumerate(params))
-        _replace(self.folder / self.table, lambda stream: stream.write(text.getvalue().encode()))
+        replace_file(self.folder / self.table, lambda stream: stream.write(text.getvalue().encode()))
         wanted = {self.path(i).name: _record(self.path(i).name, digest, values)
                   for i, (digest, values) in enumerate(zip(digests, params))}
         kept = []
@@ -49,14 +49,14 @@ class FrameFolder:
             name = json.loads(line)["file"]
             if wanted.get(name) == line and (self.folder / name).is_file():
                 kept.append(line)
-        _replace(self.folder / RECORDS, lambda stream: stream.write("".join(kept).encode()))
+        replace_file(self.folder / RECORDS, lambda stream: stream.write("".join(kept).encode()))
         done = {json.loads(line)["file"] for line in kept}
         return [index for index in range(len(params)) if self.path(index).name not in done]
 
     def write(self, index, png, digest, params):
         """Frame ``index``'s PNG bytes, then its record."""
         path = self.path(index)
-        _replace(path, lambda stream: stream.write(png))
+        replace_file(path, lambda stream: stream.write(png))
         with open(self.folder / RECORDS, "a", encoding="utf-8") as records:
             records.write(_record(path.name, digest, params))
 
