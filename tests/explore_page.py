@@ -71,6 +71,22 @@ def browser():
         browser.close()
 
 
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """The address of an explorer of the default scene, for one test module (a module serving
+    other files defines its own ``server``)."""
+    with serving(tmp_path_factory) as url:
+        yield url
+
+
+@pytest.fixture
+def page(browser, server):
+    """A page of ``server``, its first picture shown, closed after the test."""
+    page = open_page(browser, server)
+    yield page
+    close_page(page)
+
+
 def open_page(browser, url, window=WINDOW, scale=1):
     """A new page of ``url`` in a window of ``window`` CSS pixels at devicePixelRatio ``scale``,
     once its first picture is shown; ``page.errors`` collects the page's uncaught errors."""

@@ -3,30 +3,16 @@ what the page shows after each control must be what ``shadelab.render`` gives at
 shown, pixel for pixel."""
 
 import numpy as np
-import pytest
 from PIL import Image as PILImage
 
 import shadelab
 from shadelab.cli import main
 from shadelab.image import aov_picture, encode
 
-from explore_page import (browser, click_pixel, close_page, drag, needs_chromium, open_page, projected,  # noqa: F401
+from explore_page import (browser, server, page, click_pixel, close_page, drag, needs_chromium, open_page, projected,  # noqa: F401
                           scene_with, serving, shown, shown_size, sized)
 
 pytestmark = needs_chromium
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
-
-
-@pytest.fixture
-def page(browser, server):
-    page = open_page(browser, server)
-    yield page
-    close_page(page)
 
 
 def rendered(page, scene, slot="main", **options):

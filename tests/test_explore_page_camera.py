@@ -10,16 +10,10 @@ import shadelab
 from shadelab.explore.state import ExplorerState
 from shadelab.image import encode
 
-from explore_page import (browser, close_page, messages_sent, needs_chromium, open_page, record_messages,  # noqa: F401
+from explore_page import (browser, server, close_page, messages_sent, needs_chromium, open_page, record_messages,  # noqa: F401
                           scene_with, serving, settled, shown, shown_size, sized)
 
 pytestmark = needs_chromium
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
 
 
 @pytest.fixture

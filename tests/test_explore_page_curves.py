@@ -10,24 +10,11 @@ import pytest
 
 import shadelab
 
-from explore_page import (browser, click_pixel, close_page, drag, needs_chromium, open_page,  # noqa: F401
+from explore_page import (browser, server, page, click_pixel, close_page, drag, needs_chromium, open_page,  # noqa: F401
                           probe_of, scene_with, serving, settled, shown_size, sized)
 
 pytestmark = needs_chromium
 ALPHAS = (0.0, 10.0, 25.0, 45.0, 60.0, 89.0)
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
-
-
-@pytest.fixture
-def page(browser, server):
-    page = open_page(browser, server)
-    yield page
-    close_page(page)
 
 
 def plotted(page, field):

@@ -6,18 +6,12 @@ value; controls show their unit."""
 
 import pytest
 
-from explore_page import (browser, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
+from explore_page import (browser, server, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
                           probe_of, record_messages, serving, settled, shown, shown_size)
 
 pytestmark = needs_chromium
 WINDOWS = [(800, 600), (1400, 900), (3840, 2160)]
 PICTURE_SHARE = 0.6
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
 
 
 def box(page, selector):

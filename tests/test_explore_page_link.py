@@ -5,23 +5,16 @@ state's link (the session's token kept); a page opened at such an address shows 
 from urllib.parse import parse_qsl, urlsplit
 
 import numpy as np
-import pytest
 
 import shadelab
 from shadelab.explore import lessons, link
 from shadelab.explore.state import ExplorerState
 from shadelab.image import encode
 
-from explore_page import (browser, close_page, drag, needs_chromium, open_page, record_messages,  # noqa: F401
+from explore_page import (browser, server, close_page, drag, needs_chromium, open_page, record_messages,  # noqa: F401
                           messages_sent, scene_with, serving, settled, shown, shown_size, sized)
 
 pytestmark = needs_chromium
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
 
 
 def query_of(page):

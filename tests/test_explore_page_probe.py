@@ -11,7 +11,7 @@ import pytest
 import shadelab
 from shadelab.scene.file import dump_scene
 
-from explore_page import (browser, click_pixel, close_page, needs_chromium, open_page, pixel_point,  # noqa: F401
+from explore_page import (browser, page, click_pixel, close_page, needs_chromium, open_page, pixel_point,  # noqa: F401
                           probe_of, scene_with, serving, settled, shown, shown_size, sized, type_value)
 
 pytestmark = needs_chromium
@@ -22,13 +22,6 @@ def server(tmp_path_factory):
     other = scene_with(left=dict(kd=0.9))
     with serving(tmp_path_factory, files={"other.toml": dump_scene(other)}) as url:
         yield url
-
-
-@pytest.fixture
-def page(browser, server):
-    page = open_page(browser, server)
-    yield page
-    close_page(page)
 
 
 def probe_left_sphere(page):

@@ -4,7 +4,7 @@ far of its total), the controls live meanwhile, and the finished picture's time 
 
 import pytest
 
-from explore_page import (browser, close_page, drag, needs_chromium, open_page, serving, settled,  # noqa: F401
+from explore_page import (browser, server, close_page, drag, needs_chromium, open_page, serving, settled,  # noqa: F401
                           type_value)
 
 pytestmark = needs_chromium
@@ -16,12 +16,6 @@ WATCH = """() => {
         seq: window.explorer.last.main && window.explorer.last.main.seq});
     new MutationObserver(note).observe(document.getElementById("status"), {childList: true, characterData: true, subtree: true});
 }"""
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
 
 
 @pytest.fixture

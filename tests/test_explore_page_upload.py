@@ -10,7 +10,7 @@ from shadelab.image import encode
 from shadelab.scene.fields import SceneError
 from shadelab.scene.file import parse_scene
 
-from explore_page import (browser, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
+from explore_page import (browser, server, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
                           probe_of, record_messages, serving, settled, shown, shown_size, sized)
 
 pytestmark = needs_chromium
@@ -47,12 +47,6 @@ type = "mesh"
 path = "shapes/cube.obj"
 material = "clay"
 """
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    with serving(tmp_path_factory) as url:
-        yield url
 
 
 @pytest.fixture
