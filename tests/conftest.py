@@ -32,6 +32,35 @@ def mesh_scene(vertices, faces, normals=None, closed=False, camera=None, width=3
     )
 
 
+def run(capsys, *args):
+    """``shadelab ARGS`` in this process: (exit status, stdout, stderr)."""
+    from shadelab.cli import main
+
+    status = main(list(map(str, args)))
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A Dask client of a 2-worker LocalCluster (one thread each), for one test module."""
+    import logging
+
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                       silence_logs=logging.CRITICAL)
+    client = distributed.Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
+
+
+@pytest.fixture
+def spheres(examples_dir):
+    """The lecture's slide-14 spheres, as a scene file."""
+    return examples_dir / "slide14_specular_n.toml"
+
+
 @pytest.fixture
 def examples_dir():
     from pathlib import Path

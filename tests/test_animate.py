@@ -7,22 +7,12 @@ import pytest
 from PIL import Image
 
 import shadelab
-from shadelab.cli import main
 from shadelab.scale.animate import animate
 from shadelab.scale.params import Span
 
+from conftest import run
+
 SMALL = {"render.width": 32, "render.height": 16}
-
-
-@pytest.fixture
-def spheres(examples_dir):
-    return examples_dir / "slide14_specular_n.toml"
-
-
-def run(capsys, *args):
-    status = main(list(map(str, args)))
-    captured = capsys.readouterr()
-    return status, captured.out, captured.err
 
 
 def test_values_go_from_a_at_the_first_frame_to_b_at_the_last(spheres):

@@ -9,11 +9,7 @@ from PIL import Image
 
 from shadelab.cli import main
 
-
-def run(capsys, *args):
-    status = main(list(map(str, args)))
-    captured = capsys.readouterr()
-    return status, captured.out, captured.err
+from conftest import run
 
 
 EXAMPLES = sorted(p.name for p in __import__("pathlib").Path(__file__).resolve().parent.parent.joinpath("examples").glob("*.toml"))

@@ -15,9 +15,10 @@ from numpy.testing import assert_array_equal
 from PIL import Image as PILImage
 
 import shadelab
-from shadelab.cli import main
 from shadelab.image import PICTURES, VALUES, contact_sheet, encode, formats, save_aov, save_image
 from shadelab.scene.fields import SceneError
+
+from conftest import run
 
 
 def test_linear_encoding_is_clamp_times_255_rounded():
@@ -306,11 +307,6 @@ def test_a_replaced_file_keeps_its_mode(tmp_path, umask):
 
 
 # -- the command line -----------------------------------------------------------------------
-
-def run(capsys, *args):
-    status = main(list(map(str, args)))
-    captured = capsys.readouterr()
-    return status, captured.out, captured.err
 
 
 def test_cli_output_naming_a_folder_exits_2_before_rendering(capsys, tmp_path, examples_dir, monkeypatch):

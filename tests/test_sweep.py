@@ -3,7 +3,6 @@ render (a killed worker included), written atomically and resumed, Ctrl-C, and t
 
 import glob
 import json
-import logging
 import os
 import signal
 import subprocess
@@ -16,35 +15,14 @@ import pytest
 from PIL import Image
 
 import shadelab
-from shadelab.cli import main
 from shadelab.scale import jobs
 from shadelab.scale.params import Span, parse_setting
 from shadelab.scale.sweep import sweep
 from shadelab.scene.edit import with_field
 
+from conftest import run
+
 SMALL = {"render.width": 48, "render.height": 24}
-
-
-@pytest.fixture(scope="module")
-def client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                       silence_logs=logging.CRITICAL)
-    client = distributed.Client(cluster)
-    yield client
-    client.close()
-    cluster.close()
-
-
-@pytest.fixture
-def spheres(examples_dir):
-    return examples_dir / "slide14_specular_n.toml"
-
-
-def run(capsys, *args):
-    status = main(list(map(str, args)))
-    captured = capsys.readouterr()
-    return status, captured.out, captured.err
 
 
 # --- the values ------------------------------------------------------------------------------

@@ -1,35 +1,17 @@
 """Tiles: bands of rows rendered apart are, stacked, the whole image bit for bit, in every renderer."""
 
-import logging
-
 import numpy as np
 import pytest
 
 import shadelab
-from shadelab.cli import main
 from shadelab.scale.tiles import render_tiled
 from shadelab.scene.edit import with_field
 from shadelab.trace import trace_tiles
 from shadelab.trace.pathtrace import PathTracer
 
+from conftest import run
+
 CUTS = (0, 5, 6, 17, 30)        # bands of 5, 1, 11 and 13 rows of a 30-row image
-
-
-@pytest.fixture(scope="module")
-def client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                                       silence_logs=logging.CRITICAL)
-    client = distributed.Client(cluster)
-    yield client
-    client.close()
-    cluster.close()
-
-
-def run(capsys, *args):
-    status = main(list(map(str, args)))
-    captured = capsys.readouterr()
-    return status, captured.out, captured.err
 
 
 def banded(scene, **options):
