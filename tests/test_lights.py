@@ -92,7 +92,9 @@ def test_area_light_of_vanishing_size_becomes_the_point_light():
 
 @pytest.mark.parametrize("make, message", [
     (lambda: shadelab.SpotLight(position=[0, 0, 0], direction=[0, 0, -1], cutoff=95),
-     "cutoff: must be between 0 and 90, got 95"),
+     "cutoff: must be greater than 0 and at most 90, got 95"),
+    (lambda: shadelab.SpotLight(position=[0, 0, 0], direction=[0, 0, -1], cutoff=0),
+     "cutoff: must be greater than 0 and at most 90, got 0"),
     (lambda: shadelab.SpotLight(position=[0, 0, 0], direction=[0, 0, 0]),
      "direction: must not be the zero vector (it has no direction)"),
     (lambda: shadelab.PointLight(position=[0, 0, 0], attenuation=[0, 0, 0]),

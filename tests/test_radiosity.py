@@ -297,7 +297,7 @@ def test_form_factors_computed_in_batches_are_those_computed_at_once():
 @pytest.mark.parametrize("line, message", [
     ("patch_size = 0", "radiosity.patch_size: must be greater than 0, got 0"),
     ("hemicube = 4", "radiosity.hemicube: must be between 8 and 1024, got 4"),
-    ("tolerance = 2", "radiosity.tolerance: must be between 0 and 1, got 2"),
+    ("tolerance = 2", "radiosity.tolerance: must be greater than 0 and at most 1, got 2"),
     ("max_shots = -1", "radiosity.max_shots: must be between 0 and 2147483647, got -1"),
     ("color = 1", "radiosity.color: unknown key (expected one of patch_size, hemicube, tolerance, max_shots)"),
 ])

@@ -48,7 +48,7 @@ BAD_INPUTS = [
     ("[ambient]\nintensity = [1, 2]",
      "scene.toml: ambient.intensity: expected a number or a list of 3 numbers [r, g, b], got [1, 2]"),
     ('[[lights]]\ntype = "spot"\nposition = [0, 0, 0]\ndirection = [0, -1, 0]\ncutoff = 120',
-     "scene.toml: lights[0].cutoff: must be between 0 and 90, got 120"),
+     "scene.toml: lights[0].cutoff: must be greater than 0 and at most 90, got 120"),
     ('[[objects]]\ntype = "box"\nsize = [1, 0, 1]', "scene.toml: objects[0].size: each side must be greater than 0"),
 ]
 
@@ -218,7 +218,7 @@ OUT_OF_RANGE = [
      ("camera.up: is too short to give a direction (some coordinate must be at least 1e-09 in size), "
       "got [0, 1e-300, 0]")),
     ("[camera]\nfov = 1e-300", "camera.fov: must be between 0.001 and 179, got 1e-300"),
-    ("[camera]\nfar = 1e300", "camera.far: must be between 0.01 and 1000000000, got 1e+300"),
+    ("[camera]\nfar = 1e300", "camera.far: must be greater than 0.01 and at most 1000000000, got 1e+300"),
     ('[[lights]]\ntype = "point"\nposition = [0, 0, 0]\nintensity = 1e39',
      "lights[0].intensity: each channel must be at most 1000000, got 1e+39"),
     ('[[lights]]\ntype = "point"\nposition = [0, 0, 0]\nintensity = [1, 1e308, 1]',

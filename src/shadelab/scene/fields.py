@@ -179,6 +179,8 @@ def boolean(value, field):
 def _range_text(value, low, high, low_open):
     value, low, high = _plain(value), _plain(low), _plain(high)
     if low is not None and high is not None:
+        if low_open:
+            return f"must be greater than {low} and at most {high}, got {value}"
         return f"must be between {low} and {high}, got {value}"
     if low is not None:
         return f"must be {'greater than' if low_open else 'at least'} {low}, got {value}"
