@@ -377,3 +377,14 @@ def test_cli_figures_into_a_file_or_a_read_only_folder_exit_2(capsys, tmp_path, 
     status, _, err = run(capsys, "figures", "-o", tmp_path / "ro", "--only", "slide08_ambient")
     assert status == 2
     assert err == f'shadelab: output: cannot write into folder "{tmp_path / "ro"}": read-only file system\n'
+
+
+def test_an_image_pickles_with_its_gamma():
+    """A worker's Image reaches the client with its encoding (NumPy's pickling keeps no attribute)."""
+    import pickle
+
+    image = shadelab.Image(np.full((2, 3, 3), 0.25), gamma="srgb")
+    back = pickle.loads(pickle.dumps(image))
+    assert isinstance(back, shadelab.Image) and back.gamma == "srgb"
+    assert back.dtype == np.float32
+    assert_array_equal(back, image)

@@ -170,8 +170,14 @@ def test_a_killed_worker_costs_only_its_frames(client, tmp_path, spheres):
     values = {"materials.left.n": list(range(1, 25)), "render.renderer": "raytrace", "render.samples": 2,
               "render.width": 96, "render.height": 48}
     done = {}
-    thread = threading.Thread(target=lambda: done.setdefault(
-        "sweep", sweep(spheres, values, client=client, output=tmp_path / "cluster", progress=False)))
+
+    def on_the_cluster():
+        try:
+            done["sweep"] = sweep(spheres, values, client=client, output=tmp_path / "cluster", progress=False)
+        except Exception as error:      # the test says what stopped the sweep
+            done["error"] = error
+
+    thread = threading.Thread(target=on_the_cluster)
     thread.start()
     deadline = time.monotonic() + 60
     while len(glob.glob(str(tmp_path / "cluster" / "frame_*.png"))) < 4 and thread.is_alive():
@@ -181,6 +187,7 @@ def test_a_killed_worker_costs_only_its_frames(client, tmp_path, spheres):
     written_then = len(glob.glob(str(tmp_path / "cluster" / "frame_*.png")))
     thread.join(timeout=120)
     assert not thread.is_alive() and written_then < 24      # the worker died in the middle of the sweep
+    assert "error" not in done, repr(done.get("error"))
     here = sweep(spheres, values, workers=1, output=tmp_path / "here", progress=False)
     assert len(done["sweep"]) == 24 and np.array_equal(done["sweep"].images, here.images)
     for name in (f"frame_{i:04d}.png" for i in range(24)):

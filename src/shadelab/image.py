@@ -54,6 +54,15 @@ class Image(np.ndarray):
     def __array_finalize__(self, obj):
         self.gamma = getattr(obj, "gamma", "linear")
 
+    def __reduce__(self):
+        """Pickled with its gamma (NumPy's pickling keeps no attribute), as from a Dask worker."""
+        rebuild, args, state = super().__reduce__()
+        return rebuild, args, (state, self.gamma)
+
+    def __setstate__(self, state):
+        array_state, self.gamma = state
+        super().__setstate__(array_state)
+
     def _repr_png_(self):
         return png_bytes(self, self.gamma)
 

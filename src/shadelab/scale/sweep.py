@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..image import PNG, Image, save_image, to_pil
+from ..image import PNG, save_image, to_pil
 from ..progress import progress_bar
 from ..scene.edit import with_field
 from ..scene.fields import SceneError
@@ -207,8 +207,6 @@ class Frames:
                     thumbnails[index] = rendered.thumbnail
                     if folder is not None:
                         folder.write(index, rendered.data, work[index][0].digest, self.params[index])
-                    elif kind == "image":     # (from a worker without its gamma: NumPy pickles no attribute)
-                        stored[index] = Image(rendered.data, self.scenes[index].render.gamma)
                     else:
                         stored[index] = rendered.data
                     bar.update(1)

@@ -69,7 +69,6 @@ def render_tiled(scene, tiles, *, aovs=False, client=None, workers=None, schedul
                 jobs.warn_once(rendered, seen)
                 parts[index] = rendered.data
                 bar.update(1)
-    # (an Image from a worker comes without its gamma: NumPy pickles no attribute of an array)
     if not aovs:
         return Image(np.concatenate(parts), scene.render.gamma)
     image = Image(np.concatenate([part[0] for part in parts]), scene.render.gamma)
