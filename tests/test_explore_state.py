@@ -919,8 +919,10 @@ def test_hundreds_of_png_and_probe_requests_do_not_delay_another_page(server):
             flood.send(op="probe", x=100, y=30)
         with Page(server) as other:
             frame_after(other, 0, 2.0)
-        downloads = flood.receive(lambda kind, v: kind == "probe")
-        assert downloads["seq"] == flood.seq, "only the latest probe is answered"
+        flood.receive(lambda kind, v: kind == "probe" and v["seq"] == flood.seq)
+        answered = [reply for reply in flood.replies if reply["type"] == "probe"]
+        # a probe may be answered while later ones are still on their way; the rest are dropped, not queued
+        assert answered[-1]["seq"] == flood.seq and len(answered) < 300, len(answered)
 
 
 def test_past_its_budget_a_frame_comes_smaller_first_marked_partial(server, monkeypatch):
