@@ -284,8 +284,9 @@ def test_a_geometry_takes_other_materials_without_building_its_shapes_again():
     scene.objects.append(Box(center=[1.5, 0, 0], size=[0.6, 0.6, 0.6], material="m"))
     packed = shadelab.pack(scene, "pathtrace")
     glass = packed.with_material("m", Material(color=1, kd=0.1, kt=0.8))
-    shared = Geometry(packed).with_materials(glass)
-    assert shared.embree is not None and shared.packed is glass
+    own = Geometry(packed)
+    shared = own.with_materials(glass)
+    assert shared.triangles is own.triangles and shared.triangles.address != 0 and shared.packed is glass
     a = PathTracer(glass, 40, 30, max_depth=2, geometry=shared)
     b = PathTracer(glass, 40, 30, max_depth=2)
     a.trace(2), b.trace(2)

@@ -8,7 +8,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab.trace import Geometry, shapes
+from shadelab.trace import Geometry, queries
 from test_cli import test_bad_scene_exits_2_with_one_line_and_keeps_the_old_output as check_bad_scene
 
 UP = [0.0, 1.0, 0.0]
@@ -144,8 +144,9 @@ def test_passing_over_the_shapes_that_cannot_shadow_a_point_changes_nothing():
     normals = np.tile(UP, (len(points), 1))
     culled = geometry.visibility(points, normals, normals, packed.lights)
     every = np.empty_like(culled)
-    shapes.shadow_shapes(points, normals, normals, packed.lights, np.full((len(packed.lights), 4), -1.0),
-                     packed.spheres, geometry.sphere_kt, packed.planes, geometry.plane_kt, every)
+    queries.visibility(geometry.triangles.address, points, normals, normals, packed.lights,
+                       np.full((len(packed.lights), 4), -1.0), packed.spheres, geometry.sphere_kt, packed.planes,
+                       geometry.plane_kt, geometry.triangle_kt, geometry.transparent, packed.face_normals, every)
     assert 0.05 < np.mean(culled == 0) < 0.95
     assert np.array_equal(culled, every)
 

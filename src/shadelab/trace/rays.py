@@ -211,56 +211,6 @@ def spawn_secondary(points: cython.double[:, ::1], normals: cython.double[:, ::1
                 j = j + 1
 
 
-def shadow_rays(index: cython.longlong[::1], points: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                lights: cython.double[:, ::1], i: cython.Py_ssize_t, origins: cython.float[:, ::1],
-                dirs: cython.float[:, ::1], t_max: cython.float[::1]):
-    """The shadow rays of points[index] towards light row i: origins, dirs (n, 3) and t_max (n,)
-    float32, the distance to the light (inf for a directional one)."""
-    j: cython.Py_ssize_t
-    k: cython.Py_ssize_t
-    light: incident_t
-    o: vec3
-    for j in prange(index.shape[0], nogil=True):
-        k = index[j]
-        light = incident(lights, i, (points[k, 0], points[k, 1], points[k, 2]))
-        o = offset_origin((points[k, 0], points[k, 1], points[k, 2]),
-                          (geometric[k, 0], geometric[k, 1], geometric[k, 2]), light[0])
-        origins[j, 0], origins[j, 1], origins[j, 2] = o[0], o[1], o[2]
-        dirs[j, 0], dirs[j, 1], dirs[j, 2] = light[0][0], light[0][1], light[0][2]
-        t_max[j] = light[1]
-
-
-def cross_surfaces(origins: cython.float[:, ::1], dirs: cython.float[:, ::1], t_max: cython.float[::1],
-                   t: cython.float[::1], face_normals: cython.double[:, ::1], prim: cython.longlong[::1]):
-    """Move shadow rays (float32) just past the triangles they hit at t (prim), for the next query."""
-    k: cython.Py_ssize_t
-    hx: cython.float
-    hy: cython.float
-    hz: cython.float
-    o: vec3
-    for k in prange(origins.shape[0], nogil=True):
-        hx = origins[k, 0] + t[k] * dirs[k, 0]
-        hy = origins[k, 1] + t[k] * dirs[k, 1]
-        hz = origins[k, 2] + t[k] * dirs[k, 2]
-        o = offset_origin((hx, hy, hz), (face_normals[prim[k], 0], face_normals[prim[k], 1], face_normals[prim[k], 2]),
-                          (dirs[k, 0], dirs[k, 1], dirs[k, 2]))
-        origins[k, 0], origins[k, 1], origins[k, 2] = o[0], o[1], o[2]
-        t_max[k] = t_max[k] - t[k]
-
-
-def take_mesh_hits(index: cython.longlong[::1], geom: cython.int[::1], mesh_prim: cython.int[::1],
-                   u: cython.float[::1], v: cython.float[::1], t_far: cython.float[::1], t: cython.double[::1],
-                   prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1]):
-    """Write Embree's hits of the rays ``index`` (geom >= 0) into the hit record (t, prim, b1, b2):
-    Embree's (u, v) are the barycentrics b1, b2 of the triangle's corners 1 and 2."""
-    j: cython.Py_ssize_t
-    k: cython.Py_ssize_t
-    for j in prange(index.shape[0], nogil=True):
-        if geom[j] >= 0:
-            k = index[j]
-            t[k], prim[k], b1[k], b2[k] = t_far[j], mesh_prim[j], u[j], v[j]
-
-
 def hit_surfaces(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t: cython.double[::1],
                  prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1],
                  triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],

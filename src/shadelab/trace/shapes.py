@@ -1,6 +1,5 @@
 """The exact shapes of the ray tracer, compiled: spheres and rectangles (planes) met by rays,
-the closest hit among them, the slab test against a box, and the light they let through
-along shadow rays.
+the closest hit among them, and the light they let through along shadow rays.
 
 A ray o + t d (d unit) meets the sphere |x - c| = r where t^2 + 2 b t + c' = 0, b = (o - c).d,
 c' = |o - c|^2 - r^2, and the rectangle (corner q, unit normal n, dual axes f1, f2) at
@@ -31,13 +30,10 @@ AXIS_B = cython.declare(cython.Py_ssize_t, pk.AXIS_B)
 OWNER = cython.declare(cython.Py_ssize_t, pk.OWNER)
 MASK_BITS = cython.declare(cython.Py_ssize_t, 63)   # shapes a bit mask of _may_block can hold
 SIDE_MARGIN = cython.declare(cython.double, 1e-9)   # relative margin of _side's verdict
-# columns of a sample bound (see shadow_shapes)
+# columns of a sample bound (see shape_visibility)
 END_A = cython.declare(cython.Py_ssize_t, 0)
 BOUND_RADIUS = cython.declare(cython.Py_ssize_t, 3)
 END_B = cython.declare(cython.Py_ssize_t, 4)
-
-real = cython.fused_type(cython.float, cython.double)
-
 
 @cython.cfunc
 @cython.exceptval(check=False)
@@ -95,63 +91,43 @@ def plane_t(o: vec3, d: vec3, planes: cython.double[:, ::1], q: cython.Py_ssize_
     return INF
 
 
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def nearest_shape(o: vec3, d: vec3, spheres: cython.double[:, ::1], planes: cython.double[:, ::1],
+                  first_id: cython.Py_ssize_t, t: cython.double,
+                  prim: cython.longlong) -> tuple[cython.double, cython.longlong]:
+    """(t, prim): the nearest exact shape along o + t d where nearer than the hit already
+    found (t, prim), else that hit. Sphere s has id first_id + s, plane q first_id + S + q."""
+    s: cython.Py_ssize_t
+    q: cython.Py_ssize_t
+    roots: tuple[cython.double, cython.double]
+    root: cython.double
+    n_spheres: cython.Py_ssize_t = spheres.shape[0]
+    for s in range(n_spheres):
+        roots = sphere_roots(o, d, spheres, s)
+        root = roots[0] if roots[0] > 0.0 else roots[1]
+        if 0.0 < root < t:
+            t, prim = root, first_id + s
+    for q in range(planes.shape[0]):
+        root = plane_t(o, d, planes, q)
+        if root < t:
+            t, prim = root, first_id + n_spheres + q
+    return t, prim
+
+
 def intersect_shapes(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], spheres: cython.double[:, ::1],
                      planes: cython.double[:, ::1], first_id: cython.Py_ssize_t, t: cython.double[::1],
                      prim: cython.longlong[::1]):
-    """Closest hit against the exact spheres and planes, where nearer than the hit already in
-    (t, prim) (the meshes' hit, or inf and -1). Sphere s gets id first_id + s, plane q
-    first_id + S + q."""
+    """``nearest_shape`` of every ray (P, 3), nearer than the hit already in (t, prim) (the
+    meshes' hit, or inf and -1)."""
     k: cython.Py_ssize_t
-    s: cython.Py_ssize_t
-    q: cython.Py_ssize_t
-    o: vec3
-    d: vec3
-    roots: tuple[cython.double, cython.double]
-    root: cython.double
-    nearest: cython.double
-    which: cython.longlong
-    n_spheres: cython.Py_ssize_t = spheres.shape[0]
+    nearest: tuple[cython.double, cython.longlong]
     for k in prange(origins.shape[0], nogil=True):
-        o = (origins[k, 0], origins[k, 1], origins[k, 2])
-        d = (dirs[k, 0], dirs[k, 1], dirs[k, 2])
-        nearest, which = t[k], prim[k]
-        for s in range(n_spheres):
-            roots = sphere_roots(o, d, spheres, s)
-            root = roots[0] if roots[0] > 0.0 else roots[1]
-            if 0.0 < root < nearest:
-                nearest, which = root, first_id + s
-        for q in range(planes.shape[0]):
-            root = plane_t(o, d, planes, q)
-            if root < nearest:
-                nearest, which = root, first_id + n_spheres + q
-        t[k], prim[k] = nearest, which
-
-
-def meet_box(origins: real[:, ::1], dirs: real[:, ::1], t_max: real[::1], low: cython.double[::1],
-             high: cython.double[::1], meets: cython.uchar[::1]):
-    """meets (P,): whether each ray, over 0 < t < t_max (t_max empty: no end), passes through
-    the box [low, high] (the slab test); a ray that misses the box of all triangles need not be
-    asked of Embree."""
-    k: cython.Py_ssize_t
-    c: cython.Py_ssize_t
-    near: cython.double
-    far: cython.double
-    ta: cython.double
-    tb: cython.double
-    bounded: cython.bint = t_max.shape[0] > 0
-    for k in prange(origins.shape[0], nogil=True):
-        near, far = 0.0, INF
-        if bounded:
-            far = t_max[k]
-        for c in range(3):
-            if dirs[k, c] == 0.0:
-                if origins[k, c] < low[c] or origins[k, c] > high[c]:
-                    far = -1.0
-                continue
-            ta = (low[c] - origins[k, c]) / dirs[k, c]
-            tb = (high[c] - origins[k, c]) / dirs[k, c]
-            near, far = max(near, min(ta, tb)), min(far, max(ta, tb))
-        meets[k] = near <= far
+        nearest = nearest_shape((origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]),
+                                spheres, planes, first_id, t[k], prim[k])
+        t[k], prim[k] = nearest[0], nearest[1]
 
 
 @cython.cfunc
@@ -223,7 +199,7 @@ def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssi
                planes: cython.double[:, ::1]) -> tuple[cython.longlong, cython.longlong]:
     """Bit masks of the spheres and the planes that may block a shadow ray from p, which
     starts at o (p moved off its surface, to the side the ray leaves it) and runs parallel to
-    the segment from p to a point of bound i (see ``shadow_shapes``), as far.
+    the segment from p to a point of bound i (see ``shape_visibility``), as far.
 
     Those rays are the segments from p into the bound moved by o - p, and each segment from p
     into the bound lies within its radius of the triangle (p, a, b): a sphere further than
@@ -370,12 +346,16 @@ def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.doubl
     return factor
 
 
-def shadow_shapes(points: cython.double[:, ::1], normals: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                  lights: cython.double[:, ::1], bounds: cython.double[:, ::1], spheres: cython.double[:, ::1],
-                  sphere_kt: cython.double[::1], planes: cython.double[:, ::1], plane_kt: cython.double[::1],
-                  vis: cython.double[:, ::1]):
-    """vis (P, K): per point and light row, the light let through by the exact shapes on the
-    shadow ray towards the row's position (along -direction for a directional light).
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def shape_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], bounds: cython.double[:, ::1],
+                     spheres: cython.double[:, ::1], sphere_kt: cython.double[::1], planes: cython.double[:, ::1],
+                     plane_kt: cython.double[::1], vis: cython.double[:, ::1], k: cython.Py_ssize_t) -> cython.void:
+    """vis[k, i] for every light row i: the light let through by the exact shapes on the shadow
+    ray from p (shading normal N, geometric G) towards the row's position (along -direction
+    for a directional light).
 
     A row the surface faces away from (N.L <= 0) or outside its spot cone sends no light, so it
     needs no shadow ray: its vis is 0. bounds (K, 7): per row, a capsule holding the samples of
@@ -384,30 +364,20 @@ def shadow_shapes(points: cython.double[:, ::1], normals: cython.double[:, ::1],
     cannot shadow a point from any point of the capsule are passed over for all the light's
     rows, and a point with the whole capsule in front of it and no shape between, or the whole
     capsule behind it, is settled for all of them at once (1 or 0, what each row would give)."""
-    k: cython.Py_ssize_t
     i: cython.Py_ssize_t
-    p: vec3
-    N: vec3
-    G: vec3
     light: incident_t
-    owner: cython.double
-    settled: tuple[cython.double, cython.longlong, cython.longlong]
-    for k in prange(points.shape[0], nogil=True):
-        p = (points[k, 0], points[k, 1], points[k, 2])
-        N = (normals[k, 0], normals[k, 1], normals[k, 2])
-        G = (geometric[k, 0], geometric[k, 1], geometric[k, 2])
-        owner = -1.0
-        settled = (-1.0, -1, -1)
-        for i in range(lights.shape[0]):
-            if lights[i, OWNER] != owner:
-                owner = lights[i, OWNER]
-                settled = _light_masks(p, N, G, bounds, i, spheres, planes)
-            if settled[0] >= 0.0:
-                vis[k, i] = settled[0]
-                continue
-            light = incident(lights, i, p)
-            if N[0] * light[0][0] + N[1] * light[0][1] + N[2] * light[0][2] <= 0.0 or light[3] == 0.0:
-                vis[k, i] = 0.0
-                continue
-            vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], spheres, sphere_kt,
-                                       planes, plane_kt, settled[1], settled[2])
+    owner: cython.double = -1.0
+    settled: tuple[cython.double, cython.longlong, cython.longlong] = (-1.0, -1, -1)
+    for i in range(lights.shape[0]):
+        if lights[i, OWNER] != owner:
+            owner = lights[i, OWNER]
+            settled = _light_masks(p, N, G, bounds, i, spheres, planes)
+        if settled[0] >= 0.0:
+            vis[k, i] = settled[0]
+            continue
+        light = incident(lights, i, p)
+        if N[0] * light[0][0] + N[1] * light[0][1] + N[2] * light[0][2] <= 0.0 or light[3] == 0.0:
+            vis[k, i] = 0.0
+            continue
+        vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], spheres, sphere_kt,
+                                   planes, plane_kt, settled[1], settled[2])
