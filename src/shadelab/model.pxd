@@ -18,3 +18,6 @@ cdef incident_t incident(double[:, ::1] lights, Py_ssize_t i, vec3 p) noexcept n
 cdef surface_t surface_point(Py_ssize_t t, double b1, double b2, bint smooth, double[:, :, ::1] triangles,
                              double[:, :, ::1] vertex_normals, double[:, ::1] face_normals, bint two_sided,
                              vec3 eye, vec3 forward, bint ortho) noexcept nogil
+cdef vec3 shade_point(vec3 p, vec3 N, vec3 V, double[:, ::1] materials, Py_ssize_t m, double[::1] Ia,
+                      double[:, ::1] lights, double[:, ::1] vis, Py_ssize_t k, double[:, :, ::1] terms,
+                      double[:, :, ::1] factors) noexcept nogil

@@ -36,15 +36,17 @@ import math
 import cython
 import numpy as np
 from cython.cimports.libc.math import cos, fabs, sin, sqrt
-from cython.cimports.shadelab.model import INTRINSIC_SLOT, albedo, emitted, reflect
-from cython.cimports.shadelab.trace.rays import OFFSET, offset_origin, refract
+from cython.cimports.shadelab.model import AMBIENT_SLOT, INTRINSIC_SLOT, albedo, emitted, reflect, shade_point
+from cython.cimports.shadelab.trace.embree import hit_t
+from cython.cimports.shadelab.trace.queries import closest, point_visibility, sees
+from cython.cimports.shadelab.trace.rays import OFFSET, camera_ray, hit_surface_t, offset_origin, refract, surface_at
 from cython.cimports.shadelab.vec import cross, dot, normalize, vec3
 from cython.parallel import prange
 
 from .. import packed as pk
 
 if not cython.compiled:
-    vec3 = tuple
+    vec3 = hit_t = hit_surface_t = tuple
 
 ROULETTE_FROM = 3       # the first vertex at which Russian roulette may end a path
 DIMENSIONS = 8          # numbers per vertex: direction (2), emitter point (2), lobe, emitter, roulette, spare
@@ -294,49 +296,62 @@ def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cy
     return p, n
 
 
-def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], sample_index: cython.uint,
-         keys: cython.ulonglong[::1],
-         path: cython.longlong[::1], prim: cython.longlong[::1], t: cython.double[::1],
-         points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
-         geometric: cython.double[:, ::1], open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
-         materials: cython.double[:, ::1], emitters: cython.double[:, ::1], emitter_of: cython.longlong[::1],
-         throughput: cython.double[:, ::1], pdfs: cython.double[::1], origins: cython.double[:, ::1],
-         dirs: cython.double[:, ::1], lobes: cython.schar[::1], light: cython.double[:, ::1],
-         shadow_origins: cython.double[:, ::1], shadow_dirs: cython.double[:, ::1], shadow_t: cython.double[::1],
-         shadow_light: cython.double[:, ::1], terms: cython.double[:, :, ::1], parts: cython.double[:, :, ::1],
-         first_lobe: cython.schar[::1], diffused: cython.uchar[::1]):
-    """Vertex ``vertex`` of every path in flight, all of sample ``sample_index`` of their
-    pixels (keys): ray k (path[k] of the tile) came along
-    origins[k], dirs[k] and met prim[k] at t[k] (-1: it left the scene; the surface arrays as
-    ``Geometry.surfaces`` gives them).
+def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cython.Py_ssize_t,
+                frame: cython.double[:, ::1], ortho: cython.bint, seed: cython.ulonglong, sample_index: cython.uint,
+                max_depth: cython.int, shadows: cython.bint, triangles: cython.size_t,
+                corners: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
+                face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
+                triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
+                sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
+                plane_materials: cython.longlong[::1], triangle_kt: cython.double[::1], transparent: cython.bint,
+                sphere_kt: cython.double[::1], plane_kt: cython.double[::1], materials: cython.double[:, ::1],
+                direct_materials: cython.double[:, ::1], Ia: cython.double[::1], background: cython.double[::1],
+                lights: cython.double[:, ::1], bounds: cython.double[:, ::1], emitters: cython.double[:, ::1],
+                emitter_of: cython.longlong[::1], vis: cython.double[:, ::1], light: cython.double[:, ::1],
+                terms: cython.double[:, :, ::1], parts: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
+                normal: cython.double[:, ::1], albedos: cython.double[:, ::1], depth: cython.double[::1],
+                hits: cython.double[::1]):
+    """Sample ``sample_index`` of pixels first, first + 1, ... (row-major; one path each, P =
+    light.shape[0] of them): each path traced to its end inside this loop, its light into
+    light[k]. Paths run in parallel, each on one thread, every query through
+    ``queries``; a path's numbers are those of (seed, pixel, sample), whatever the thread.
 
-    - A ray that left the scene adds throughput sky (the background for the primary rays, Ia
-      for the others) to light[path[k]] and ends.
-    - A hit adds what its surface emits, weighted against next-event estimation where the
-      path arrived by a diffuse bounce of pdf pdfs[k] (the eye, a mirror or a refraction: 1).
-    - Unless ``last`` (the vertex past max_depth, which only adds what it sees), next-event
-      estimation of the emitters at a diffuse surface: a shadow ray (shadow_origins,
-      shadow_dirs, shadow_t; shadow_t 0 where none) and shadow_light, what it adds if nothing
-      blocks it; then the path goes on along one lobe (lobes[k]; NONE where it ends, always
-      when ``last``), origins, dirs, throughput and pdfs updated in place.
+    At each vertex v (0 the primary hit): a ray that left the scene adds throughput times the
+    background (v = 0) or Ia, and ends. A hit adds what its surface emits, weighted against
+    next-event estimation where the path arrived by a diffuse bounce. Unless v > max_depth (a
+    vertex that only adds what it sees): the scene's lights, shaded by ``model.shade_point``
+    with ``direct_materials`` (ki = 0) and Ia = 0, their visibility from ``queries`` unless not
+    ``shadows`` (vis (P, K), or (0, K) for all visible); next-event estimation of the emitters
+    at a diffuse surface, its shadow ray asked of ``queries.blocked``; then the path goes on
+    along one lobe, or ends by Russian roulette.
 
-    With the AOV arrays (terms (tile, T, 3), parts (tile, PARTS, 3) non-empty), the light
-    also goes to its part (see pathtrace), by first_lobe and diffused, which this vertex's
-    bounce updates.
+    With the AOV arrays (non-empty, P rows each): terms (P, T, 3) the model's terms at the
+    primary hit (the emission seen there in INTRINSIC, the light by next-event estimation
+    there in AMBIENT), parts (P, PARTS, 3) the light beyond it (see pathtrace), and added to
+    factors (P, J, FACTORS), normal and albedos (P, 3), depth and hits (P,) at the primary hits.
     """
     k: cython.Py_ssize_t
-    q: cython.Py_ssize_t
     m: cython.Py_ssize_t
     e: cython.Py_ssize_t
+    vertex: cython.int
+    base: cython.int
     key: cython.ulonglong
+    ray: tuple[vec3, vec3]
+    hit: hit_t
+    where: hit_surface_t
+    o: vec3
+    d: vec3
     w: vec3
     a: vec3
     Le: vec3
     N: vec3
     V: vec3
+    G: vec3
     L: vec3
     p: vec3
-    o: vec3
+    I: vec3
+    T: vec3
+    total_light: vec3
     added: vec3
     sample: tuple[vec3, vec3]
     bent: tuple[vec3, cython.bint]
@@ -346,131 +361,176 @@ def step(vertex: cython.int, last: cython.bint, sky: cython.double[::1], sample_
     cos_y: cython.double
     p_light: cython.double
     p_bounce: cython.double
+    pdf: cython.double
     distance2: cython.double
     distance: cython.double
     margin: cython.double
     scale: cython.double
     u: cython.double
     survive: cython.double
-    base: cython.int = 2 + vertex * _DIMS
+    lobe: cython.schar
+    first_lobe: cython.schar
+    diffused: cython.bint
+    last: cython.bint
+    primary: cython.bint
     split: cython.bint = parts.shape[0] > 0
-    for k in prange(prim.shape[0], nogil=True):
-        q = path[k]
-        shadow_t[k] = 0.0
-        lobes[k] = _NONE
-        if prim[k] < 0:
-            added = (throughput[k, 0] * sky[0], throughput[k, 1] * sky[1], throughput[k, 2] * sky[2])
-            light[q, 0] += added[0]
-            light[q, 1] += added[1]
-            light[q, 2] += added[2]
-            if split and vertex > 0:
-                _route(parts, q, first_lobe[k], diffused[k], added)
-            continue
-        m = material_ids[k]
-        # what the surface emits, Le = ki Od
-        Le = emitted(materials, m)
-        if Le[0] != 0.0 or Le[1] != 0.0 or Le[2] != 0.0:
-            weight = 1.0
-            e = emitter_of[prim[k]]
-            if pdfs[k] > 0.0 and e >= 0:
-                cos_y = fabs(geometric[k, 0] * dirs[k, 0] + geometric[k, 1] * dirs[k, 1] + geometric[k, 2] * dirs[k, 2])
-                if cos_y > 0.0:
-                    p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * t[k] * t[k] / cos_y
-                    weight = _power_heuristic(pdfs[k], p_light)
-            added = (throughput[k, 0] * Le[0] * weight, throughput[k, 1] * Le[1] * weight,
-                     throughput[k, 2] * Le[2] * weight)
-            light[q, 0] += added[0]
-            light[q, 1] += added[1]
-            light[q, 2] += added[2]
-            if split:
+    n_triangles: cython.Py_ssize_t = corners.shape[0]
+    n_rows: cython.Py_ssize_t = lights.shape[0]
+    sky_dark: cython.bint = Ia[0] == 0.0 and Ia[1] == 0.0 and Ia[2] == 0.0
+    no_terms: cython.double[:, :, ::1] = terms[:0]
+    no_factors: cython.double[:, :, ::1] = factors[:0]
+    zero: cython.double[::1] = np.zeros(3)         # Ia of the direct light: the paths bring it
+    for k in prange(light.shape[0], nogil=True, schedule="dynamic", chunksize=64):
+        key = _key(seed, cython.cast(cython.ulonglong, first + k))
+        ray = camera_ray(first + k, width, height, _uniform(key, sample_index, 0), _uniform(key, sample_index, 1),
+                         frame, ortho)
+        o, d = ray[0], ray[1]
+        T = (1.0, 1.0, 1.0)
+        total_light = (0.0, 0.0, 0.0)
+        pdf = 0.0
+        first_lobe, diffused = _NONE, False
+        for vertex in range(max_depth + 2):
+            last = vertex > max_depth
+            primary = split and vertex == 0
+            base = 2 + vertex * _DIMS
+            hit = closest(triangles, n_triangles, o, d, spheres, planes)
+            if hit[1] < 0:
                 if vertex == 0:
-                    terms[q, INTRINSIC_SLOT, 0] += added[0]
-                    terms[q, INTRINSIC_SLOT, 1] += added[1]
-                    terms[q, INTRINSIC_SLOT, 2] += added[2]
+                    added = (T[0] * background[0], T[1] * background[1], T[2] * background[2])
                 else:
-                    _route(parts, q, first_lobe[k], diffused[k], added)
-        if last:
-            continue
-        w = _lobes(materials, m)
-        total = w[0] + w[1] + w[2]
-        if total <= 0.0:
-            continue
-        key = keys[k]
-        p = (points[k, 0], points[k, 1], points[k, 2])
-        N = (normals[k, 0], normals[k, 1], normals[k, 2])
-        V = (views[k, 0], views[k, 1], views[k, 2])
-        # next-event estimation of the emitters: a point on one, uniform over its area
-        if w[0] > 0.0 and emitters.shape[0] > 0:
-            e = _pick(emitters, _uniform(key, sample_index, base + 5))
-            sample = _emitter_point(emitters, e, _uniform(key, sample_index, base + 2),
-                                    _uniform(key, sample_index, base + 3))
-            L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
-            distance2 = dot(L, L)
-            distance = sqrt(distance2)
-            margin = 2.0 * OFFSET * (1.0 + max(fabs(sample[0][0]), fabs(sample[0][1]), fabs(sample[0][2])))
-            if distance > 2.0 * margin:
-                L = (L[0] / distance, L[1] / distance, L[2] / distance)
-                cos_x = dot(N, L)
-                cos_y = fabs(dot(sample[1], L))
-                if cos_x > 0.0 and cos_y > 0.0:
-                    p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
-                    p_bounce = w[0] / total * cos_x / _PI
-                    Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
-                    a = albedo(materials, m)
-                    # throughput (kd Od / pi) Le cos_x / p_light, weighted against the bounce
-                    scale = cos_x / (_PI * p_light) * _power_heuristic(p_light, p_bounce)
-                    shadow_light[k, 0] = throughput[k, 0] * a[0] * Le[0] * scale
-                    shadow_light[k, 1] = throughput[k, 1] * a[1] * Le[1] * scale
-                    shadow_light[k, 2] = throughput[k, 2] * a[2] * Le[2] * scale
-                    o = offset_origin(p, (geometric[k, 0], geometric[k, 1], geometric[k, 2]), L)
-                    shadow_origins[k, 0], shadow_origins[k, 1], shadow_origins[k, 2] = o[0], o[1], o[2]
-                    shadow_dirs[k, 0], shadow_dirs[k, 1], shadow_dirs[k, 2] = L[0], L[1], L[2]
-                    shadow_t[k] = distance - margin
-        # the bounce: one lobe, chosen by its weight
-        pdfs[k] = 0.0
-        u = _uniform(key, sample_index, base + 4) * total
-        if u < w[0]:
-            L = _cosine_direction(N, _uniform(key, sample_index, base), _uniform(key, sample_index, base + 1))
-            a = albedo(materials, m)
-            scale = total / w[0]
-            throughput[k, 0] *= a[0] * scale
-            throughput[k, 1] *= a[1] * scale
-            throughput[k, 2] *= a[2] * scale
-            pdfs[k] = w[0] / total * max(dot(N, L), 0.0) / _PI
-            lobes[k] = _DIFFUSE
-        else:
-            if u < w[0] + w[1]:
-                L = reflect(V, N)
-                lobes[k] = _MIRROR
+                    added = (T[0] * Ia[0], T[1] * Ia[1], T[2] * Ia[2])
+                total_light = (total_light[0] + added[0], total_light[1] + added[1], total_light[2] + added[2])
+                if split and vertex > 0:
+                    _route(parts, k, first_lobe, diffused, added)
+                break
+            where = surface_at(o, d, hit[0], hit[1], hit[2], hit[3], corners, vertex_normals, face_normals, two_sided,
+                               triangle_materials, spheres, sphere_materials, planes, plane_materials)
+            p, N, V, G, m = where[0], where[1], where[2], where[3], where[5]
+            if primary:
+                normal[k, 0] += N[0]
+                normal[k, 1] += N[1]
+                normal[k, 2] += N[2]
+                a = albedo(materials, m)
+                albedos[k, 0] += a[0]
+                albedos[k, 1] += a[1]
+                albedos[k, 2] += a[2]
+                depth[k] += (p[0] - frame[0, 0]) * frame[3, 0] + (p[1] - frame[0, 1]) * frame[3, 1] \
+                    + (p[2] - frame[0, 2]) * frame[3, 2]
+                hits[k] += 1.0
+            # the scene's lights, shaded by the model, shadowed
+            if not last and n_rows > 0:
+                if shadows:
+                    point_visibility(triangles, p, N, G, lights, bounds, spheres, sphere_kt, planes, plane_kt,
+                                     triangle_kt, transparent, face_normals, vis, k)
+                if primary:
+                    I = shade_point(p, N, V, direct_materials, m, zero, lights, vis, k, terms, factors)
+                else:
+                    I = shade_point(p, N, V, direct_materials, m, zero, lights, vis, k, no_terms, no_factors)
+                added = (T[0] * I[0], T[1] * I[1], T[2] * I[2])
+                total_light = (total_light[0] + added[0], total_light[1] + added[1], total_light[2] + added[2])
+                if split and vertex > 0:
+                    _route(parts, k, first_lobe, diffused, added)
+            # what the surface emits, Le = ki Od
+            Le = emitted(materials, m)
+            if Le[0] != 0.0 or Le[1] != 0.0 or Le[2] != 0.0:
+                weight = 1.0
+                e = emitter_of[hit[1]]
+                if pdf > 0.0 and e >= 0:
+                    cos_y = fabs(dot(G, d))
+                    if cos_y > 0.0:
+                        p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * hit[0] * hit[0] / cos_y
+                        weight = _power_heuristic(pdf, p_light)
+                added = (T[0] * Le[0] * weight, T[1] * Le[1] * weight, T[2] * Le[2] * weight)
+                total_light = (total_light[0] + added[0], total_light[1] + added[1], total_light[2] + added[2])
+                if primary:
+                    _add(terms, k, INTRINSIC_SLOT, added)
+                elif split:
+                    _route(parts, k, first_lobe, diffused, added)
+            if last:
+                break
+            w = _lobes(materials, m)
+            total = w[0] + w[1] + w[2]
+            if total <= 0.0:
+                break
+            # next-event estimation of the emitters: a point on one, uniform over its area
+            if w[0] > 0.0 and emitters.shape[0] > 0:
+                e = _pick(emitters, _uniform(key, sample_index, base + 5))
+                sample = _emitter_point(emitters, e, _uniform(key, sample_index, base + 2),
+                                        _uniform(key, sample_index, base + 3))
+                L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
+                distance2 = dot(L, L)
+                distance = sqrt(distance2)
+                margin = 2.0 * OFFSET * (1.0 + max(fabs(sample[0][0]), fabs(sample[0][1]), fabs(sample[0][2])))
+                if distance > 2.0 * margin:
+                    L = (L[0] / distance, L[1] / distance, L[2] / distance)
+                    cos_x = dot(N, L)
+                    cos_y = fabs(dot(sample[1], L))
+                    if cos_x > 0.0 and cos_y > 0.0 and sees(triangles, p, G, sample[0], margin, spheres, planes):
+                        p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
+                        p_bounce = w[0] / total * cos_x / _PI
+                        Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
+                        a = albedo(materials, m)
+                        # throughput (kd Od / pi) Le cos_x / p_light, weighted against the bounce
+                        scale = cos_x / (_PI * p_light) * _power_heuristic(p_light, p_bounce)
+                        added = (T[0] * a[0] * Le[0] * scale, T[1] * a[1] * Le[1] * scale,
+                                 T[2] * a[2] * Le[2] * scale)
+                        total_light = (total_light[0] + added[0], total_light[1] + added[1],
+                                       total_light[2] + added[2])
+                        if primary:
+                            _add(terms, k, AMBIENT_SLOT, added)
+                            _add(parts, k, _INDIRECT, added)
+                        elif split:
+                            _route(parts, k, first_lobe, True, added)
+            if vertex == max_depth and emitters.shape[0] == 0 and sky_dark:
+                break                               # what lies beyond adds nothing
+            # the bounce: one lobe, chosen by its weight
+            pdf = 0.0
+            u = _uniform(key, sample_index, base + 4) * total
+            if u < w[0]:
+                L = _cosine_direction(N, _uniform(key, sample_index, base), _uniform(key, sample_index, base + 1))
+                a = albedo(materials, m)
+                scale = total / w[0]
+                T = (T[0] * a[0] * scale, T[1] * a[1] * scale, T[2] * a[2] * scale)
+                pdf = w[0] / total * max(dot(N, L), 0.0) / _PI
+                lobe = _DIFFUSE
             else:
-                L = (-V[0], -V[1], -V[2])
-                if not open_surface[k]:
-                    if geometric[k, 0] * V[0] + geometric[k, 1] * V[1] + geometric[k, 2] * V[2] > 0.0:
-                        bent = refract(V, N, 1.0 / materials[m, _IOR])      # entering
-                    else:
-                        bent = refract(V, N, materials[m, _IOR])
-                    L = bent[0]
-                lobes[k] = _TRANSMITTED
-            throughput[k, 0] *= total
-            throughput[k, 1] *= total
-            throughput[k, 2] *= total
-        if split:
+                if u < w[0] + w[1]:
+                    L = reflect(V, N)
+                    lobe = _MIRROR
+                else:
+                    L = (-V[0], -V[1], -V[2])
+                    if not where[4]:
+                        if dot(G, V) > 0.0:
+                            bent = refract(V, N, 1.0 / materials[m, _IOR])      # entering
+                        else:
+                            bent = refract(V, N, materials[m, _IOR])
+                        L = bent[0]
+                    lobe = _TRANSMITTED
+                T = (T[0] * total, T[1] * total, T[2] * total)
             if vertex == 0:
-                first_lobe[k] = lobes[k]
-            if lobes[k] == _DIFFUSE:
-                diffused[k] = True
-        if vertex >= _ROULETTE:
-            survive = min(1.0, max(throughput[k, 0], throughput[k, 1], throughput[k, 2]))
-            if survive < 1.0:
-                if _uniform(key, sample_index, base + 6) >= survive:
-                    lobes[k] = _NONE
-                    continue
-                throughput[k, 0] /= survive
-                throughput[k, 1] /= survive
-                throughput[k, 2] /= survive
-        o = offset_origin(p, (geometric[k, 0], geometric[k, 1], geometric[k, 2]), L)
-        origins[k, 0], origins[k, 1], origins[k, 2] = o[0], o[1], o[2]
-        dirs[k, 0], dirs[k, 1], dirs[k, 2] = L[0], L[1], L[2]
+                first_lobe = lobe
+            if lobe == _DIFFUSE:
+                diffused = True
+            if vertex >= _ROULETTE:
+                survive = min(1.0, max(T[0], T[1], T[2]))
+                if survive < 1.0:
+                    if _uniform(key, sample_index, base + 6) >= survive:
+                        break
+                    T = (T[0] / survive, T[1] / survive, T[2] / survive)
+            o = offset_origin(p, G, L)
+            d = L
+        light[k, 0], light[k, 1], light[k, 2] = total_light[0], total_light[1], total_light[2]
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _add(sums: cython.double[:, :, ::1], q: cython.Py_ssize_t, slot: cython.Py_ssize_t, added: vec3) -> cython.void:
+    """sums[q, slot] += added."""
+    sums[q, slot, 0] += added[0]
+    sums[q, slot, 1] += added[1]
+    sums[q, slot, 2] += added[2]
 
 
 @cython.cfunc
@@ -482,23 +542,9 @@ def _route(parts: cython.double[:, :, ::1], q: cython.Py_ssize_t, first: cython.
     """Light that reached path q beyond its primary hit: to the part of the lobe it left that
     hit by, and to INDIRECT if it has taken a diffuse bounce."""
     part: cython.Py_ssize_t = _INTEGRAL if first == _DIFFUSE else (_REFLECTED if first == _MIRROR else _TRANSMITTED_PART)
-    parts[q, part, 0] += added[0]
-    parts[q, part, 1] += added[1]
-    parts[q, part, 2] += added[2]
+    _add(parts, q, part, added)
     if diffused:
-        parts[q, _INDIRECT, 0] += added[0]
-        parts[q, _INDIRECT, 1] += added[1]
-        parts[q, _INDIRECT, 2] += added[2]
-
-
-def route(parts: cython.double[:, :, ::1], path: cython.longlong[::1], first_lobe: cython.schar[::1],
-          diffused: cython.uchar[::1], light: cython.double[:, ::1], integral: cython.bint):
-    """``_route`` for many: light (n, 3) that reached paths ``path`` (n,) beyond their primary
-    hits, with their first lobes and diffuse flags (n,); ``integral``: it came by the integral
-    itself (next-event estimation of an emitter), so it is INDIRECT whatever the flag."""
-    k: cython.Py_ssize_t
-    for k in range(path.shape[0]):
-        _route(parts, path[k], first_lobe[k], diffused[k] or integral, (light[k, 0], light[k, 1], light[k, 2]))
+        _add(parts, q, _INDIRECT, added)
 
 
 def emitter_table(packed):

@@ -14,8 +14,10 @@ the background. ``max_depth`` d bounds a path: light reaches the eye after at mo
 reflections or refractions, so vertices 0 .. d are shaded and vertex d + 1 only adds what it
 emits.
 
-The wavefront goes as the ray tracer's: one sample pass over a tile of pixels at a time, every
-step one compiled call, one Embree query or a few NumPy operations over all its paths.
+A sample pass goes over a tile of pixels at a time, and each path of a tile lives its whole life
+in one compiled loop (``paths.trace_paths``): the camera ray, the hits, emission, the lights and
+next-event estimation with their shadow rays, the bounce and Russian roulette, on every core
+without the GIL, the ray queries asked of Embree from inside the loop (``queries``).
 """
 
 from typing import NamedTuple
@@ -23,12 +25,11 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import packed as pk
-from ..model import AMBIENT, FACTORS, albedo_arrays, shade, term_count
+from ..model import AMBIENT, FACTORS, term_count
 from ..packed import camera_frame
 from ..progress import progress_bar
 from . import paths
-from . import rays as rk
-from .geometry import Geometry, Surface, tile_size
+from .geometry import Geometry, tile_size
 
 class PathTraced(NamedTuple):
     """A path-traced image, flattened to (H*W, ...), each value the mean over the samples.
@@ -87,12 +88,13 @@ class PathTracer:
         self.samples, self.bad, self.first_bad = 0, 0, -1
         pixels = end - self.offset
         self.sum, self.square = np.zeros((pixels, 3)), np.zeros((pixels, 3))
-        if aovs:
-            self.terms = np.zeros((pixels, term_count(packed.n_lights), 3))
-            self.parts = np.zeros((pixels, paths.PARTS, 3))
-            self.factors = np.zeros((pixels, packed.n_lights, FACTORS))
-            self.normal, self.albedo = np.zeros((pixels, 3)), np.zeros((pixels, 3))
-            self.depth, self.hits = np.zeros(pixels), np.zeros(pixels)
+        self.ambient = np.ascontiguousarray(packed.ambient, dtype=np.float64)
+        count = pixels if aovs else 0           # the AOVs' sums, (0, ...) without them
+        self.terms = np.zeros((count, term_count(packed.n_lights), 3))
+        self.parts = np.zeros((count, paths.PARTS, 3))
+        self.factors = np.zeros((count, packed.n_lights, FACTORS))
+        self.normal, self.albedo = np.zeros((count, 3)), np.zeros((count, 3))
+        self.depth, self.hits = np.zeros(count), np.zeros(count)
 
     def trace(self, count=1, quiet=True, stop=None):
         """Add ``count`` sample passes (each one path per pixel) to the sums. ``stop()``, if
@@ -138,85 +140,31 @@ class PathTracer:
                           self.albedo / hits, depth, self.hits / n[:, 0])
 
     def _trace_tile(self, s, first, size, lights):
-        """Sample pass s of the sums' pixels first .. first + size - 1: one path each, to the end."""
-        packed, geometry, aovs, max_depth = self.packed, self.geometry, self.aovs, self.max_depth
-        pixels = np.arange(first, first + size)
-        keys, jitter = np.empty(size, np.uint64), np.empty((size, 2))
-        paths.path_keys(packed.seed, s, pixels + self.offset, keys, jitter)
-        origins, dirs = np.empty((size, 3)), np.empty((size, 3))
-        rk.primary_rays(self.offset + first, self.width, self.height, jitter, self.frame, packed.camera.orthographic,
-                        origins, dirs)
+        """Sample pass s of the sums' pixels first .. first + size - 1: one path each, to the
+        end, in one compiled loop (``paths.trace_paths``)."""
+        packed, geometry, aovs = self.packed, self.geometry, self.aovs
         tile = _Tile(size, packed.n_lights, aovs)
-        path = np.arange(size)                      # each ray's path, in the tile
-        throughput, pdfs = np.ones((size, 3)), np.zeros(size)
-        Ia = np.asarray(packed.ambient, dtype=np.float64)
-        emitters = len(self.emitters) > 0
-        for vertex in range(max_depth + 2):
-            last = vertex > max_depth
-            hit = geometry.closest_hit(origins, dirs)
-            surface = geometry.surfaces(_Rays(origins, dirs), hit)
-            if not last and (len(lights) or (aovs and vertex == 0)):
-                hits = np.flatnonzero(hit.prim >= 0)
-                at = surface if hits.size == path.size else Surface(*(np.take(a, hits, axis=0) for a in surface))
-                if aovs and vertex == 0:
-                    self._primary(pixels[hits], at)
-                if len(lights):
-                    self._lights(tile, path[hits], hits, vertex, at, lights, throughput[hits], first)
-            count = path.size
-            lobes, shadow_t = np.empty(count, np.int8), np.empty(count)
-            shadow_origins, shadow_dirs, shadow_light = np.empty((count, 3)), np.empty((count, 3)), np.empty((count, 3))
-            paths.step(vertex, last, self.background if vertex == 0 else Ia, s, keys, path, hit.prim, hit.t,
-                       surface.points, surface.normals, surface.views, surface.geometric,
-                       surface.open_surface.view(np.uint8), surface.material_ids, packed.materials, self.emitters,
-                       self.emitter_of, throughput, pdfs, origins, dirs, lobes, tile.light, shadow_origins,
-                       shadow_dirs, shadow_t, shadow_light, tile.terms, tile.parts, tile.first_lobe,
-                       tile.diffused.view(np.uint8))
-            if emitters and not last:
-                rows = np.flatnonzero(shadow_t > 0)
-                if rows.size:
-                    free = rows[~geometry.blocked(shadow_origins[rows], shadow_dirs[rows], shadow_t[rows])]
-                    tile.add(path[free], shadow_light[free], vertex, free, integral=True)
-            if last or (vertex == max_depth and not emitters and not Ia.any()):
-                break                               # what lies beyond adds nothing
-            keep = np.flatnonzero(lobes != paths.NONE)
-            if keep.size == 0:
-                break
-            if keep.size < count:
-                path, keys, throughput, pdfs = path[keep], keys[keep], throughput[keep], pdfs[keep]
-                origins, dirs = origins[keep], dirs[keep]
-                tile.keep(keep)
-        self._add_tile(pixels, tile)
+        rows = slice(first, first + size) if aovs else slice(0)
+        vis = np.empty((size if self.shadows else 0, len(lights)))
+        paths.trace_paths(self.offset + first, self.width, self.height, self.frame, packed.camera.orthographic,
+                          packed.seed, s, self.max_depth, self.shadows, geometry.triangles.address,
+                          packed.triangles, packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8),
+                          packed.material_ids, packed.spheres, packed.sphere_material_ids, packed.planes,
+                          packed.plane_material_ids, geometry.triangle_kt, geometry.transparent, geometry.sphere_kt,
+                          geometry.plane_kt, packed.materials, self.direct_materials, self.ambient, self.background,
+                          lights, geometry.sample_bounds(lights), self.emitters, self.emitter_of, vis, tile.light,
+                          tile.terms, tile.parts, self.factors[rows], self.normal[rows], self.albedo[rows],
+                          self.depth[rows], self.hits[rows])
+        self._add_tile(first, size, tile)
 
-    def _lights(self, tile, path, rows, vertex, surface, lights, throughput, first):
-        """The scene's lights at the paths' vertices (the rays ``rows`` of this step),
-        shaded by the model, shadowed; the tile starts at pixel ``first``."""
-        packed = self.packed
-        vis = (self.geometry.visibility(surface.points, surface.normals, surface.geometric, lights)
-               if self.shadows else None)
-        primary = self.aovs and vertex == 0
-        terms, factors = shade(surface.points, surface.normals, surface.views, surface.material_ids,
-                               self.direct_materials, np.zeros(3), lights, packed.n_lights, vis=vis,
-                               split=primary, factors=primary)
-        if primary:
-            tile.terms[path] += terms
-            tile.add(path, throughput * terms.sum(axis=1), vertex, rows, slot=None)
-            self.factors[first + path] += factors
-        else:
-            tile.add(path, throughput * terms[:, 0], vertex, rows)
-
-    def _primary(self, pixels, surface):
-        """The geometric AOVs of primary hits."""
-        self.normal[pixels] += surface.normals
-        self.depth[pixels] += self.packed.camera.depth(surface.points)
-        self.albedo[pixels] += albedo_arrays(self.packed.materials, surface.material_ids)
-        self.hits[pixels] += 1
-
-    def _add_tile(self, pixels, tile):
+    def _add_tile(self, first, size, tile):
+        """The finite paths' light (and AOVs) into the sums; the others counted and left out."""
+        pixels = slice(first, first + size)
         light = tile.light
         bad = ~np.isfinite(light).all(axis=1)
         if bad.any():
             if self.first_bad < 0:
-                self.first_bad = self.offset + int(pixels[np.argmax(bad)])
+                self.first_bad = self.offset + first + int(np.argmax(bad))
             self.bad += int(bad.sum())
             light[bad] = 0.0
         self.sum[pixels] += light
@@ -227,40 +175,12 @@ class PathTracer:
             self.parts[pixels] += tile.parts
 
 
-class _Rays(NamedTuple):
-    origins: np.ndarray
-    dirs: np.ndarray
-
-
 class _Tile:
-    """The light of one tile's paths (one per pixel), and with AOVs its terms at the primary
-    hits and its parts (paths.PARTS); the lobe each ray's path left its primary hit by and
-    whether it has taken a diffuse bounce travel with the rays (``keep`` follows them)."""
+    """The light of one tile's paths (one per pixel), and with AOVs their terms at the primary
+    hits and their parts (paths.PARTS), before they join the sums."""
 
     def __init__(self, size, n_lights, aovs):
-        self.aovs = aovs
-        self.light = np.zeros((size, 3))
         count = size if aovs else 0
+        self.light = np.zeros((size, 3))
         self.terms = np.zeros((count, term_count(n_lights), 3))
         self.parts = np.zeros((count, paths.PARTS, 3))
-        self.first_lobe, self.diffused = np.zeros(count, np.int8), np.zeros(count, bool)
-
-    def keep(self, index):
-        if self.aovs:
-            self.first_lobe, self.diffused = self.first_lobe[index], self.diffused[index]
-
-    def add(self, path, light, vertex, rows, slot=AMBIENT, integral=False):
-        """Add light (n, 3) to the paths ``path`` (n,), the rays ``rows`` of this step. At
-        the primary vertex it goes to term ``slot`` (None: the caller keeps the terms), later
-        to the part of the lobe the path first took; ``integral``: it came by the integral."""
-        self.light[path] += light
-        if not self.aovs:
-            return
-        if vertex == 0:
-            if slot is not None:
-                self.terms[path, slot] += light
-            if integral:
-                self.parts[path, paths.INDIRECT] += light
-            return
-        paths.route(self.parts, path, np.ascontiguousarray(self.first_lobe[rows]),
-                    np.ascontiguousarray(self.diffused[rows]).view(np.uint8), np.ascontiguousarray(light), integral)

@@ -6,6 +6,8 @@ cdef hit_t closest(size_t triangles, Py_ssize_t n_triangles, vec3 o, vec3 d, dou
                    double[:, ::1] planes) noexcept nogil
 cdef bint blocked(size_t triangles, vec3 o, vec3 d, double t_max, double[:, ::1] spheres,
                   double[:, ::1] planes) noexcept nogil
+cdef bint sees(size_t triangles, vec3 p, vec3 G, vec3 y, double margin, double[:, ::1] spheres,
+               double[:, ::1] planes) noexcept nogil
 cdef void point_visibility(size_t triangles, vec3 p, vec3 N, vec3 G, double[:, ::1] lights, double[:, ::1] bounds,
                            double[:, ::1] spheres, double[::1] sphere_kt, double[:, ::1] planes,
                            double[::1] plane_kt, double[::1] triangle_kt, bint transparent,

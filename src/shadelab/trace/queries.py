@@ -13,10 +13,12 @@ kt, 0 past MAX_CROSSINGS of them.
 from __future__ import annotations
 
 import cython
+from cython.cimports.libc.math import sqrt
 from cython.cimports.shadelab.model import INF, incident, incident_t
 from cython.cimports.shadelab.trace.embree import triangle_blocked, triangle_hit
 from cython.cimports.shadelab.trace.rays import offset_origin
 from cython.cimports.shadelab.trace.shapes import nearest_shape, shape_visibility
+from cython.cimports.shadelab.vec import dot
 from cython.parallel import prange
 
 if not cython.compiled:
@@ -50,6 +52,27 @@ def blocked(triangles: cython.size_t, o: vec3, d: vec3, t_max: cython.double, sp
     if nearest_shape(o, d, spheres, planes, 0, t_max, -1)[1] >= 0:
         return True
     return triangle_blocked(triangles, o, d, t_max)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def sees(triangles: cython.size_t, p: vec3, G: vec3, y: vec3, margin: cython.double, spheres: cython.double[:, ::1],
+         planes: cython.double[:, ::1]) -> cython.bint:
+    """Whether nothing lies between the surface point p (geometric normal G) and the point y
+    on another surface, but for the last ``margin`` before y. The ray leaves from p moved off
+    its surface and is aimed from there at y, so that it ends short of y's own surface however
+    far the offset moved it (aimed from p, a ray whose offset carried it towards y further
+    than the margin would meet y's surface and count it as a blocker)."""
+    o: vec3 = (y[0] - p[0], y[1] - p[1], y[2] - p[2])
+    o = offset_origin(p, G, o)
+    d: vec3 = (y[0] - o[0], y[1] - o[1], y[2] - o[2])
+    distance: cython.double = sqrt(dot(d, d))
+    if distance <= margin:
+        return True
+    d = (d[0] / distance, d[1] / distance, d[2] / distance)
+    return not blocked(triangles, o, d, distance - margin, spheres, planes)
 
 
 @cython.cfunc

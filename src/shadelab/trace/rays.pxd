@@ -2,6 +2,7 @@
 from shadelab.vec cimport vec3
 
 ctypedef (vec3, double, vec3, double) bounce_t     # R, weight along R, T, weight along T
+ctypedef (vec3, vec3, vec3, vec3, bint, long long) hit_surface_t   # p, N, V, G, open, material
 
 cdef double OFFSET
 cdef Py_ssize_t CENTER, RADIUS, CORNER, NORMAL, KR, KT, IOR
@@ -9,3 +10,11 @@ cdef signed char PRIMARY, REFLECTED, TRANSMITTED
 
 cpdef vec3 offset_origin(vec3 p, vec3 G, vec3 d) noexcept nogil
 cpdef (vec3, bint) refract(vec3 V, vec3 N, double eta) noexcept nogil
+cdef (vec3, vec3) camera_ray(Py_ssize_t pixel, Py_ssize_t width, Py_ssize_t height, double fx, double fy,
+                             double[:, ::1] frame, bint ortho) noexcept nogil
+cdef hit_surface_t surface_at(vec3 o, vec3 d, double t, Py_ssize_t i, double b1, double b2,
+                              double[:, :, ::1] triangles, double[:, :, ::1] vertex_normals,
+                              double[:, ::1] face_normals, unsigned char[::1] two_sided,
+                              long long[::1] triangle_materials, double[:, ::1] spheres,
+                              long long[::1] sphere_materials, double[:, ::1] planes,
+                              long long[::1] plane_materials) noexcept nogil

@@ -1,5 +1,5 @@
 """Rays of the ray tracer, compiled: primary rays, hit records to surface points, the offset off
-a surface, mirror and refracted rays, shadow rays, and the sums of each bounce into its pixels.
+a surface, mirror and refracted rays, and the sums of each bounce into its pixels.
 
 A ray is an origin o and a unit direction d, its points o + t d for t > 0. A hit record is
 (t, prim, b1, b2) as in the rasterizer's buffer, over one id space for all a ray can hit:
@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import cython
 from cython.cimports.libc.math import fabs, sqrt
-from cython.cimports.shadelab.model import incident, incident_t, reflect, surface_point, surface_t
+from cython.cimports.shadelab.model import reflect, surface_point, surface_t
 from cython.cimports.shadelab.vec import dot, normalize
 from cython.parallel import prange
 
 from .. import packed as pk
 
 if not cython.compiled:        # C types that rays.pxd declares for the compiler
-    vec3 = bounce_t = tuple
+    vec3 = bounce_t = hit_surface_t = tuple
 
 # Shadow acne, and a mirror that sees itself: a ray leaving a surface point computed in finite
 # precision can hit that same surface at t ~ 0. Every ray that leaves a surface starts
@@ -40,43 +40,43 @@ CENTER, RADIUS, CORNER, NORMAL = pk.CENTER, pk.RADIUS, pk.CORNER, pk.NORMAL
 KR, KT, IOR = pk.KR, pk.KT, pk.IOR
 
 
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def camera_ray(pixel: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cython.Py_ssize_t, fx: cython.double,
+               fy: cython.double, frame: cython.double[:, ::1], ortho: cython.bint) -> tuple[vec3, vec3]:
+    """(o, d): the ray through (fx, fy) in [0, 1)^2 within pixel ``pixel`` (row-major), the
+    compiled form of ``Camera.rays``. frame : (5, 3) from ``packed.camera_frame``: the eye
+    position, the right, up and forward unit vectors, and (sx, sy, 0), the half-width and
+    half-height of the image at unit distance (perspective) or in scene units (orthographic)."""
+    a: cython.double = (2.0 * (pixel % width + fx) / width - 1.0) * frame[4, 0]
+    b: cython.double = (1.0 - 2.0 * (pixel // width + fy) / height) * frame[4, 1]
+    if ortho:
+        return ((frame[0, 0] + a * frame[1, 0] + b * frame[2, 0], frame[0, 1] + a * frame[1, 1] + b * frame[2, 1],
+                 frame[0, 2] + a * frame[1, 2] + b * frame[2, 2]), (frame[3, 0], frame[3, 1], frame[3, 2]))
+    return ((frame[0, 0], frame[0, 1], frame[0, 2]),
+            normalize((frame[3, 0] + a * frame[1, 0] + b * frame[2, 0], frame[3, 1] + a * frame[1, 1] + b * frame[2, 1],
+                       frame[3, 2] + a * frame[1, 2] + b * frame[2, 2])))
+
+
 def primary_rays(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cython.Py_ssize_t,
                  jitter: cython.double[:, ::1], frame: cython.double[:, ::1], ortho: cython.bint,
                  origins: cython.double[:, ::1], dirs: cython.double[:, ::1]):
-    """Rays through pixels first, first + 1, ... (row-major), the compiled form of
-    ``Camera.rays`` (the reference that tests compare it with).
-
-    jitter : (P, 2) offsets in [0, 1) within each pixel, or empty for the pixel centres.
-    frame : (5, 3) from ``packed.camera_frame``: the eye position, the right, up and forward
-    unit vectors, and (sx, sy, 0), the half-width and half-height of the image at unit
-    distance (perspective) or in scene units (orthographic). Writes origins, dirs (P, 3).
-    """
+    """``camera_ray`` through pixels first, first + 1, ... (row-major) into origins, dirs (P, 3),
+    at jitter (P, 2) within each pixel, or at the pixel centres where jitter is empty."""
     k: cython.Py_ssize_t
-    c: cython.Py_ssize_t
-    pixel: cython.Py_ssize_t
     fx: cython.double
     fy: cython.double
-    a: cython.double
-    b: cython.double
-    d: vec3
+    ray: tuple[vec3, vec3]
     jittered: cython.bint = jitter.shape[0] > 0
     for k in prange(origins.shape[0], nogil=True):
-        pixel = first + k
         fx, fy = 0.5, 0.5
         if jittered:
             fx, fy = jitter[k, 0], jitter[k, 1]
-        a = (2.0 * (pixel % width + fx) / width - 1.0) * frame[4, 0]
-        b = (1.0 - 2.0 * (pixel // width + fy) / height) * frame[4, 1]
-        if ortho:
-            for c in range(3):
-                origins[k, c] = frame[0, c] + a * frame[1, c] + b * frame[2, c]
-                dirs[k, c] = frame[3, c]
-        else:
-            d = normalize((frame[3, 0] + a * frame[1, 0] + b * frame[2, 0],
-                           frame[3, 1] + a * frame[1, 1] + b * frame[2, 1],
-                           frame[3, 2] + a * frame[1, 2] + b * frame[2, 2]))
-            origins[k, 0], origins[k, 1], origins[k, 2] = frame[0, 0], frame[0, 1], frame[0, 2]
-            dirs[k, 0], dirs[k, 1], dirs[k, 2] = d[0], d[1], d[2]
+        ray = camera_ray(first + k, width, height, fx, fy, frame, ortho)
+        origins[k, 0], origins[k, 1], origins[k, 2] = ray[0][0], ray[0][1], ray[0][2]
+        dirs[k, 0], dirs[k, 1], dirs[k, 2] = ray[1][0], ray[1][1], ray[1][2]
 
 
 @cython.ccall
@@ -211,26 +211,25 @@ def spawn_secondary(points: cython.double[:, ::1], normals: cython.double[:, ::1
                 j = j + 1
 
 
-def hit_surfaces(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t: cython.double[::1],
-                 prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1],
-                 triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
-                 face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
-                 triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
-                 sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
-                 plane_materials: cython.longlong[::1], points: cython.double[:, ::1],
-                 normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                 open_surface: cython.uchar[::1], material_ids: cython.longlong[::1]):
-    """Hit records -> surface points, shading normals N (turned to face V), views V = -d,
-    geometric normals (outward on closed surfaces), open-surface flags, material ids; the rows
-    of misses (prim -1) are left as they are.
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def surface_at(o: vec3, d: vec3, t: cython.double, i: cython.Py_ssize_t, b1: cython.double, b2: cython.double,
+               triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
+               face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
+               triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
+               sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
+               plane_materials: cython.longlong[::1]) -> hit_surface_t:
+    """The surface at hit (t, prim i, b1, b2) of the ray o + t d: (p, N, V, G, open, material),
+    the shading normal N turned to face V = -d, G the geometric normal (outward on closed
+    surfaces), whether the surface is open, and its material row.
 
     Triangles go through ``model.surface_point``, every one taken as two-sided so that N faces
     the ray, and with the ray's direction in the place of an orthographic camera's forward, so
     that V = -d."""
     n_triangles: cython.Py_ssize_t = triangles.shape[0]
     n_spheres: cython.Py_ssize_t = spheres.shape[0]
-    k: cython.Py_ssize_t
-    i: cython.Py_ssize_t
     s: cython.Py_ssize_t
     q: cython.Py_ssize_t
     where: surface_t
@@ -241,45 +240,59 @@ def hit_surfaces(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t:
     h: vec3
     r: cython.double
     above: cython.double
+    if i < n_triangles:
+        where = surface_point(i, b1, b2, True, triangles, vertex_normals, face_normals, True, o, d, True)
+        return (where[0], where[1], where[2], (face_normals[i, 0], face_normals[i, 1], face_normals[i, 2]),
+                two_sided[i] != 0, triangle_materials[i])
+    V = (-d[0], -d[1], -d[2])
+    h = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2])
+    if i < n_triangles + n_spheres:
+        # the point back on the sphere, along the outward normal G from its centre
+        s = i - n_triangles
+        G = normalize((h[0] - spheres[s, CENTER], h[1] - spheres[s, CENTER + 1], h[2] - spheres[s, CENTER + 2]))
+        r = spheres[s, RADIUS]
+        p = (spheres[s, CENTER] + r * G[0], spheres[s, CENTER + 1] + r * G[1], spheres[s, CENTER + 2] + r * G[2])
+        N = G
+        if dot(G, V) < 0.0:
+            N = (-G[0], -G[1], -G[2])
+        return p, N, V, G, False, sphere_materials[s]
+    # the point back in the rectangle's plane
+    q = i - n_triangles - n_spheres
+    G = (planes[q, NORMAL], planes[q, NORMAL + 1], planes[q, NORMAL + 2])
+    above = ((h[0] - planes[q, CORNER]) * G[0] + (h[1] - planes[q, CORNER + 1]) * G[1]
+             + (h[2] - planes[q, CORNER + 2]) * G[2])
+    p = (h[0] - above * G[0], h[1] - above * G[1], h[2] - above * G[2])
+    N = G
+    if dot(G, V) < 0.0:
+        N = (-G[0], -G[1], -G[2])
+    return p, N, V, G, True, plane_materials[q]
+
+
+def hit_surfaces(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t: cython.double[::1],
+                 prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1],
+                 triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
+                 face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
+                 triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
+                 sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
+                 plane_materials: cython.longlong[::1], points: cython.double[:, ::1],
+                 normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
+                 open_surface: cython.uchar[::1], material_ids: cython.longlong[::1]):
+    """``surface_at`` of every hit record into points, normals, views, geometric normals,
+    open-surface flags and material ids; the rows of misses (prim -1) are left as they are."""
+    k: cython.Py_ssize_t
+    where: hit_surface_t
     for k in prange(prim.shape[0], nogil=True):
-        i = prim[k]
-        if i < 0:
+        if prim[k] < 0:
             continue
-        if i < n_triangles:
-            where = surface_point(i, b1[k], b2[k], True, triangles, vertex_normals, face_normals, True,
-                                  (origins[k, 0], origins[k, 1], origins[k, 2]),
-                                  (dirs[k, 0], dirs[k, 1], dirs[k, 2]), True)
-            p, N, V = where[0], where[1], where[2]
-            G = (face_normals[i, 0], face_normals[i, 1], face_normals[i, 2])
-            open_surface[k] = two_sided[i]
-            material_ids[k] = triangle_materials[i]
-        else:
-            V = (-dirs[k, 0], -dirs[k, 1], -dirs[k, 2])
-            h = (origins[k, 0] - t[k] * V[0], origins[k, 1] - t[k] * V[1], origins[k, 2] - t[k] * V[2])
-            if i < n_triangles + n_spheres:
-                # the point back on the sphere, along the outward normal G from its centre
-                s = i - n_triangles
-                G = normalize((h[0] - spheres[s, CENTER], h[1] - spheres[s, CENTER + 1], h[2] - spheres[s, CENTER + 2]))
-                r = spheres[s, RADIUS]
-                p = (spheres[s, CENTER] + r * G[0], spheres[s, CENTER + 1] + r * G[1], spheres[s, CENTER + 2] + r * G[2])
-                open_surface[k] = False
-                material_ids[k] = sphere_materials[s]
-            else:
-                # the point back in the rectangle's plane
-                q = i - n_triangles - n_spheres
-                G = (planes[q, NORMAL], planes[q, NORMAL + 1], planes[q, NORMAL + 2])
-                above = ((h[0] - planes[q, CORNER]) * G[0] + (h[1] - planes[q, CORNER + 1]) * G[1]
-                         + (h[2] - planes[q, CORNER + 2]) * G[2])
-                p = (h[0] - above * G[0], h[1] - above * G[1], h[2] - above * G[2])
-                open_surface[k] = True
-                material_ids[k] = plane_materials[q]
-            N = G
-            if G[0] * V[0] + G[1] * V[1] + G[2] * V[2] < 0.0:
-                N = (-G[0], -G[1], -G[2])
-        points[k, 0], points[k, 1], points[k, 2] = p[0], p[1], p[2]
-        normals[k, 0], normals[k, 1], normals[k, 2] = N[0], N[1], N[2]
-        views[k, 0], views[k, 1], views[k, 2] = V[0], V[1], V[2]
-        geometric[k, 0], geometric[k, 1], geometric[k, 2] = G[0], G[1], G[2]
+        where = surface_at((origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]), t[k],
+                           prim[k], b1[k], b2[k], triangles, vertex_normals, face_normals, two_sided,
+                           triangle_materials, spheres, sphere_materials, planes, plane_materials)
+        points[k, 0], points[k, 1], points[k, 2] = where[0][0], where[0][1], where[0][2]
+        normals[k, 0], normals[k, 1], normals[k, 2] = where[1][0], where[1][1], where[1][2]
+        views[k, 0], views[k, 1], views[k, 2] = where[2][0], where[2][1], where[2][2]
+        geometric[k, 0], geometric[k, 1], geometric[k, 2] = where[3][0], where[3][1], where[3][2]
+        open_surface[k] = where[4]
+        material_ids[k] = where[5]
 
 
 def add_hits(pixels: cython.longlong[::1], weights: cython.double[::1], branches: cython.schar[::1],
