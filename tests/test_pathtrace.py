@@ -44,6 +44,36 @@ def test_furnace_sums_rho_to_the_k_times_E_over_d_plus_2_reflections(box, max_de
     assert_allclose(image, expected, rtol=0.15)
 
 
+def separate_furnace(rho, E, max_depth, samples, size=32):
+    """A room of six two-sided planes that meet at its edges, holding a turned box standing on
+    the floor and a sphere near the middle: every surface kd Od = rho, ki Od = E."""
+    walls = []
+    for axis in range(3):
+        for sign in (-1, 1):
+            normal = np.zeros(3)
+            normal[axis] = sign
+            walls.append(Plane(point=-2 * normal, normal=normal, size=4, material="m"))
+    return Scene(render=RenderSettings(width=size, height=size, renderer="pathtrace", samples=samples,
+                                       max_depth=max_depth),
+                 camera=Camera(position=[0.3, 0.5, 1.8], look_at=[0, -1, -1], fov=80),
+                 materials={"m": Material(color=1, kd=rho, ks=0, ka=0, ki=E)},
+                 objects=walls + [Box(center=[0.5, -1.4, 0.3], size=[1, 1.2, 0.8], rotate=[0, 30, 0], material="m"),
+                                  Sphere(center=[0, 0, -0.5], radius=0.7, material="m")])
+
+
+def test_a_furnace_of_separate_objects_loses_nothing_at_their_edges_and_contacts():
+    """Next-event estimation aimed at an emitter point must not count that emitter's own surface
+    as a blocker (it did where the shadow ray's offset carried it further towards the point than
+    the point's margin: 0.12 % was lost here, 8 standard errors)."""
+    rho, E, max_depth = 0.5, 0.25, 1
+    image, aovs = shadelab.render(separate_furnace(rho, E, max_depth, samples=512), aovs=True, progress=False)
+    expected = E * (1 - rho ** (max_depth + 2)) / (1 - rho)
+    paths_count = image.size / 3 * 512
+    standard_error = np.sqrt(aovs["variance"].mean() / paths_count) / expected
+    assert standard_error < 2e-4
+    assert abs(image.mean() / expected - 1) < 4 * standard_error
+
+
 def test_furnace_converges_to_E_over_1_minus_rho():
     rho, E = 0.6, 0.1
     image = shadelab.render(furnace(rho, E, 64, samples=128), progress=False)
@@ -291,6 +321,17 @@ def test_a_geometry_takes_other_materials_without_building_its_shapes_again():
     b = PathTracer(glass, 40, 30, max_depth=2)
     a.trace(2), b.trace(2)
     assert np.array_equal(a.result().color, b.result().color)
+
+
+def test_any_tiling_gives_the_same_image():
+    scene = lit_scene(max_depth=3, samples=3)
+    packed = shadelab.pack(scene, "pathtrace")
+    images = []
+    for tile in (None, 37, 1000):
+        tracer = PathTracer(packed, 40, 30, max_depth=3, tile=tile)
+        tracer.trace(3)
+        images.append(tracer.result().color)
+    assert np.array_equal(images[0], images[1]) and np.array_equal(images[0], images[2])
 
 
 def test_a_stopped_tracer_goes_on_from_where_it_stopped():
