@@ -347,3 +347,16 @@ def test_a_stopped_tracer_goes_on_from_where_it_stopped():
     assert not tracer.stopped and tracer.samples == 3
     assert np.array_equal(tracer.result().color.reshape(30, 40, 3),
                           shadelab.render(scene, renderer="pathtrace", max_depth=1, progress=False))
+
+def test_sobols_second_component_is_the_direction_numbers_of_its_definition():
+    """Each bit k of the index adds direction number v_k, v_0 = 1/2 and v_(k+1) = v_k xor v_k / 2."""
+    def by_directions(i):
+        v, r = 0x80000000, 0
+        while i:
+            if i & 1:
+                r ^= v
+            i, v = i >> 1, v ^ (v >> 1)
+        return r
+    pure = importlib.import_module(load_pure().__name__ + ".trace.paths")
+    for i in [0, 1, 2, 3, 5, 255, 256, 65535, 123456789, 2 ** 31, 2 ** 32 - 1]:
+        assert pure._sobol(i, 1) == by_directions(i), i

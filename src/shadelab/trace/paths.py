@@ -158,17 +158,18 @@ def _owen(x: cython.uint, seed: cython.uint) -> cython.uint:
 @cython.inline
 @cython.nogil
 def _sobol(i: cython.uint, component: cython.int) -> cython.uint:
-    """Point i of Sobol's (0, 2)-sequence: component 0 (van der Corput's radical inverse) or 1."""
-    if component == 0:
-        return _reverse(i)
-    v: cython.uint = 0x80000000
-    r: cython.uint = 0
-    while i:
-        if i & 1:
-            r ^= v
-        i >>= 1
-        v ^= v >> 1
-    return r
+    """Point i of Sobol's (0, 2)-sequence: component 0 (van der Corput's radical inverse) or 1.
+
+    Component 1's generator matrix is Pascal's triangle mod 2: bit j of the radical inverse is
+    the sum mod 2 of the bits k of i with C(k, j) odd, which by Lucas's theorem are the k whose
+    bits hold j's. That sum over supersets takes one step per bit of the bit index (five)."""
+    if component == 1:
+        i ^= (i >> 1) & 0x55555555
+        i ^= (i >> 2) & 0x33333333
+        i ^= (i >> 4) & 0x0F0F0F0F
+        i ^= (i >> 8) & 0x00FF00FF
+        i ^= (i >> 16) & 0x0000FFFF
+    return _reverse(i)
 
 
 @cython.cfunc
