@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 import shadelab
-from shadelab.explore.state import default_scene
+from shadelab.explore.lessons import default_scene
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

@@ -16,8 +16,10 @@ from PIL import Image as PILImage
 import shadelab
 from shadelab.explore import link, lessons, upload, views
 from shadelab.explore.session import Session, apply
-from shadelab.explore.state import (MAX_MESSAGE, MAX_UPLOAD_MESSAGE, ExplorerState, controls, default_scene,
-                                    parse_message)
+from shadelab.explore.controls import controls
+from shadelab.explore.lessons import default_scene
+from shadelab.explore.protocol import MAX_MESSAGE, MAX_UPLOAD, MAX_UPLOAD_MESSAGE, parse_message
+from shadelab.explore.state import ExplorerState
 from shadelab.explore.turns import Turns
 from shadelab.figures import FIGURES
 from shadelab.image import encode
@@ -217,7 +219,7 @@ def test_a_link_rounds_the_camera_and_opens_scene_files_by_name(state, tmp_path)
     ("scene=missing.toml", "missing.toml: scene: cannot read the file: no such file or directory"),
     ("scene=[1]", "scene: expected the path of a scene file, got [1]"),
     ("lights=99", "lights: expected a number of lights from 0 to 16, got 99"),
-    ("lights=2&lights[3].type=spot", "lights: no such index 3 (there are 2)"),
+    ("lights=2&lights[3].type=spot", "lights[3]: no such light (the scene has 2)"),
     ("view=glossy", 'view: expected one of image | ambient | diffuse | specular | normal | n_dot_l | r_dot_v | fatt '
                     '| spot | clipped | depth, got "glossy"'),
     ("gain=3", "gain: expected one of 1, 2, 4, 8, 16, 32, got 3"),
@@ -227,9 +229,9 @@ def test_a_link_rounds_the_camera_and_opens_scene_files_by_name(state, tmp_path)
     ("ambient.intensity=NaN", "ambient.intensity: expected a finite number, got NaN"),
     ("render.width=[[[[1]]]]", "render.width: nested too deeply (at most 3 levels)"),
     ("a=1&a=2", "a: given twice"),
-    ("bogus=1", "bogus: unknown field (expected ambient.intensity, render.*, radiosity.*, camera.*, "
+    ("bogus=1", "bogus: unknown field (expected one of ambient.intensity, render.*, radiosity.*, camera.*, "
                 "materials.NAME.*, lights[J].*, objects[K].*, objects[*].subdivisions)"),
-    ("materials.left.ks%0A=1", '"materials.left.ks\\n": unknown field (expected ambient.intensity, render.*, '
+    ("materials.left.ks%0A=1", '"materials.left.ks\\n": unknown field (expected one of ambient.intensity, render.*, '
                                'radiosity.*, camera.*, materials.NAME.*, lights[J].*, objects[K].*, objects[*].subdivisions)'),
     ("&".join(["view=image"] * 300), "query: more than 256 fields"),
     ("view=" + "i" * 9000, "query: too long (9005 characters, at most 8192)")])
@@ -327,7 +329,7 @@ def test_the_upload_caps(monkeypatch):
         with pytest.raises(shadelab.SceneError) as error:
             uploads.check(given)
         assert str(error.value) == text
-    assert MAX_UPLOAD_MESSAGE > 4 * shadelab.explore.state.MAX_UPLOAD // 3
+    assert MAX_UPLOAD_MESSAGE > 4 * MAX_UPLOAD // 3
 
 
 @pytest.mark.parametrize("named, text", [

@@ -17,7 +17,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import shadelab
-from shadelab.explore.state import MESSAGES, ExplorerState, default_scene, parse_message
+from shadelab.explore.lessons import default_scene
+from shadelab.explore.protocol import MESSAGES, parse_message
+from shadelab.explore.state import ExplorerState
 from shadelab.scene.file import dump_scene, parse_scene
 
 pytest.importorskip("starlette", reason="the explorer's server needs the explore extra (pip install .[explore])")

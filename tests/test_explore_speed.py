@@ -19,7 +19,10 @@ from shadelab import raster
 from shadelab.explore import probe as probing
 from shadelab.explore import views
 from shadelab.explore.probe import probe
-from shadelab.explore.state import CAPS, Display, ExplorerState, default_scene
+from shadelab.explore.caps import CAPS
+from shadelab.explore.display import Display
+from shadelab.explore.lessons import default_scene
+from shadelab.explore.state import ExplorerState
 from shadelab.raster.shadows import visibility_at
 
 

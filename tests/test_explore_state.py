@@ -16,8 +16,11 @@ from shadelab.cli import main
 from shadelab.image import aov_picture
 from shadelab.explore import progressive, views
 from shadelab.explore.probe import probe
-from shadelab.explore.state import (Display, ExplorerState, controls, default_scene, named_materials,
-                                    parse_message)
+from shadelab.explore.controls import controls
+from shadelab.explore.display import Display
+from shadelab.explore.lessons import default_scene
+from shadelab.explore.protocol import parse_message
+from shadelab.explore.state import ExplorerState, named_materials
 from shadelab.image import encode
 
 
@@ -138,9 +141,9 @@ def test_identical_materials_are_packed_again_rather_than_patched_wrongly(tmp_pa
     ("materials.left.ks", 2, "materials.left.ks: must be between 0 and 1, got 2"),
     ("materials.left.ks", "high", "materials.left.ks: expected a number"),
     ("materials.left.shininess", 3, "materials.left.shininess: unknown key"),
-    ("materials.nowhere.ks", 0.1, 'no material named "nowhere"'),
+    ("materials.nowhere.ks", 0.1, 'materials.nowhere: no material named "nowhere" (known: "left", "center", "right")'),
     ("lights[0].attenuation", [0, 0, 0], "lights[0].attenuation: expected [c1, c2, c3]"),
-    ("lights[3].intensity", 1, "lights: no such index 3"),
+    ("lights[3].intensity", 1, "lights[3]: no such light (the scene has 1)"),
     ("render.shading", "smooth", "render.shading: expected one of"),
     ("objects[0].material", "gold", 'objects[0].material: unknown material "gold"'),
     ("ambient.intensity", -1, "ambient.intensity: each channel must be at least 0"),

@@ -19,7 +19,7 @@ from PIL import Image as PILImage
 
 import shadelab
 from shadelab.explore import frontend, views
-from shadelab.explore.state import default_scene
+from shadelab.explore.lessons import default_scene
 from shadelab.image import encode
 
 pytest.importorskip("anywidget", reason="the notebook's explorer needs the explore extra (pip install .[explore])")

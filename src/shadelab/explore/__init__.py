@@ -14,8 +14,10 @@ folder the explorer opens scene files in. It returns the widget (``notebook.Expl
 
 ``shadelab explore [scene.toml]`` serves the same explorer to a web browser (``server.py``, who
 may drive it in ``access.py``). The page (``static/``, bundled for the notebook by
-``frontend.py``) talks to one ``Session`` per page (``session.py``) of an ``ExplorerState``
-(``state.py``), with lessons (``lessons.py``), links (``link.py``) and uploads (``upload.py``);
+``frontend.py``) talks to one ``Session`` per page (``session.py``) in the messages of
+``protocol.py``; the session's ``ExplorerState`` (``state.py``) holds the scene, edited within
+the caps of ``caps.py``, and what the page shows (``display.py``), under the controls of
+``controls.py``, with lessons (``lessons.py``), links (``link.py``) and uploads (``upload.py``);
 all sessions share one render thread (``turns.py``) that draws the pictures (``views.py``,
 ``progressive.py``); ``probe.py`` explains one pixel.
 

@@ -1,5 +1,5 @@
-"""Who may drive the explorer: requests that name this server, from its own page, with the
-session's token.
+"""Who may drive the explorer, and which files it reads: requests that name this server, from
+its own page, with the session's token; files inside the root folder (``confined``).
 
 Under DNS rebinding a page of another site reaches 127.0.0.1 with that site's name in ``Host``
 and ``Origin``, so comparing the two proves nothing. Instead every request must name this
@@ -9,16 +9,17 @@ can put an address in ``Host``), a WebSocket must come with an ``Origin`` of tha
 as must any request that is not GET or HEAD, and every request but those of the page's
 static files (code and styles, the same for every session) must carry the session's token,
 ``?token=`` in the address the server prints, a random secret that the page passes on to its
-WebSocket (as Jupyter's token). Whatever is refused gets a 403 and one line saying why.
+WebSocket (as Jupyter's token). Whatever is refused gets a 403 and one line saying why
+(``server.guarded``).
 """
 
 import ipaddress
 import re
 import secrets
+from pathlib import Path
 from urllib.parse import parse_qs
 
-from starlette.responses import PlainTextResponse
-from starlette.websockets import WebSocket
+from ..scene.fields import SceneError, quoted
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 WILDCARDS = ("0.0.0.0", "::")
@@ -88,29 +89,6 @@ class Access:
         return hosts + ([f"any IP address:{self.port}"] if self.any_address else [])
 
 
-def guarded(app, access):
-    """The ASGI ``app`` behind ``access``: a refused HTTP request gets a 403 and its reason, a
-    refused WebSocket the same as its handshake's answer."""
-
-    async def guard(scope, receive, send):
-        if scope["type"] not in ("http", "websocket"):
-            return await app(scope, receive, send)
-        reason = access.refusal(scope)
-        if reason is None:
-            return await app(scope, receive, send)
-        response = PlainTextResponse(reason + "\n", status_code=403, headers={"Cache-Control": "no-store"})
-        if scope["type"] == "http":
-            return await response(scope, receive, send)
-        websocket = WebSocket(scope, receive, send)
-        await websocket.receive()                       # the connect message
-        if "websocket.http.response" in scope.get("extensions", {}):
-            await websocket.send_denial_response(response)
-        else:
-            await websocket.close(code=1008, reason=reason[:120])
-
-    return guard
-
-
 def _is_address(name):
     try:
         ipaddress.ip_address(name)
@@ -122,3 +100,16 @@ def _is_address(name):
 def _shown(text):
     """A header's value quoted on one line, at most 80 characters of it."""
     return repr(text[:80] + ("..." if len(text) > 80 else ""))
+
+
+def confined(root, path, field, shown=None):
+    """``path`` (relative to ``root`` unless absolute) resolved, refused unless inside ``root``
+    (and refused if it holds a character that is not printable, a NUL or a line break)."""
+    if any(not c.isprintable() for c in str(path)):
+        raise SceneError(f"refused: {quoted(shown or path)} holds a character that is not printable", field)
+    root = Path(root).resolve()
+    resolved = (root / path).resolve()
+    if not resolved.is_relative_to(root):
+        raise SceneError(f"refused: {quoted(shown or path)} is outside the scene folder {quoted(root)} "
+                         "(the explorer reads no file outside it)", field)
+    return resolved

@@ -5,7 +5,8 @@ figure's caption and the fields its panels vary (``Figure.varies``), which the p
 A lesson is named as its figure (``slide14_specular``); ``{"op": "lesson", "name": ...,
 "panel": k}`` opens the scene of panel k (in reading order, default 0; a panel of a difference
 of two scenes is not one) with the panel's shading mode and the term it shows. Stepping
-through the lessons, and through each lesson's panels, walks the lecture.
+through the lessons, and through each lesson's panels, walks the lecture. The explorer opens on
+the first panel of slide 14's (``default_scene``).
 """
 
 import dataclasses
@@ -13,7 +14,21 @@ import functools
 
 from ..figures import FIGURES
 from ..scene.fields import SceneError
-from .state import VIEWS, named_materials, shown_value, value_of
+from .display import VIEWS
+from .protocol import shown_value
+from .state import named_materials, value_of
+
+DEFAULT_SUBDIVISIONS = 2    # of the default scene's spheres: 320 triangles, facets a class can see
+
+
+def default_scene():
+    """The lecture's three spheres with the first row of slide 14's parameters (the specular
+    figure): ka = 0.4, ks = 0.8 and n = 20, 5, 40 from left to right, Ia = 0.5, IL = 0.8; each
+    sphere of DEFAULT_SUBDIVISIONS (320 triangles), so that flat shading shows its facets and
+    Gouraud its Mach bands beside Phong (as in the section 9.5 figure)."""
+    scene = FIGURES["slide14_specular"]().rows[0][0].scene
+    return dataclasses.replace(scene, objects=[dataclasses.replace(obj, subdivisions=DEFAULT_SUBDIVISIONS)
+                                               for obj in scene.objects])
 
 
 def listing():

@@ -16,11 +16,14 @@ that is refused. An uploaded scene has no link (None): it is on no one else's di
 import json
 from urllib.parse import parse_qsl, quote
 
+from ..scene.edit import field_name, locate
 from ..scene.fields import SceneError
 from ..scene.file import RGB_KEYS, file_fields
 from . import lessons
-from .state import (DISPLAY_KEYS, MAX_LIGHTS, MAX_WHOLE, UPLOADED, ExplorerState, check_json, field_name, parse_json,
-                    part_of, shown_value, value_of)
+from .caps import MAX_LIGHTS
+from .display import DISPLAY_KEYS
+from .protocol import MAX_WHOLE, check_json, parse_json, shown_value
+from .state import UPLOADED, ExplorerState, value_of
 
 MAX_LINK = 8192             # characters of a link's query string
 MAX_LINK_FIELDS = 256       # its key=value pairs
@@ -47,8 +50,7 @@ def query(state):
         pairs.append(("lights", len(scene.lights)))
         _light_count(scratch, len(scene.lights), "lights")
     for fields in _fields(scene):
-        part = part_of(scene, fields[0])[0]
-        if part is not None and part is part_of(scratch.scene, fields[0])[0]:
+        if fields[0] != "ambient.intensity" and locate(scene, fields[0]).part is locate(scratch.scene, fields[0]).part:
             continue                # a part left as it was opened (edits replace parts, never change them)
         for field in fields:
             value = _rounded(field, value_of(scene, field))

@@ -29,7 +29,8 @@ import anywidget
 from ..scene.fields import SceneError
 from .frontend import bundle
 from .session import Session
-from .state import ExplorerState, default_scene
+from .lessons import default_scene
+from .state import ExplorerState
 from .turns import Turns
 
 MAX_WAITING = 256       # messages of a widget's page waiting for its session before more are refused

@@ -28,7 +28,8 @@ from ..scene.fields import SceneError
 from ..scene.lights import LIGHT_TYPES
 from ..scene.material import SPECULAR_MODELS
 from .progressive import PROGRESSIVE, refinement
-from .state import Display, jsonable
+from .display import Display
+from .protocol import jsonable
 from .views import RAY_TILE, finished, kept_buffer
 
 # The names of the terms, by renderer where they differ from the lecture's local model's.

@@ -27,7 +27,7 @@ import numpy as np
 from ..rendering import path_traced_image, radiosity_image
 from ..scene.fields import SceneError
 from ..scene.scene import SHADING_MODES
-from .state import Display
+from .display import Display
 from .views import IMAGE_VIEWS, framed, image_and_aovs, term_picture
 
 PROGRESSIVE = ("pathtrace", "radiosity")       # the renderers whose pictures refine

@@ -4,7 +4,7 @@ Each WebSocket carries one page's ``Session`` (``session.py``: the messages, the
 frames, the render thread all pages share): the page's JSON messages arrive as text messages,
 the session's replies go out as text messages and its frames as binary ones. Only this
 server's own page may drive it (``access.py``: the Host, the Origin and the session's token).
-A message may be MAX_MESSAGE characters long, an upload's MAX_UPLOAD_MESSAGE (``state.py``).
+A message may be MAX_MESSAGE characters long, an upload's MAX_UPLOAD_MESSAGE (``protocol.py``).
 """
 
 import contextlib
@@ -18,15 +18,17 @@ import webbrowser
 from pathlib import Path
 
 from starlette.applications import Starlette
-from starlette.responses import FileResponse
+from starlette.responses import FileResponse, PlainTextResponse
 from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from ..scene.fields import SceneError
-from .access import Access, guarded
+from .access import Access
 from .session import PageGone, Session
-from .state import MAX_UPLOAD_MESSAGE, ExplorerState
+from .lessons import default_scene
+from .protocol import MAX_UPLOAD_MESSAGE
+from .state import ExplorerState
 from .turns import Turns
 
 STATIC = Path(__file__).parent / "static"
@@ -84,6 +86,29 @@ def create_app(state_factory, access, on_ready=None):
     return guarded(app, access)
 
 
+def guarded(app, access):
+    """The ASGI ``app`` behind ``access``: a refused HTTP request gets a 403 and its reason, a
+    refused WebSocket the same as its handshake's answer."""
+
+    async def guard(scope, receive, send):
+        if scope["type"] not in ("http", "websocket"):
+            return await app(scope, receive, send)
+        reason = access.refusal(scope)
+        if reason is None:
+            return await app(scope, receive, send)
+        response = PlainTextResponse(reason + "\n", status_code=403, headers={"Cache-Control": "no-store"})
+        if scope["type"] == "http":
+            return await response(scope, receive, send)
+        websocket = WebSocket(scope, receive, send)
+        await websocket.receive()                       # the connect message
+        if "websocket.http.response" in scope.get("extensions", {}):
+            await websocket.send_denial_response(response)
+        else:
+            await websocket.close(code=1008, reason=reason[:120])
+
+    return guard
+
+
 def serve(scene_path=None, host="127.0.0.1", port=0, open_browser=True, out=sys.stdout):
     """Serve the explorer for the scene file at ``scene_path`` (None: the lecture's slide-14
     spheres, with the current folder as the root) until interrupted (Ctrl-C); the address it
@@ -114,8 +139,6 @@ def serve(scene_path=None, host="127.0.0.1", port=0, open_browser=True, out=sys.
 def prepared(scene, root=None):
     """The template every page's state copies: of a scene file (its folder the root), or of a
     Scene (default: the lecture's slide-14 spheres) with ``root`` (default: the current folder)."""
-    from .state import default_scene
-
     if isinstance(scene, (str, Path)):
         template = ExplorerState.from_file(scene)
     else:

@@ -46,7 +46,10 @@ from ..scene.fields import SceneError
 from ..scene.file import dump_scene
 from . import lessons, link, progressive, views
 from .probe import probe
-from .state import PER_LIGHT, SPLIT_BY_LIGHT, UPLOADED, Display, controls, jsonable, parse_message
+from .controls import controls
+from .display import PER_LIGHT, SPLIT_BY_LIGHT, Display
+from .protocol import jsonable, parse_message
+from .state import UPLOADED
 from .upload import Uploads
 
 PREVIEW_ABOVE_S = 1 / 60    # a full frame slower than a hand's 60 events a second: drag at half resolution

@@ -7,9 +7,10 @@ by its scene-file path and gives the new value::
     {"op": "set", "field": "lights[0].attenuation", "value": [1, 0.1, 0]}
     {"op": "set", "field": "render.shading", "value": "gouraud"}
 
-The part is rebuilt through its own constructor, so a bad value is refused with the same
-SceneError a scene file would get (``materials.left.ks: must be between 0 and 1, got 2``) and
-the state stays as it was. Parts are replaced, never changed in place, so a snapshot taken for a
+The path is read and the part rebuilt through its own constructor by ``scene/edit.py``, within
+the explorer's caps (``caps.py``), so a bad value is refused with the same SceneError a scene
+file would get (``materials.left.ks: must be between 0 and 1, got 2``) and the state stays as
+it was; a mesh's path is confined to the root folder (``access.py``). Parts are replaced, never changed in place, so a snapshot taken for a
 render stays valid while later edits arrive.
 
 Besides the edits, ``display`` says what the page shows (and the device pixels it has for the
@@ -25,72 +26,29 @@ packs again.
 """
 
 import dataclasses
-import json
-import math
-import sys
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from ..model import FACTOR_NAMES
 from ..packed import PackedScene, pack, packing
-from ..scene.edit import FIELD_PATH, rebuilt
+from ..scene.edit import FORMS as SCENE_FORMS
+from ..scene.edit import edited, field_value, locate, rebuilt
 from ..scene.fields import SceneError, quoted
-from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
+from ..scene.file import file_fields, load_scene, parse_scene
 from ..scene.lights import LIGHT_TYPES, PointLight
-from ..scene.material import BOUNDS, SPECULAR_MODELS, Material
-from ..scene.objects import MeshObject, Plane, Sphere
-from ..scene.scene import GAMMAS, RENDERERS, SHADING_MODES, RenderSettings, Scene
+from ..scene.material import Material
+from ..scene.objects import Sphere
+from ..scene.scene import SHADING_MODES, Scene
 from ..vec import unit
+from .access import confined
+from .caps import CAPS, MAX_LIGHTS, check_cap, check_caps, samples_for
+from .display import DISPLAY_KEYS, GAINS, MAX_VIEWPORT, VIEWS, Display
+from .protocol import choice, jsonable, required, shown_value, unknown_operation
 
-# What a request may ask for: more would stall the page (and every other tab of the server).
-CAPS = {"width": 2048, "height": 2048, "samples": 64, "max_depth": 8, "depth": 8,
-        "subdivisions": 7, "segments": 2048, "tube_segments": 1024, "hemicube": 512}
-CAPS_BY_KIND = {(Plane, "subdivisions"): 512}
-MAX_LIGHTS = 16         # lights a page may add up to
-DEFAULT_SUBDIVISIONS = 2    # of the default scene's spheres: 320 triangles, facets a class can see
-MAX_VIEWPORT = 65536    # device pixels a page may say it has on a side (the picture stays within CAPS)
-SAMPLE_CAPS = {"raytrace": 16, "pathtrace": 4096}       # render.samples by renderer (others: the ray tracer's)
-PATH_SAMPLES = 256      # paths per pixel the path tracer refines to, at least, when the page switches to it
-
-VIEWS = ("image", "ambient", "diffuse", "specular", "normal", *FACTOR_NAMES, "clipped", "depth")
-PER_LIGHT = FACTOR_NAMES                                      # views that need one light
-SPLIT_BY_LIGHT = ("diffuse", "specular")                      # views of all lights or one
-GAINS = (1, 2, 4, 8, 16, 32)
-DISPLAY_KEYS = ("view", "light", "compare", "pair", "gain", "viewport")
-MAX_MESSAGE = 64 * 1024      # characters of a message
-MAX_UPLOAD = 16 * 1024 * 1024      # bytes of the files of one upload, together (and so of each)
-MAX_UPLOAD_FILES = 16              # files in one upload
-MAX_UPLOAD_MESSAGE = 4 * MAX_UPLOAD // 3 + MAX_MESSAGE     # characters of an upload's message (base64)
 ORBIT_MAX, PAN_MAX, ZOOM_MAX = 360, 10, 100      # one camera message's degrees, picture heights and factor
-MAX_NESTING = 3              # levels of lists and objects in a message, the message itself the first
-MAX_WHOLE = 2 ** 53          # the largest whole number of a message (every one up to it is exact as a float)
-# The keys each operation's message may hold, besides "op" and "seq" (the page's count of its
-# messages, given back in the replies).
-MESSAGES = {"set": ("field", "value", "preview"), "display": DISPLAY_KEYS, "add_light": (),
-            "remove_light": ("index",), "open": ("path",), "reset": (), "probe": ("x", "y", "shading"),
-            "scene_toml": (), "png": (), "camera": ("orbit", "pan", "zoom", "reset", "preview"),
-            "lessons": (), "lesson": ("name", "panel"), "upload": ("files",), "link": ("query",), "hello": ()}
 ALL_SUBDIVISIONS = "objects[*].subdivisions"      # the field of every sphere's tessellation at once
-
-
-
-@dataclasses.dataclass(frozen=True)
-class Display:
-    """What the page shows: the final image or one term (``view``, of light ``light`` or all
-    lights when None), or with ``compare`` flat, Gouraud and Phong side by side and the
-    difference of the shading modes ``pair`` times ``gain``. ``viewport``: the device pixels
-    (width, height) the page has for the picture, or None (the scene's own render size)."""
-
-    view: str = "image"
-    light: int | None = None
-    compare: bool = False
-    pair: tuple = ("gouraud", "phong")
-    gain: int = 4
-    viewport: tuple | None = None
-
-
+FORMS = f"{SCENE_FORMS}, {ALL_SUBDIVISIONS}"      # the fields ``ExplorerState.set`` takes
 SAVED = ("scene", "packed", "display", "initial", "initial_packed", "initial_display", "base")   # ExplorerState.saved
 UPLOADED = ("upload",)      # the base of a scene the page uploaded
 
@@ -167,7 +125,7 @@ class ExplorerState:
         controls must be rebuilt (a light added, removed or of another kind, a scene opened)."""
         op = message.get("op")
         if op == "set":
-            return self.set(_required(message, "field", str), _required(message, "value", object))
+            return self.set(required(message, "field", str), required(message, "value", object))
         if op == "display":
             self.set_display(**{k: message[k] for k in DISPLAY_KEYS if k in message})
             return False
@@ -177,13 +135,13 @@ class ExplorerState:
             self._replace_scene(lights=self.scene.lights + [PointLight(position=[2, 2, 2], intensity=0.5)])
             return True
         if op == "remove_light":
-            index = self._index(_required(message, "index", int), self.scene.lights, "lights")
+            index = self._index(required(message, "index", int), self.scene.lights, "lights")
             self._replace_scene(lights=self.scene.lights[:index] + self.scene.lights[index + 1:])
             if self.display.light is not None and self.display.light >= len(self.scene.lights):
                 self.display = dataclasses.replace(self.display, light=None)
             return True
         if op == "open":
-            self.open(_required(message, "path", str))
+            self.open(required(message, "path", str))
             return True
         if op == "reset":
             self.reset()
@@ -191,7 +149,7 @@ class ExplorerState:
         if op == "camera":
             self.move_camera(**{k: message[k] for k in ("orbit", "pan", "zoom", "reset") if k in message})
             return message.get("preview") is not True      # the camera's controls show where it went
-        raise _unknown_operation(op)
+        raise unknown_operation(op)
 
     def move_camera(self, orbit=None, pan=None, zoom=None, reset=None):
         """Turn the camera about look_at (``orbit``: [yaw, pitch] degrees, Camera.orbit), move it
@@ -229,44 +187,28 @@ class ExplorerState:
                 raise SceneError("the scene has no sphere", field)
             objects = list(scene.objects)
             for i in spheres:
-                objects[i] = _rebuilt(objects[i], "subdivisions", value, f"objects[{i}]")
+                check_cap(objects[i], "subdivisions", value, f"objects[{i}].subdivisions")
+                objects[i] = rebuilt(objects[i], {"subdivisions": value}, f"objects[{i}]")
             self._replace_scene(objects=objects)
             return False
-        match = FIELD_PATH.fullmatch(field)
-        if not match:
-            raise SceneError("unknown field (expected ambient.intensity, render.*, radiosity.*, camera.*, "
-                             f"materials.NAME.*, lights[J].*, objects[K].*, {ALL_SUBDIVISIONS})", field_name(field))
-        many, index, key, material, material_key, single, single_key = match.groups()
-        if single:
-            part = getattr(scene, single)
-            new = _rebuilt(part, single_key, value, single)
-            if single_key == "renderer":
-                new = _samples_for(new)
-            self._replace_scene(**{single: new})
-            return single_key == "renderer"             # each renderer's own controls come and go
-        if material is not None:
-            if material not in scene.materials:
-                raise SceneError(f'no material named "{material}"', field)
-            old = scene.materials[material]
-            new = _rebuilt(old, material_key, value, f"materials.{material}")
-            self._replace_scene(materials={**scene.materials, material: new}, patch_material=(material, new))
-            return False
-        parts = getattr(scene, many)
-        index = self._index(int(index), parts, many)
-        where = f"{many}[{index}]"
-        if many == "lights":
-            new = _light_of_kind(parts[index], value, where) if key == "type" else _rebuilt(parts[index], key, value, where)
+        at = locate(scene, field, FORMS)
+        if at.holder == "lights" and at.key == "type":
+            new = _light_of_kind(at.part, value, at.where)
         else:
-            new = self._object(parts[index], key, value, where)
-        self._replace_scene(**{many: parts[:index] + [new] + parts[index + 1:]})
-        return key in ("type", "material")
+            check_cap(at.part, at.key, value, f"{at.where}.{at.key}")
+            new = edited(at, value, lambda path: confined(self.root, path, f"{at.where}.path"))
+        if at.key == "renderer":
+            new = samples_for(new)
+        patch = (at.entry, new) if at.holder == "materials" else None
+        self._replace_scene(patch_material=patch, **at.changes(scene, new))
+        return at.key in ("type", "material", "renderer")      # the controls of another kind come and go
 
     def set_display(self, view=None, light=None, compare=None, pair=None, gain=None, viewport=None):
         """Change what the page shows; any argument left None keeps its value (light = "all"
         chooses all lights)."""
         display = self.display
         if view is not None:
-            display = dataclasses.replace(display, view=_choice(view, "view", VIEWS))
+            display = dataclasses.replace(display, view=choice(view, "view", VIEWS))
         if light is not None:
             if light == "all":
                 display = dataclasses.replace(display, light=None)
@@ -279,7 +221,7 @@ class ExplorerState:
         if pair is not None:
             if not isinstance(pair, list) or len(pair) != 2:
                 raise SceneError("expected two shading modes, as [\"gouraud\", \"phong\"]", "pair")
-            display = dataclasses.replace(display, pair=tuple(_choice(m, "pair", SHADING_MODES) for m in pair))
+            display = dataclasses.replace(display, pair=tuple(choice(m, "pair", SHADING_MODES) for m in pair))
         if gain is not None:
             if gain not in GAINS or isinstance(gain, bool):
                 raise SceneError(f"expected one of {', '.join(map(str, GAINS))}, got {gain!r}", "gain")
@@ -318,19 +260,6 @@ class ExplorerState:
 
     # --- the parts -------------------------------------------------------------------------
 
-    def _object(self, obj, key, value, where):
-        if key == "path":
-            if not isinstance(obj, MeshObject):
-                raise SceneError("only a mesh object has a path", f"{where}.path")
-            if not isinstance(value, str):
-                raise SceneError(f"expected the path of a mesh file, got {value!r}", f"{where}.path")
-            file = confined(self.root, value, f"{where}.path")
-            try:
-                return dataclasses.replace(obj, path=str(file), mesh=None)
-            except SceneError as error:
-                raise error.within(where) from None
-        return _rebuilt(obj, key, value, where)
-
     def _index(self, index, parts, name):
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(parts):
             raise SceneError(f"no such index {index!r} (there are {len(parts)})", name)
@@ -357,44 +286,12 @@ def value_of(scene, field):
     """The value (as ``jsonable`` gives it) of ``field`` in ``scene``, the field named as
     ``ExplorerState.set`` takes it (a light's ``type`` is its kind's name); a SceneError if
     ``scene`` has no such field."""
-    if field == "ambient.intensity":
-        return jsonable(scene.ambient)
-    part, key = part_of(scene, field)
-    kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
-    if key == "type" and type(part) in kinds:
-        return kinds[type(part)]
-    if part is None or key not in [f.name for f in file_fields(type(part))]:
-        raise SceneError("no such field in the scene", field)
-    return jsonable(getattr(part, key))
-
-
-def part_of(scene, field):
-    """(the part of ``scene`` that holds ``field``, the field's key in it): the part None when
-    ``scene`` has none of that name or index (and for ambient.intensity, which is no part)."""
-    match = FIELD_PATH.fullmatch(field)
-    if not match:
-        if field == "ambient.intensity":
-            return None, "intensity"
-        raise SceneError("unknown field", field_name(field))
-    many, index, key, material, material_key, single, single_key = match.groups()
-    if single:
-        return getattr(scene, single), single_key
-    if material is not None:
-        return scene.materials.get(material), material_key
-    parts = getattr(scene, many)
-    return (parts[int(index)] if int(index) < len(parts) else None), key
-
-
-def default_scene():
-    """The lecture's three spheres with the first row of slide 14's parameters (the specular
-    figure): ka = 0.4, ks = 0.8 and n = 20, 5, 40 from left to right, Ia = 0.5, IL = 0.8; each
-    sphere of DEFAULT_SUBDIVISIONS (320 triangles), so that flat shading shows its facets and
-    Gouraud its Mach bands beside Phong (as in the section 9.5 figure)."""
-    from ..figures import slide14_specular
-
-    scene = slide14_specular().rows[0][0].scene
-    return dataclasses.replace(scene, objects=[dataclasses.replace(obj, subdivisions=DEFAULT_SUBDIVISIONS)
-                                               for obj in scene.objects])
+    if field.endswith(".type"):
+        at = locate(scene, field, FORMS)
+        kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
+        if type(at.part) in kinds:
+            return kinds[type(at.part)]
+    return jsonable(field_value(scene, field))
 
 
 def named_materials(scene):
@@ -412,132 +309,6 @@ def named_materials(scene):
             obj = dataclasses.replace(obj, material=name)
         objects.append(obj)
     return dataclasses.replace(scene, materials=materials, objects=objects)
-
-
-def confined(root, path, field, shown=None):
-    """``path`` (relative to ``root`` unless absolute) resolved, refused unless inside ``root``
-    (and refused if it holds a character that is not printable, a NUL or a line break)."""
-    if any(not c.isprintable() for c in str(path)):
-        raise SceneError(f"refused: {quoted(shown or path)} holds a character that is not printable", field)
-    root = Path(root).resolve()
-    resolved = (root / path).resolve()
-    if not resolved.is_relative_to(root):
-        raise SceneError(f"refused: {quoted(shown or path)} is outside the scene folder {quoted(root)} "
-                         "(the explorer reads no file outside it)", field)
-    return resolved
-
-
-def parse_message(text):
-    """One text message of the page -> a dict with an "op" and only the keys of that operation
-    (``MESSAGES``), its numbers within what a float holds (a whole number within 2^53), nested
-    at most MAX_NESTING deep, at most MAX_MESSAGE characters long (an upload MAX_UPLOAD_MESSAGE);
-    a SceneError naming the field otherwise."""
-    if not isinstance(text, str):
-        raise SceneError("expected a text message holding a JSON object", "message")
-    if len(text) > MAX_UPLOAD_MESSAGE:
-        raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE}, an upload at most "
-                         f"{MAX_UPLOAD_MESSAGE})", "message")
-    try:
-        message = parse_json(text)
-    except json.JSONDecodeError as error:
-        raise SceneError(f"malformed JSON: {error}", "message") from None
-    except RecursionError:
-        raise SceneError(f"nested too deeply (at most {MAX_NESTING} levels)", "message") from None
-    if len(text) > MAX_MESSAGE and not (isinstance(message, dict) and message.get("op") == "upload"):
-        raise SceneError(f"too long ({len(text)} characters, at most {MAX_MESSAGE})", "message")
-    if not isinstance(message, dict) or not isinstance(message.get("op"), str):
-        raise SceneError('expected a JSON object with an "op", as {"op": "set", "field": ..., "value": ...}',
-                         "message")
-    op = message["op"]
-    if op not in MESSAGES:
-        raise _unknown_operation(op)
-    for key, value in message.items():
-        field = field_name(message["field"] if key == "value" and isinstance(message.get("field"), str) else key)
-        if key not in MESSAGES[op] and key not in ("op", "seq"):
-            raise SceneError(f"unknown key (expected one of {', '.join(('op', 'seq', *MESSAGES[op]))})", field)
-        check_json(value, field)
-    for key, kind in (("seq", int), ("preview", bool)):
-        if message.get(key) is not None and (not isinstance(message[key], kind) or
-                                              (kind is int and isinstance(message[key], bool))):
-            raise SceneError(f"expected {'a whole number' if kind is int else 'true or false'}, got "
-                             f"{shown_value(message[key])}", key)
-    if message.get("shading") is not None:
-        _choice(message["shading"], "shading", SHADING_MODES)
-    return message
-
-
-def parse_json(text):
-    """The value of JSON ``text``, a number that no float holds left as an _Unrepresentable (its
-    text) for ``check_json`` to refuse; json.JSONDecodeError or RecursionError otherwise."""
-    return json.loads(text, parse_int=_whole, parse_float=_real, parse_constant=_Unrepresentable)
-
-
-class _Unrepresentable(str):
-    """A number of a message that no float holds (its text), which ``check_json`` refuses."""
-
-
-def _whole(text):
-    digits = len(text.lstrip("-"))
-    return int(text) if digits <= 16 and abs(int(text)) <= MAX_WHOLE else _Unrepresentable(text)
-
-
-def _real(text):
-    value = float(text)
-    return value if math.isfinite(value) else _Unrepresentable(text)
-
-
-def check_json(value, field):
-    """SceneError naming ``field`` for a number in ``value`` that no float holds, or for
-    lists and objects nested deeper than MAX_NESTING (the message itself the first level)."""
-    stack = [(value, 2)]
-    while stack:
-        value, depth = stack.pop()
-        if isinstance(value, _Unrepresentable):
-            digits = len(value.lstrip("-"))
-            if value.lstrip("-").isdigit():
-                raise SceneError(f"a whole number of {digits} digits is too large to compute with "
-                                 f"(at most 2^53 = {MAX_WHOLE})", field)
-            if value[-1:].isdigit():
-                raise SceneError(f"{shown_value(str(value))} is too large a number (at most {sys.float_info.max:g})",
-                                 field)
-            raise SceneError(f"expected a finite number, got {value}", field)
-        if isinstance(value, (list, dict)):
-            if depth > MAX_NESTING:
-                raise SceneError(f"nested too deeply (at most {MAX_NESTING} levels)", field)
-            stack.extend((item, depth + 1) for item in (value.values() if isinstance(value, dict) else value))
-
-
-def field_name(name):
-    """``name`` (from a message) as an error names a field: itself where it is printable text,
-    else quoted (``"ks\\n"``, ``""``)."""
-    return name if name.isprintable() and name.strip() == name and name else quoted(name)
-
-
-def _unknown_operation(op):
-    return SceneError(f"unknown operation {shown_value(op)} (expected one of {', '.join(MESSAGES)})", "op")
-
-
-def shown_value(value):
-    """A value of a message as an error shows it, on one line: as JSON writes it (a string
-    quoted and escaped), at most 60 characters of it."""
-    text = value if isinstance(value, str) else json.dumps(value)
-    text = text[:60] + ("..." if len(text) > 60 else "")
-    return quoted(text) if isinstance(value, str) else text
-
-
-def _required(message, key, kind):
-    if key not in message:
-        raise SceneError("missing", key)
-    if not isinstance(message[key], kind) or (kind is int and isinstance(message[key], bool)):
-        raise SceneError(f"expected {'a whole number' if kind is int else 'a string'}, got "
-                         f"{shown_value(message[key])}", key)
-    return message[key]
-
-
-def _choice(value, field, options):
-    if not isinstance(value, str) or value not in options:
-        raise SceneError(f"expected one of {' | '.join(options)}, got {shown_value(value)}", field)
-    return value
 
 
 def _viewport(value):
@@ -570,49 +341,6 @@ def _moved(move, *args):
         raise error.within("camera") from None
 
 
-def _cap(part, key):
-    """The most the explorer allows for field ``key`` of ``part`` (None: no cap)."""
-    if isinstance(part, RenderSettings) and key == "samples":
-        return SAMPLE_CAPS.get(part.renderer, SAMPLE_CAPS["raytrace"])
-    return CAPS_BY_KIND.get((type(part), key), CAPS.get(key))
-
-
-def check_caps(scene):
-    """SceneError naming the first field of ``scene`` (a scene file the page opens) beyond what
-    the explorer allows (``CAPS``, ``MAX_LIGHTS``)."""
-    if len(scene.lights) > MAX_LIGHTS:
-        raise SceneError(f"the explorer allows at most {MAX_LIGHTS} lights, got {len(scene.lights)}", "lights")
-    parts = [(scene.render, "render"), (scene.radiosity, "radiosity")]
-    parts += [(part, f"{many}[{i}]") for many in ("lights", "objects") for i, part in enumerate(getattr(scene, many))]
-    for part, where in parts:
-        for f in file_fields(type(part)):
-            _check_cap(part, f.name, getattr(part, f.name), f"{where}.{f.name}")
-
-
-def _check_cap(part, key, value, field):
-    cap = _cap(part, key)
-    if cap is not None and isinstance(value, (int, float)) and not isinstance(value, bool) and value > cap:
-        raise SceneError(f"the explorer allows at most {cap}, got {value:g} (more would take too long to render)",
-                         field)
-
-
-def _samples_for(settings):
-    """``settings`` (of a renderer just chosen) with samples within its cap, and at least
-    PATH_SAMPLES for the path tracer."""
-    samples = min(settings.samples, _cap(settings, "samples"))
-    if settings.renderer == "pathtrace":
-        samples = max(samples, PATH_SAMPLES)
-    return dataclasses.replace(settings, samples=samples)
-
-
-def _rebuilt(part, key, value, where):
-    """``part`` with field ``key`` set to ``value``, through its constructor (its checks),
-    within the explorer's caps."""
-    check_known_keys({key: value}, [f.name for f in file_fields(type(part))], where)
-    _check_cap(part, key, value, f"{where}.{key}")
-    return rebuilt(part, {key: value}, where)
-
-
 def _light_of_kind(light, kind, where):
     """``light`` as another kind, keeping what the kinds share and placing what they do not."""
     if not isinstance(kind, str) or kind not in LIGHT_TYPES:
@@ -631,226 +359,3 @@ def _light_of_kind(light, kind, where):
         return cls(**{f.name: values[f.name] for f in file_fields(cls) if f.name in values})
     except SceneError as error:
         raise error.within(where) from None
-
-
-# --- the controls ----------------------------------------------------------------------------
-
-def _slider(name, top=None):
-    """(min, max) of a material coefficient's slider: its bounds (material.BOUNDS), at most
-    ``top`` where one is given (the typed value may go beyond, up to the bound)."""
-    low, high = BOUNDS[name]
-    return low, high if top is None else top if high is None else min(high, top)
-
-
-# How the page shows a field: its label in the lecture's notation, a hint, and its widget.
-# Widgets: number (min, max, step), int (min, max), choice (options), colour (Od, Os in [0, 1]),
-# intensity (an RGB light, >= 0: a level and a colour), vector (x, y, z), triple (named numbers),
-# optional (a number or, left empty, None: step).
-FIELD_LOOK = {
-    "ka": ("ka", "ambient reflection coefficient", "number", *_slider("ka"), 0.01),
-    "kd": ("kd", "diffuse reflection coefficient", "number", *_slider("kd"), 0.01),
-    "ks": ("ks", "specular reflection coefficient", "number", *_slider("ks"), 0.01),
-    "ki": ("ki", "intrinsic (emitted) intensity", "number", *_slider("ki", 20.0), 0.01),
-    "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "number", *_slider("n", 200), 1),
-    "kr": ("kr", "mirror reflection (ray tracer)", "number", *_slider("kr"), 0.01),
-    "kt": ("kt", "transmission (ray tracer)", "number", *_slider("kt"), 0.01),
-    "ior": ("ior", "index of refraction (ray tracer)", "number", 1, _slider("ior", 3)[1], 0.01),
-    "color": ("Od", "diffuse colour of the object", "colour"),
-    "specular_color": ("Os", "specular colour of the object", "colour"),
-    "specular": ("highlight", "(R.V)^n, the lecture's, or Blinn's (N.H)^n", "choice", SPECULAR_MODELS),
-    "intensity": ("IL", "intensity and colour of the light", "intensity", 0, 2, 0.01),
-    "position": ("position", "where the light is", "vector", -10, 10, 0.1),
-    "Camera.position": ("position", "where the eye is", "vector", -10, 10, 0.1),
-    "direction": ("direction", "the direction the light travels", "vector", -1, 1, 0.01),
-    "attenuation": ("c1 c2 c3", "fatt = min(1, 1 / (c1 + c2 d + c3 d^2))", "triple", 0, 2, 0.01),
-    "cutoff": ("cutoff", "half-angle of the spot's cone, degrees", "number", 0.5, 90, 0.5),
-    "exponent": ("p", "spot exponent: spot = (-L.D)^p inside the cone", "number", 0, 128, 1),
-    "radius": ("radius", "", "number", 0.01, 3, 0.01),
-    "samples": ("samples", "point lights the source is made of", "int", 1, CAPS["samples"]),
-    "start": ("start", "", "vector", -10, 10, 0.1),
-    "end": ("end", "", "vector", -10, 10, 0.1),
-    "shading": ("shading", "where the model is evaluated: per triangle, per vertex, per pixel", "choice",
-                SHADING_MODES),
-    "RenderSettings.width": ("width", "of the image", "int", 16, CAPS["width"]),
-    "RenderSettings.height": ("height", "of the image", "int", 16, CAPS["height"]),
-    "background": ("background", "", "colour"),
-    "gamma": ("encoding", "linear is the lecture's: pixel = I * 255", "choice", GAMMAS),
-    "fov": ("fov", "vertical field of view, degrees", "number", 1, 120, 0.5),
-    "projection": ("projection", "", "choice", ("perspective", "orthographic")),
-    "look_at": ("look at", "", "vector", -10, 10, 0.1),
-    "up": ("up", "", "vector", -1, 1, 0.01),
-    "subdivisions": ("tessellation", "subdivisions of the primitive into triangles", "int", 0, CAPS["subdivisions"]),
-    "spheres.subdivisions": ("tessellation", "of every sphere: 20 x 4^k triangles (1: 80, 3: 1,280, 5: 20,480)",
-                             "int", 0, CAPS["subdivisions"]),
-    "segments": ("segments", "tessellation around the axis", "int", 3, 512),
-    "tube_segments": ("tube segments", "tessellation around the tube", "int", 3, 256),
-    "center": ("center", "", "vector", -5, 5, 0.05),
-    "size": ("size", "", "vector", 0.05, 20, 0.05),
-    "point": ("point", "a point of the plane", "vector", -5, 5, 0.05),
-    "normal": ("normal", "", "vector", -1, 1, 0.01),
-    "translate": ("translate", "", "vector", -5, 5, 0.05),
-    "rotate": ("rotate", "degrees about x, y, z", "vector", -180, 180, 1),
-    "scale": ("scale", "", "vector", 0.05, 4, 0.05),
-    "max_depth": ("depth", "reflection and refraction bounces (ray tracer)", "int", 0, CAPS["max_depth"]),
-    "adc_bailout": ("adc bailout", "a mirror or refracted ray that would bring less than this share of its pixel "
-                    "is not traced", "number", 0, 0.05, 0.0001),
-    "RenderSettings.samples": ("samples", "rays per pixel (ray tracer)", "int", 1, SAMPLE_CAPS["raytrace"]),
-    "renderer": ("renderer", ("raster: scan-line; raytrace: shadows and mirrors; pathtrace and radiosity: "
-                              "the light other surfaces send"), "choice", RENDERERS),
-    "shadows": ("shadows", "shadow rays", "choice", (None, True, False),
-                ("the renderer's default", "on", "off")),
-    "seed": ("seed", "of the jittered samples", "int", 0, 1000),
-    "patch_size": ("patch size", "largest side of a patch, scene units (empty: 1/32 of the scene's diagonal)",
-                   "optional", 0.001),
-    "hemicube": ("hemicube", "pixels on a side of the hemicube's top face", "int", 8, CAPS["hemicube"]),
-    "tolerance": ("tolerance", "shoot until the unshot power is below this share of the emitted", "number"),
-    "max_shots": ("max shots", "stop after this many shots (empty: when converged)", "optional", 1),
-    "denoise": ("denoise", "Intel Open Image Denoise, guided by the albedo and the normals", "bool"),
-}
-# The unit shown after a field's number boxes.
-UNITS = {"cutoff": "\u00b0", "fov": "\u00b0", "rotate": "\u00b0", "RenderSettings.width": "px",
-         "RenderSettings.height": "px", "radius": "scene units", "patch_size": "scene units"}
-# How the path tracer and radiosity show a field where it means something else there.
-LOOK_IN = {
-    ("pathtrace", "RenderSettings.samples"): ("samples", "paths per pixel: the image refines up to this many",
-                                              "int", 1, SAMPLE_CAPS["pathtrace"]),
-    ("pathtrace", "max_depth"): ("depth", "light reaches the eye after at most depth + 1 reflections",
-                                 "int", 0, CAPS["max_depth"]),
-    ("pathtrace", "ki"): ("ki", "emission: the surface sends out radiance ki Od", "number", *_slider("ki", 20.0),
-                          0.01),
-    ("radiosity", "ki"): ("ki", "emission: the surface sends out radiance ki Od", "number", *_slider("ki", 20.0),
-                          0.01),
-    ("pathtrace", "ambient.intensity"): ("Ia", "radiance of the environment (what an escaping path sees)"),
-    ("radiosity", "ambient.intensity"): ("Ia", "radiance of the environment (where a hemicube sees nothing)"),
-}
-# The word shown beside a lecture symbol.
-SHORT = {"ka": "ambient", "kd": "diffuse", "ks": "specular", "ki": "intrinsic", "n": "exponent", "kr": "mirror",
-         "kt": "transmission", "ior": "refraction", "color": "diffuse colour", "specular_color": "specular colour",
-         "intensity": "light", "attenuation": "attenuation", "exponent": "spot exponent", "ambient.intensity": "ambient"}
-SHORT_IN = {("pathtrace", "ki"): "emission", ("radiosity", "ki"): "emission",
-            ("pathtrace", "ambient.intensity"): "environment", ("radiosity", "ambient.intensity"): "environment"}
-HIDDEN = {"near", "far", "ortho_height", "mesh"}
-TRACERS = ("raytrace", "pathtrace")
-# The controls that only some renderers use, and which: the others do not show them. The path
-# tracer and radiosity compute what Ia ka Od stands for (ka has no part there); the ray tracers
-# evaluate the model where a ray hits, whatever the shading mode.
-USED_BY = {"Material.kr": TRACERS, "Material.kt": TRACERS, "Material.ior": TRACERS,
-           "Material.ka": ("raster", "raytrace"), "RenderSettings.shading": ("raster", "radiosity"),
-           "RenderSettings.max_depth": TRACERS, "RenderSettings.adc_bailout": ("raytrace",), "RenderSettings.samples": TRACERS, "RenderSettings.seed": TRACERS,
-           "RenderSettings.denoise": ("pathtrace",)}
-# Controls in the lecture's order: the coefficients before the colours, the shading before the
-# image size, an object's material and tessellation before its placement.
-FIRST = ("ka", "kd", "ks", "n", "color", "specular_color", "specular", "position", "direction", "intensity",
-         "shading", "renderer", "shadows", "material", "subdivisions", "segments", "tube_segments")
-
-
-def controls(state):
-    """The page's controls, grouped: [{"title", "controls": [{"field", "label", "hint",
-    "widget", "value", ...}]}], built from the scene's own fields so every parameter has one
-    (those the scene's renderer uses, see ``USED_BY``)."""
-    scene = state.scene
-    renderer = scene.render.renderer
-    shading = _part_controls(scene.render, "render", renderer)
-    spheres = [obj for obj in scene.objects if isinstance(obj, Sphere)]
-    after = [i for i, control in enumerate(shading) if control["field"] == "render.shading"]
-    if spheres and after:         # what flat and Gouraud shading look like depends on the triangles
-        shading.insert(after[0] + 1, _control(ALL_SUBDIVISIONS, "subdivisions", spheres[0].subdivisions, renderer,
-                                              part_kind="spheres"))
-    groups = [{"title": "Shading and image", "controls": shading}]
-    if renderer == "radiosity":
-        groups.append({"title": "Radiosity", "controls": _part_controls(scene.radiosity, "radiosity", renderer)})
-    groups.append({"title": "Ambient light", "controls": [
-        _control("ambient.intensity", "intensity", scene.ambient, renderer, label="Ia",
-                 hint="intensity of the environment light")]})
-    kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
-    for j, light in enumerate(scene.lights):
-        kind = _control(f"lights[{j}].type", "type", kinds[type(light)], renderer, label="kind",
-                        options=tuple(LIGHT_TYPES))
-        groups.append({"title": f"Light {j}", "light": j,
-                       "controls": [kind] + _part_controls(light, f"lights[{j}]", renderer)})
-    for name, material in scene.materials.items():
-        users = [f"{type(o).__name__.lower()} {i}" for i, o in enumerate(scene.objects) if o.material == name]
-        groups.append({"title": f"Material \u201c{name}\u201d" + (f" ({', '.join(users)})" if users else ""),
-                       "controls": _part_controls(material, f"materials.{name}", renderer)})
-    for i, obj in enumerate(scene.objects):
-        rows = _part_controls(obj, f"objects[{i}]", renderer, options={"material": tuple(scene.materials)})
-        groups.append({"title": f"Object {i}: {type(obj).__name__.lower()}", "closed": True, "controls": rows})
-    groups.append({"title": "Camera", "closed": True, "controls": _part_controls(scene.camera, "camera", renderer)})
-    return groups
-
-
-def _part_controls(part, where, renderer, options=None):
-    rows = []
-    for f in sorted(file_fields(type(part)), key=lambda f: FIRST.index(f.name) if f.name in FIRST else len(FIRST)):
-        if f.name in HIDDEN or renderer not in USED_BY.get(f"{type(part).__name__}.{f.name}", (renderer,)):
-            continue
-        value = getattr(part, f.name)
-        choices = (options or {}).get(f.name)
-        if f.name == "material" and value is None:
-            continue
-        rows.append(_control(f"{where}.{f.name}", f.name, value, renderer, options=choices,
-                             part_kind=type(part).__name__))
-    return rows
-
-
-def _control(field, name, value, renderer, label=None, hint=None, options=None, part_kind=""):
-    look = next((LOOK_IN[renderer, key] for key in (f"{part_kind}.{name}", name, field) if (renderer, key) in LOOK_IN),
-                None)
-    if look is not None and len(look) == 2:         # a label and hint of its own, the widget as elsewhere
-        label, hint, look = look[0], look[1], None
-    look = look or FIELD_LOOK.get(f"{part_kind}.{name}", FIELD_LOOK.get(name))
-    if look and not options:
-        label, hint = label or look[0], hint or look[1]
-        widget, extra = look[2], look[3:]
-    else:
-        label, hint, extra = label or name.replace("_", " "), hint or "", ()
-        widget = "choice" if options else _widget_of(value)
-    short = next((table[key] for table, key in ((SHORT_IN, (renderer, field)), (SHORT_IN, (renderer, name)),
-                                                 (SHORT, field), (SHORT, name)) if key in table), "")
-    control = {"field": field, "label": label, "short": short if look else "",
-               "hint": hint, "widget": widget, "value": jsonable(value)}
-    if widget in ("number", "intensity", "vector", "triple"):
-        control.update(zip(("min", "max", "step"), extra))
-    elif widget == "int":
-        control.update(zip(("min", "max"), extra))
-    elif widget == "optional":
-        control.update(step=extra[0], integer=isinstance(extra[0], int))
-    elif widget == "choice":
-        control["options"] = list(options or extra[0])
-        if not options and len(extra) > 1:
-            control["labels"] = list(extra[1])
-    if widget == "triple":
-        control["names"] = ["c1", "c2", "c3"]
-    unit = UNITS.get(f"{part_kind}.{name}", UNITS.get(name))
-    if unit is not None:
-        control["unit"] = unit
-    return control
-
-
-def _widget_of(value):
-    if isinstance(value, bool):
-        return "bool"
-    if isinstance(value, (int, np.integer)):
-        return "int"
-    if isinstance(value, (float, np.floating)):
-        return "number"
-    if isinstance(value, np.ndarray) and value.ndim == 1:
-        return "vector"
-    return "text"
-
-
-def jsonable(value):
-    """``value`` with numpy arrays and numbers as lists and floats, ready for JSON; a number
-    that is not finite (a directional light's distance) becomes the string "inf" or "nan"."""
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [jsonable(v) for v in list(value)]
-    if isinstance(value, (np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else ("nan" if value != value else "inf" if value > 0 else "-inf")
-    if isinstance(value, Path):
-        return str(value)
-    return value

@@ -23,7 +23,8 @@ from pathlib import Path, PurePosixPath
 
 from ..scene.fields import SceneError, describe, quoted
 from ..scene.file import parse_scene
-from .state import MAX_UPLOAD, MAX_UPLOAD_FILES, check_caps, shown_value
+from .caps import check_caps
+from .protocol import MAX_UPLOAD, MAX_UPLOAD_FILES, shown_value
 
 SUFFIXES = (".toml", ".obj", ".mtl", ".ply", ".stl", ".off", ".glb", ".gltf", ".bin")
 MAX_NAME = 128          # characters of a file's name

@@ -37,7 +37,8 @@ from ..raster.shadows import visibility_at
 from ..rendering import ray_traced_image, render, visibility
 from ..scene.scene import SHADING_MODES
 from ..vec import unit
-from .state import CAPS, PER_LIGHT, SPLIT_BY_LIGHT
+from .caps import CAPS
+from .display import PER_LIGHT, SPLIT_BY_LIGHT
 
 CLIPPED = np.array([1.0, 0.0, 1.0])    # magenta marks a pixel with a channel above 1
 PNG_LEVEL = 1                          # zlib level of the frames' PNGs (any level: the same pixels; 1 is fast)

@@ -13,6 +13,7 @@ import dataclasses
 import re
 import tomllib
 from pathlib import Path
+from typing import NamedTuple
 
 from .fields import SceneError, key, quoted
 from .file import check_known_keys, file_fields
@@ -24,13 +25,35 @@ FIELD_PATH = re.compile(r"(lights|objects)\[(\d{1,9})\]\.(\w+)|materials\.(.+)\.
                    re.ASCII)
 
 
+class Located(NamedTuple):
+    """Where a field is: ``part`` holds it under ``key``; ``where`` is the part's own path
+    (``lights[1]``, ``materials.left``, ``camera``); the part is ``holder`` of the Scene
+    (lights, objects, materials, render, radiosity or camera), at ``entry`` there (an index,
+    a material's name, None for a single part)."""
+
+    part: object
+    key: str
+    where: str
+    holder: str
+    entry: object
+
+    def changes(self, scene, new):
+        """The Scene's constructor arguments that put ``new`` in the part's place in ``scene``."""
+        if self.entry is None:
+            return {self.holder: new}
+        if self.holder == "materials":
+            return {"materials": {**scene.materials, self.entry: new}}
+        parts = getattr(scene, self.holder)
+        return {self.holder: parts[:self.entry] + [new] + parts[self.entry + 1:]}
+
+
 def field_value(scene, field):
     """The value of ``field`` (its path) in ``scene``."""
     if field == "ambient.intensity":
         return scene.ambient
-    part, name, where, _ = _locate(scene, field)
-    check_known_keys({name: None}, [f.name for f in file_fields(type(part))], where)
-    return getattr(part, name)
+    at = locate(scene, field)
+    check_known_keys({at.key: None}, [f.name for f in file_fields(type(at.part))], at.where)
+    return getattr(at.part, at.key)
 
 
 def with_field(scene, field, value, base="."):
@@ -38,13 +61,19 @@ def with_field(scene, field, value, base="."):
     relative to the folder ``base``. Raises SceneError naming the field."""
     if field == "ambient.intensity":
         return dataclasses.replace(scene, ambient=value)
-    part, name, where, place = _locate(scene, field)
-    if name == "path" and isinstance(part, MeshObject):
+    at = locate(scene, field)
+    return dataclasses.replace(scene, **at.changes(scene, edited(at, value, lambda path: Path(base) / path)))
+
+
+def edited(at, value, file):
+    """The part of ``at`` (a Located) with its field set to ``value``; a mesh object's ``path``
+    is the file ``file(value)``, read again when the mesh is packed."""
+    if at.key == "path" and isinstance(at.part, MeshObject):
         if not isinstance(value, str):
-            raise SceneError(f"expected the path of a mesh file, got {value!r}", field)
-        return place(rebuilt(part, {"path": str(Path(base) / value), "mesh": None}, where))
-    check_known_keys({name: value}, [f.name for f in file_fields(type(part))], where)
-    return place(rebuilt(part, {name: value}, where))
+            raise SceneError(f"expected the path of a mesh file, got {value!r}", f"{at.where}.path")
+        return rebuilt(at.part, {"path": str(file(value)), "mesh": None}, at.where)
+    check_known_keys({at.key: value}, [f.name for f in file_fields(type(at.part))], at.where)
+    return rebuilt(at.part, {at.key: value}, at.where)
 
 
 def rebuilt(part, changes, where):
@@ -58,29 +87,34 @@ def rebuilt(part, changes, where):
         raise SceneError(str(error), f"{where}.{next(iter(changes))}") from None
 
 
-def _locate(scene, field):
-    """(part, key, where, place) for ``field``: the part holding it, the key in that part,
-    the part's own path, and ``place(new_part)``, the Scene with the part replaced."""
+def locate(scene, field, forms=FORMS):
+    """The Located of ``field`` (a path) in ``scene``: the only reading of a field's path.
+    ``forms``: the paths the caller takes, as the error for any other names them."""
     match = FIELD_PATH.fullmatch(field) if isinstance(field, str) else None
     if not match:
-        raise SceneError(f"unknown field (expected one of {FORMS})", field if isinstance(field, str) else None)
+        named = field_name(field) if isinstance(field, str) else None
+        raise SceneError(f"unknown field (expected one of {forms})", named)
     many, index, name, material, material_key, single, single_key = match.groups()
     if single:
-        return getattr(scene, single), single_key, single, lambda new: dataclasses.replace(scene, **{single: new})
+        return Located(getattr(scene, single), single_key, single, single, None)
     if material is not None:
         material = _material_name(material, field)
         where = f"materials.{key(material)}"
         if material not in scene.materials:
             known = ", ".join(quoted(m) for m in scene.materials) or "none are defined"
             raise SceneError(f"no material named {quoted(material)} (known: {known})", where)
-        return (scene.materials[material], material_key, where,
-                lambda new: dataclasses.replace(scene, materials={**scene.materials, material: new}))
+        return Located(scene.materials[material], material_key, where, "materials", material)
     parts, index = getattr(scene, many), int(index)
     where = f"{many}[{index}]"
     if index >= len(parts):
         raise SceneError(f"no such {many[:-1]} (the scene has {len(parts)})", where)
-    return (parts[index], name, where,
-            lambda new: dataclasses.replace(scene, **{many: parts[:index] + [new] + parts[index + 1:]}))
+    return Located(parts[index], name, where, many, index)
+
+
+def field_name(name):
+    """``name`` (a field's path as given) as an error names a field: itself where it is
+    printable text, else quoted (``"ks\\n"``, ``""``)."""
+    return name if name.isprintable() and name.strip() == name and name else quoted(name)
 
 
 def _material_name(text, field):
