@@ -1,14 +1,11 @@
 """The explorer's fast paths give the pictures and numbers of the slow ones: the shading modes at
 some pixels only, the kept buffer shaded again after an edit, the probe of one pixel, the frames
-at the page's viewport, the antialiased frames, the frames' encodings, and the render thread's
-steady requests."""
+at the page's viewport, the antialiased frames and the frames' encodings."""
 
-import asyncio
 import dataclasses
 import io
 import json
 import struct
-import time
 
 import numpy as np
 import pytest
@@ -345,65 +342,6 @@ def test_a_lossy_frame_is_a_jpeg_of_nearly_the_same_pixels():
     data, encoding = views.encode_frame(frame, lossy=True)
     assert encoding == "jpeg" and data[:3] == b"\xff\xd8\xff"
     assert np.abs(decoded(data).astype(int) - decoded(frame.png)).mean() < 1.5
-
-
-# --- the render thread's steady requests ------------------------------------------------------------
-
-def test_a_steady_request_waits_for_the_steady_work_in_progress():
-    from shadelab.explore.turns import Turns
-
-    done = []
-
-    def steps(name, count):
-        def function(work):
-            for _ in range(count):
-                time.sleep(0.01)
-                yield
-            done.append(name)
-            return name
-        return function
-
-    async def scenario():
-        turns = Turns()
-        first = turns.submit("page", "frames", steps("first", 10), steady=True)
-        await asyncio.sleep(0.03)                       # begun
-        waiting = turns.submit("page", "frames", steps("waiting", 2), steady=True)
-        latest = turns.submit("page", "frames", steps("latest", 2), steady=True)
-        assert await first.future == "first" and await latest.future == "latest"
-        assert waiting.future.cancelled()
-        steady = turns.submit("page", "frames", steps("steady", 50), steady=True)
-        await asyncio.sleep(0.03)
-        plain = turns.submit("page", "frames", steps("plain", 1))
-        assert await plain.future == "plain" and steady.future.cancelled()
-
-    asyncio.run(scenario())
-    assert done == ["first", "latest", "plain"]
-
-
-def test_idle_work_lets_a_request_in_after_one_step():
-    from shadelab.explore.turns import Turns
-
-    order = []
-
-    def steps(work):
-        for k in range(8):
-            time.sleep(0.02)
-            order.append(k)
-            yield
-        return "idle"
-
-    async def scenario():
-        turns = Turns()
-        idle = turns.submit("page", "frames", steps, idle=True)
-        while len(order) < 2:
-            await asyncio.sleep(0.005)
-        asked = len(order)
-        probe = turns.submit("page", "probe", lambda work: order.append("probe") or "probe")
-        assert await probe.future == "probe" and await idle.future == "idle"
-        return asked
-
-    asked = asyncio.run(scenario())
-    assert order.index("probe") <= asked + 1, order
 
 
 # --- the server -----------------------------------------------------------------------------------

@@ -53,9 +53,11 @@ class Work:
 
 
 class Turns:
-    """The render thread and every owner's slots (see the module)."""
+    """The render thread and every owner's slots (see the module); ``clock()``: the seconds a
+    slice is timed by."""
 
-    def __init__(self):
+    def __init__(self, clock=time.perf_counter):
+        self.clock = clock
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="shadelab-render")
         self.slots = {}                         # owner -> {kind: Work}, in the order the kinds take turns
         self.order = collections.deque()        # owners with work, in the order they take turns
@@ -104,7 +106,7 @@ class Turns:
             owner, kind, work = picked
             self.running = work
             try:
-                finished, value = await loop.run_in_executor(self.pool, _advance, work, loop)
+                finished, value = await loop.run_in_executor(self.pool, _advance, work, loop, self.clock)
             except Exception as error:
                 finished, value = True, error
             finally:
@@ -159,12 +161,12 @@ class Turns:
             work.close()
 
 
-def _advance(work, loop):
-    """One slice of ``work``, in the render thread: (True, its value) once it is done, else
-    (False, None). What its steps yield goes to ``work.shown`` in the event loop ``loop``, even
-    when the work is superseded meanwhile (it shows an older request)."""
+def _advance(work, loop, clock):
+    """One slice of ``work``, in the render thread, timed by ``clock``: (True, its value) once
+    it is done, else (False, None). What its steps yield goes to ``work.shown`` in the event loop
+    ``loop``, even when the work is superseded meanwhile (it shows an older request)."""
     set_threads(work.threads)
-    start = time.perf_counter()
+    start = clock()
     if work.steps is None:
         value = work.function(work)
         if not inspect.isgenerator(value):
@@ -177,5 +179,5 @@ def _advance(work, loop):
             return True, stop.value
         if value is not None and work.shown is not None:
             loop.call_soon_threadsafe(work.shown, value)
-        if work.superseded or work.idle or time.perf_counter() - start >= SLICE_S:
+        if work.superseded or work.idle or clock() - start >= SLICE_S:
             return False, None
