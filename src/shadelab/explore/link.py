@@ -50,12 +50,13 @@ def query(state):
         pairs.append(("lights", len(scene.lights)))
         _light_count(scratch, len(scene.lights), "lights")
     for fields in _fields(scene):
-        if fields[0] != "ambient.intensity" and locate(scene, fields[0]).part is locate(scratch.scene, fields[0]).part:
+        at = None if fields[0] == "ambient.intensity" else locate(scene, fields[0])
+        if at is not None and at.part is locate(scratch.scene, fields[0]).part:
             continue                # a part left as it was opened (edits replace parts, never change them)
         for field in fields:
-            value = _rounded(field, value_of(scene, field))
+            value = _rounded(at, value_of(scene, field))
             if value != value_of(scratch.scene, field):
-                value = _grey(field, value)
+                value = _grey("intensity" if at is None else locate(scene, field).key, value)
                 pairs.append((field, value))
                 scratch.set(field, parse_value(_text(value), field))
     display, opened = state.display, scratch.display
@@ -180,18 +181,20 @@ def _fields(scene):
     return groups
 
 
-def _rounded(field, value):
-    """A camera's numbers to CAMERA_DIGITS significant digits (what a drag leaves is no reading)."""
-    if not field.startswith("camera."):
+def _rounded(at, value):
+    """A camera's numbers (``at``, the Located of their part, is the camera's) to CAMERA_DIGITS
+    significant digits (what a drag leaves is no reading)."""
+    if at is None or at.holder != "camera":
         return value
     if isinstance(value, list):
-        return [_rounded(field, v) for v in value]
+        return [_rounded(at, v) for v in value]
     return float(f"{value:.{CAMERA_DIGITS}g}") if isinstance(value, float) else value
 
 
-def _grey(field, value):
-    """An RGB value of three equal channels as one number (as a scene file writes it)."""
-    if field.rsplit(".", 1)[-1] in RGB_KEYS and isinstance(value, list) and len(set(value)) == 1:
+def _grey(key, value):
+    """An RGB value (of a field ``key``) of three equal channels as one number (as a scene file
+    writes it)."""
+    if key in RGB_KEYS and isinstance(value, list) and len(set(value)) == 1:
         return value[0]
     return value
 
