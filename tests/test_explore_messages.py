@@ -5,19 +5,16 @@ without a browser (a carrier that keeps what it is sent)."""
 import asyncio
 import base64
 import dataclasses
-import io
 import json
 import struct
 
 import numpy as np
 import pytest
-from PIL import Image as PILImage
 
 import shadelab
 from shadelab.explore import link, lessons, upload, views
 from shadelab.explore.session import Session, apply
 from shadelab.explore.controls import controls
-from shadelab.explore.lessons import default_scene
 from shadelab.explore.protocol import MAX_MESSAGE, MAX_UPLOAD, MAX_UPLOAD_MESSAGE, parse_message
 from shadelab.explore.state import ExplorerState
 from shadelab.explore.turns import Turns
@@ -25,15 +22,7 @@ from shadelab.figures import FIGURES
 from shadelab.image import encode
 from shadelab.scene.file import dump_scene
 
-
-def small_default():
-    scene = default_scene()
-    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=160, height=75))
-
-
-@pytest.fixture
-def state(tmp_path):
-    return ExplorerState(small_default(), tmp_path)
+from explore_scene import decoded, small_default, state  # noqa: F401
 
 
 def sent(state, **message):
@@ -48,10 +37,6 @@ def refused(state, message, text):
         sent(state, **message)
     assert str(error.value) == text
     assert state.scene is before and state.display == shown
-
-
-def decoded(png):
-    return np.asarray(PILImage.open(io.BytesIO(png)).convert("RGB"))
 
 
 # --- the camera ------------------------------------------------------------------------------------

@@ -6,7 +6,6 @@ reaching the log but what is asked."""
 
 import asyncio
 import base64
-import dataclasses
 import json
 import socket
 import struct
@@ -17,10 +16,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import shadelab
-from shadelab.explore.lessons import default_scene
 from shadelab.explore.protocol import MESSAGES, parse_message
 from shadelab.explore.state import ExplorerState
 from shadelab.scene.file import dump_scene, parse_scene
+
+from explore_scene import small_default
 
 pytest.importorskip("starlette", reason="the explorer's server needs the explore extra (pip install .[explore])")
 
@@ -30,11 +30,6 @@ from shadelab.explore.session import apply  # noqa: E402
 
 PORT = 8765
 ROOT = "127.0.0.1"
-
-
-def small_default():
-    scene = default_scene()
-    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=40, height=20))
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +88,7 @@ class Client:
 
 @pytest.fixture(scope="module")
 def client(access, tmp_path_factory):
-    template = prepared(small_default(), root=tmp_path_factory.mktemp("root"))
+    template = prepared(small_default(40, 20), root=tmp_path_factory.mktemp("root"))
     return Client(create_app(lambda: ExplorerState(template.initial, template.root, template.packed), access))
 
 
@@ -200,7 +195,7 @@ def test_over_the_wire_a_rebinding_page_and_a_request_without_the_token_get_403(
     pytest.importorskip("uvicorn")
     from shadelab.explore.server import Background
 
-    running = Background(prepared(small_default(), root=tmp_path))
+    running = Background(prepared(small_default(40, 20), root=tmp_path))
     port = running.access.port
 
     def answer(request):
@@ -266,7 +261,7 @@ HOSTILE = [
 
 @pytest.mark.parametrize("text, field, words", HOSTILE)
 def test_a_hostile_message_is_refused_on_one_line_naming_its_field(tmp_path, text, field, words):
-    state = ExplorerState(small_default(), tmp_path)
+    state = ExplorerState(small_default(40, 20), tmp_path)
     before = state.scene
     with pytest.raises(shadelab.SceneError) as error:
         message = parse_message(text)
@@ -283,7 +278,7 @@ def test_the_server_answers_hostile_messages_with_their_field_and_logs_nothing(t
 
     from shadelab.explore.server import Background
 
-    running = Background(prepared(small_default(), root=tmp_path))
+    running = Background(prepared(small_default(40, 20), root=tmp_path))
     try:
         with connect(running.websocket_url, origin=running.origin, max_size=None) as websocket:
             for text, field, words in HOSTILE:
@@ -375,7 +370,7 @@ def messages(draw):
 def test_fuzz_a_message_is_refused_naming_its_field_or_leaves_a_valid_state(tmp_path_factory, text):
     root = tmp_path_factory.getbasetemp()
     (root / "scene.toml").write_text("[render]\nwidth = 24\nheight = 12\n")
-    state = ExplorerState(small_default(), root)
+    state = ExplorerState(small_default(40, 20), root)
     try:
         message = parse_message(text)
         if message["op"] not in ("probe", "scene_toml", "png", "upload", "lessons", "hello"):

@@ -3,13 +3,11 @@ some pixels only, the kept buffer shaded again after an edit, the probe of one p
 at the page's viewport, the antialiased frames and the frames' encodings."""
 
 import dataclasses
-import io
 import json
 import struct
 
 import numpy as np
 import pytest
-from PIL import Image as PILImage
 
 import shadelab
 from shadelab import raster
@@ -18,18 +16,10 @@ from shadelab.explore import views
 from shadelab.explore.probe import probe
 from shadelab.explore.caps import CAPS
 from shadelab.explore.display import Display
-from shadelab.explore.lessons import default_scene
 from shadelab.explore.state import ExplorerState
 from shadelab.raster.shadows import visibility_at
 
-
-def small_default(width=160, height=75, **render):
-    scene = default_scene()
-    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=width, height=height, **render))
-
-
-def decoded(data):
-    return np.asarray(PILImage.open(io.BytesIO(data)).convert("RGB"))
+from explore_scene import decoded, server, small_default  # noqa: F401
 
 
 def shown_values(state, buffers=True):
@@ -345,17 +335,6 @@ def test_a_lossy_frame_is_a_jpeg_of_nearly_the_same_pixels():
 
 
 # --- the server -----------------------------------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    pytest.importorskip("uvicorn", reason="the explorer's server needs the explore extra (pip install .[explore])")
-    pytest.importorskip("websockets")
-    from shadelab.explore.server import Background, prepared
-
-    running = Background(prepared(small_default(), root=tmp_path_factory.mktemp("root")))
-    yield running
-    running.stop()
-
 
 def frames_until(socket, test):
     """The frames (header, bytes) received until ``test(header)`` holds for one."""

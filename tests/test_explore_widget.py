@@ -5,7 +5,6 @@ Chromium with a stand-in for the notebook's model that relays to a real session.
 
 import base64
 import dataclasses
-import io
 import json
 import queue
 import shutil
@@ -15,25 +14,16 @@ import sys
 
 import numpy as np
 import pytest
-from PIL import Image as PILImage
 
 import shadelab
 from shadelab.explore import frontend, views
-from shadelab.explore.lessons import default_scene
 from shadelab.image import encode
+
+from explore_scene import decoded, small_default
 
 pytest.importorskip("anywidget", reason="the notebook's explorer needs the explore extra (pip install .[explore])")
 
 NODE = shutil.which("node")
-
-
-def small_default():
-    scene = default_scene()
-    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=160, height=75))
-
-
-def decoded(png):
-    return np.asarray(PILImage.open(io.BytesIO(png)).convert("RGB"))
 
 
 # --- the bundle ------------------------------------------------------------------------------------
