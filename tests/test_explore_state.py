@@ -203,6 +203,37 @@ def test_a_mesh_path_outside_the_folder_is_refused(examples_dir, tmp_path):
         state.set(f"objects[{index}].path", "../../secret.obj")
 
 
+def test_a_mesh_path_is_read_in_the_folder_and_only_a_mesh_has_one(examples_dir, tmp_path):
+    (tmp_path / "meshes").mkdir()
+    for name in ("knot.obj", "knot.mtl"):
+        (tmp_path / "meshes" / name).write_bytes((examples_dir / "meshes" / name).read_bytes())
+    state = ExplorerState(shadelab.load_scene(examples_dir / "knot_mesh.toml"), tmp_path)
+    index = next(i for i, o in enumerate(state.scene.objects) if isinstance(o, shadelab.MeshObject))
+    state.packed_arrays()
+    assert state.set(f"objects[{index}].path", "meshes/knot.obj") is False
+    assert state.scene.objects[index].path == str(tmp_path.resolve() / "meshes" / "knot.obj") and state.packed is None
+    opened = shadelab.pack(shadelab.load_scene(examples_dir / "knot_mesh.toml"))
+    assert len(state.packed_arrays().triangles) == len(opened.triangles), "the same mesh, read from the root folder"
+    plane = next(i for i, o in enumerate(state.scene.objects) if isinstance(o, shadelab.Plane))
+    for field, value, text in (
+            (f"objects[{index}].path", 3, f"objects[{index}].path: expected the path of a mesh file, got 3"),
+            (f"objects[{plane}].path", "meshes/knot.obj", f"objects[{plane}].path: unknown key "
+             "(expected one of material, translate, rotate, scale, point, normal, size, subdivisions)")):
+        before = state.scene
+        with pytest.raises(shadelab.SceneError) as error:
+            state.set(field, value)
+        assert str(error.value) == text and state.scene is before
+
+
+def test_a_material_named_as_toml_quotes_it_is_edited_and_patched(tmp_path):
+    scene = shadelab.Scene(materials={"a b": shadelab.Material(ks=0.2)}, objects=[shadelab.Sphere(material="a b")])
+    state = ExplorerState(scene, tmp_path)
+    state.packed_arrays()
+    state.set('materials."a b".ks', 0.6)
+    assert state.scene.materials["a b"].ks == 0.6 and state.packed is not None, "patched, not packed again"
+    assert same_arrays(state.packed, shadelab.pack(state.scene))
+
+
 def test_opening_a_scene_file_inside_the_folder(tmp_path):
     (tmp_path / "one.toml").write_text("[render]\nwidth = 32\nheight = 16\n[ambient]\nintensity = 0.3\n")
     state = ExplorerState(small_default(), tmp_path)

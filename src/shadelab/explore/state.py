@@ -10,8 +10,8 @@ by its scene-file path and gives the new value::
 The path is read and the part rebuilt through its own constructor by ``scene/edit.py``, within
 the explorer's caps (``caps.py``), so a bad value is refused with the same SceneError a scene
 file would get (``materials.left.ks: must be between 0 and 1, got 2``) and the state stays as
-it was; a mesh's path is confined to the root folder (``access.py``). Parts are replaced, never changed in place, so a snapshot taken for a
-render stays valid while later edits arrive.
+it was; a mesh's path is confined to the root folder (``access.py``). Parts are replaced,
+never changed in place, so a snapshot taken for a render stays valid while later edits arrive.
 
 Besides the edits, ``display`` says what the page shows (and the device pixels it has for the
 picture, ``viewport``) and ``camera`` turns, moves and magnifies the camera (``move_camera``);
