@@ -3,7 +3,7 @@
     {"op": "upload", "files": [{"name": "scene.toml", "data": "<base64>"},
                                {"name": "bunny.obj", "data": "<base64>"}]}
 
-At most MAX_UPLOAD_FILES files of MAX_UPLOAD bytes together (``state.py``); each name is a
+At most MAX_UPLOAD_FILES files of MAX_UPLOAD bytes together (``protocol.py``); each name is a
 file's own name (whatever folders the page puts before it are dropped), of printable
 characters, with a suffix of SUFFIXES. The files are written into a new folder inside the
 session's own temporary folder, and only there; the scene is parsed with the command line's

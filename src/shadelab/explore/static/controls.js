@@ -1,4 +1,4 @@
-// The controls, built from the server's list (state.py ``controls``): one row per field, its
+// The controls, built from the server's list (controls.py ``controls``): one row per field, its
 // widget by kind, in groups (a light, a material, an object, the camera) that fold away.
 
 import {element, format, notation} from "./dom.js";
