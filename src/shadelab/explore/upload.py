@@ -3,7 +3,7 @@
     {"op": "upload", "files": [{"name": "scene.toml", "data": "<base64>"},
                                {"name": "bunny.obj", "data": "<base64>"}]}
 
-At most MAX_UPLOAD_FILES files of MAX_UPLOAD bytes together (``state.py``); each name is a
+At most MAX_UPLOAD_FILES files of MAX_UPLOAD bytes together (``protocol.py``); each name is a
 file's own name (whatever folders the page puts before it are dropped), of printable
 characters, with a suffix of SUFFIXES. The files are written into a new folder inside the
 session's own temporary folder, and only there; the scene is parsed with the command line's
@@ -23,7 +23,8 @@ from pathlib import Path, PurePosixPath
 
 from ..scene.fields import SceneError, describe, quoted
 from ..scene.file import parse_scene
-from .state import MAX_UPLOAD, MAX_UPLOAD_FILES, check_caps, shown_value
+from .caps import check_caps
+from .protocol import MAX_UPLOAD, MAX_UPLOAD_FILES, shown_value
 
 SUFFIXES = (".toml", ".obj", ".mtl", ".ply", ".stl", ".off", ".glb", ".gltf", ".bin")
 MAX_NAME = 128          # characters of a file's name
