@@ -316,7 +316,7 @@ def test_a_geometry_takes_other_materials_without_building_its_shapes_again():
     glass = packed.with_material("m", Material(color=1, kd=0.1, kt=0.8))
     own = Geometry(packed)
     shared = own.with_materials(glass)
-    assert shared.triangles is own.triangles and shared.triangles.address != 0 and shared.packed is glass
+    assert shared.engine is own.engine and shared.engine.address != 0 and shared.packed is glass
     a = PathTracer(glass, 40, 30, max_depth=2, geometry=shared)
     b = PathTracer(glass, 40, 30, max_depth=2)
     a.trace(2), b.trace(2)

@@ -176,20 +176,41 @@ def _sobol(i: cython.uint, component: cython.int) -> cython.uint:
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _uniform(key: cython.ulonglong, sample: cython.uint, dim: cython.int) -> cython.double:
-    """A number in [0, 1): dimension dim of sample ``sample`` of the pixel with ``key``."""
-    pair: cython.uint
+def _pair(key: cython.ulonglong, sample: cython.uint, dim: cython.int) -> tuple[cython.double, cython.double]:
+    """Two numbers in [0, 1): dimensions dim and dim + 1 (dim even) of sample ``sample`` of
+    the pixel with ``key``, a pair of Sobol's (0, 2)-sequence (see the module's docstring) or,
+    past the stratified dimensions, hashes."""
+    seed: cython.uint
     index: cython.uint
     key = cython.cast(cython.ulonglong, key)        # (uncompiled: a NumPy word to a Python int)
     if dim < _QMC:
-        pair = cython.cast(cython.uint, _mix((key + cython.cast(cython.ulonglong, (dim >> 1) + 1) * _GOLDEN) & _MASK)
+        seed = cython.cast(cython.uint, _mix((key + cython.cast(cython.ulonglong, (dim >> 1) + 1) * _GOLDEN) & _MASK)
                            & _MASK32)
-        index = _owen(sample, pair)
-        pair = cython.cast(cython.uint, _mix((key ^ cython.cast(cython.ulonglong, dim + 1) * _MIX_A) & _MASK)
-                           & _MASK32)
-        return _owen(_sobol(index, dim & 1), pair) * _UNIT32
+        index = _owen(sample, seed)
+        return (_owen(_sobol(index, 0), _scramble(key, dim)) * _UNIT32,
+                _owen(_sobol(index, 1), _scramble(key, dim + 1)) * _UNIT32)
     key = _mix((key ^ (cython.cast(cython.ulonglong, sample) * _MIX_B) & _MASK) & _MASK)
-    return (_mix((key + cython.cast(cython.ulonglong, dim + 1) * _GOLDEN) & _MASK) >> 11) * _UNIT
+    return ((_mix((key + cython.cast(cython.ulonglong, dim + 1) * _GOLDEN) & _MASK) >> 11) * _UNIT,
+            (_mix((key + cython.cast(cython.ulonglong, dim + 2) * _GOLDEN) & _MASK) >> 11) * _UNIT)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _scramble(key: cython.ulonglong, dim: cython.int) -> cython.uint:
+    """The seed of dimension dim's own Owen scrambling, for the pixel with ``key``."""
+    return cython.cast(cython.uint, _mix((key ^ cython.cast(cython.ulonglong, dim + 1) * _MIX_A) & _MASK) & _MASK32)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _uniform(key: cython.ulonglong, sample: cython.uint, dim: cython.int) -> cython.double:
+    """A number in [0, 1): dimension dim of sample ``sample`` of the pixel with ``key``."""
+    pair: tuple[cython.double, cython.double] = _pair(key, sample, dim & ~1)
+    return pair[1] if dim & 1 else pair[0]
 
 
 def uniforms(seed, pixel, sample, dims):
@@ -299,13 +320,13 @@ def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cy
 
 def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cython.Py_ssize_t,
                 frame: cython.double[:, ::1], ortho: cython.bint, seed: cython.ulonglong, sample_index: cython.uint,
-                max_depth: cython.int, shadows: cython.bint, triangles: cython.size_t,
+                max_depth: cython.int, shadows: cython.bint, surfaces: cython.size_t,
                 corners: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
                 face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
                 triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
                 sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
-                plane_materials: cython.longlong[::1], triangle_kt: cython.double[::1], transparent: cython.bint,
-                sphere_kt: cython.double[::1], plane_kt: cython.double[::1], materials: cython.double[:, ::1],
+                plane_materials: cython.longlong[::1], sphere_kt: cython.double[::1], surface_kt: cython.double[::1],
+                transparent: cython.bint, surface_normals: cython.double[:, ::1], materials: cython.double[:, ::1],
                 direct_materials: cython.double[:, ::1], Ia: cython.double[::1], background: cython.double[::1],
                 lights: cython.double[:, ::1], bounds: cython.double[:, ::1], emitters: cython.double[:, ::1],
                 emitter_of: cython.longlong[::1], vis: cython.double[:, ::1], light: cython.double[:, ::1],
@@ -338,6 +359,10 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
     base: cython.int
     key: cython.ulonglong
     ray: tuple[vec3, vec3]
+    u2: tuple[cython.double, cython.double]
+    direction_u: tuple[cython.double, cython.double]
+    point_u: tuple[cython.double, cython.double]
+    lobe_u: tuple[cython.double, cython.double]
     hit: hit_t
     where: hit_surface_t
     o: vec3
@@ -383,8 +408,8 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
     zero: cython.double[::1] = np.zeros(3)         # Ia of the direct light: the paths bring it
     for k in prange(light.shape[0], nogil=True, schedule="dynamic", chunksize=64):
         key = _key(seed, cython.cast(cython.ulonglong, first + k))
-        ray = camera_ray(first + k, width, height, _uniform(key, sample_index, 0), _uniform(key, sample_index, 1),
-                         frame, ortho)
+        u2 = _pair(key, sample_index, 0)
+        ray = camera_ray(first + k, width, height, u2[0], u2[1], frame, ortho)
         o, d = ray[0], ray[1]
         T = (1.0, 1.0, 1.0)
         total_light = (0.0, 0.0, 0.0)
@@ -394,7 +419,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             last = vertex > max_depth
             primary = split and vertex == 0
             base = 2 + vertex * _DIMS
-            hit = closest(triangles, n_triangles, o, d, spheres, planes)
+            hit = closest(surfaces, n_triangles, o, d, spheres, planes)
             if hit[1] < 0:
                 if vertex == 0:
                     added = (T[0] * background[0], T[1] * background[1], T[2] * background[2])
@@ -421,8 +446,8 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             # the scene's lights, shaded by the model, shadowed
             if not last and n_rows > 0:
                 if shadows:
-                    point_visibility(triangles, p, N, G, lights, bounds, spheres, sphere_kt, planes, plane_kt,
-                                     triangle_kt, transparent, face_normals, vis, k)
+                    point_visibility(surfaces, p, N, G, lights, bounds, spheres, sphere_kt, surface_kt, transparent,
+                                     surface_normals, vis, k)
                 if primary:
                     I = shade_point(p, N, V, direct_materials, m, zero, lights, vis, k, terms, factors)
                 else:
@@ -453,11 +478,12 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             total = w[0] + w[1] + w[2]
             if total <= 0.0:
                 break
+            lobe_u = _pair(key, sample_index, base + 4)           # the lobe, and the emitter to sample
             # next-event estimation of the emitters: a point on one, uniform over its area
             if w[0] > 0.0 and emitters.shape[0] > 0:
-                e = _pick(emitters, _uniform(key, sample_index, base + 5))
-                sample = _emitter_point(emitters, e, _uniform(key, sample_index, base + 2),
-                                        _uniform(key, sample_index, base + 3))
+                e = _pick(emitters, lobe_u[1])
+                point_u = _pair(key, sample_index, base + 2)
+                sample = _emitter_point(emitters, e, point_u[0], point_u[1])
                 L = (sample[0][0] - p[0], sample[0][1] - p[1], sample[0][2] - p[2])
                 distance2 = dot(L, L)
                 distance = sqrt(distance2)
@@ -466,7 +492,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                     L = (L[0] / distance, L[1] / distance, L[2] / distance)
                     cos_x = dot(N, L)
                     cos_y = fabs(dot(sample[1], L))
-                    if cos_x > 0.0 and cos_y > 0.0 and sees(triangles, p, G, sample[0], margin, spheres, planes):
+                    if cos_x > 0.0 and cos_y > 0.0 and sees(surfaces, p, G, sample[0], margin, spheres):
                         p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
                         p_bounce = w[0] / total * cos_x / _PI
                         Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
@@ -486,9 +512,10 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                 break                               # what lies beyond adds nothing
             # the bounce: one lobe, chosen by its weight
             pdf = 0.0
-            u = _uniform(key, sample_index, base + 4) * total
+            u = lobe_u[0] * total
             if u < w[0]:
-                L = _cosine_direction(N, _uniform(key, sample_index, base), _uniform(key, sample_index, base + 1))
+                direction_u = _pair(key, sample_index, base)
+                L = _cosine_direction(N, direction_u[0], direction_u[1])
                 a = albedo(materials, m)
                 scale = total / w[0]
                 T = (T[0] * a[0] * scale, T[1] * a[1] * scale, T[2] * a[2] * scale)
@@ -579,15 +606,11 @@ def emitter_table(packed):
         rows.append(part)
     lit = np.flatnonzero(power[packed.plane_material_ids] > 0)
     if lit.size:
-        # the edges back from the dual axes: e1 = A (f2 x n), e2 = A (n x f1), A = 1 / |f1 x f2|
-        normal, f1, f2 = (planes[lit, c:c + 3] for c in (pk.NORMAL, pk.AXIS_A, pk.AXIS_B))
-        area = 1.0 / np.linalg.norm(np.cross(f1, f2), axis=1)
+        corner, e1, e2 = pk.rectangle_edges(planes[lit])
         part = np.zeros((lit.size, EMITTER_COLUMNS))
         part[:, EM_KIND] = RECTANGLE
-        part[:, EM_P:EM_P + 3] = planes[lit, pk.CORNER:pk.CORNER + 3]
-        part[:, EM_U:EM_U + 3] = area[:, None] * np.cross(f2, normal)
-        part[:, EM_V:EM_V + 3] = area[:, None] * np.cross(normal, f1)
-        part[:, EM_AREA] = area
+        part[:, EM_P:EM_P + 3], part[:, EM_U:EM_U + 3], part[:, EM_V:EM_V + 3] = corner, e1, e2
+        part[:, EM_AREA] = np.linalg.norm(np.cross(e1, e2), axis=1)
         part[:, EM_MATERIAL], part[:, EM_PRIM] = packed.plane_material_ids[lit], n_triangles + n_spheres + lit
         rows.append(part)
     table = np.concatenate(rows) if rows else np.zeros((0, EMITTER_COLUMNS))
