@@ -5,9 +5,9 @@ light, hard shadows and reflections to depth 5 (``raytrace_spheres``); the same 
 16-sample spherical light (``raytrace_area_light``); a 200,000-triangle mesh on a plane with
 shadows (``raytrace_mesh``). Each is timed as a whole process (start-up, scene load, render,
 PNG) with the ray tracer, and with the rasterizer with and without shadows beside it, as the
-median of RUNS runs after one warm-up run. A last table gives
-Embree's closest-hit rate through embreex on the mesh scene's primary rays, in one and in two
-threads.
+median of RUNS runs after one warm-up run. A last table gives the closest-hit rate of the
+compiled queries (Embree's C API from a prange loop) on the mesh scene's primary rays, in one
+and in two threads, and the time the mesh takes to enter Embree.
 
     python bench/bench_trace.py            # the tables
     python bench/bench_trace.py --runs 3   # fewer runs
@@ -46,34 +46,43 @@ def whole_process(scene, options, runs):
 
 
 def embree_rates(runs):
-    """Closest-hit rays per second per thread on the mesh scene's primary rays: {threads: rate}."""
+    """({threads: closest-hit rays per second per thread}, seconds for the mesh to enter Embree)
+    on the mesh scene's primary rays."""
     import numpy as np
 
     import shadelab
     from shadelab.packed import camera_frame
-    from shadelab.trace import geometry as trace_geometry
+    from shadelab.threads import set_threads
     from shadelab.trace import rays
+    from shadelab.trace.embree import Surfaces
+    from shadelab.trace.geometry import Geometry
 
     scene = shadelab.load_scene(EXAMPLES / "raytrace_mesh.toml")
     settings = scene.render
     packed = shadelab.pack(scene, renderer="raytrace")
-    geometry = trace_geometry.Geometry(packed)
+    Surfaces(packed)
+    builds = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        Surfaces(packed)
+        builds.append(time.perf_counter() - start)
+    geometry = Geometry(packed)
     count = settings.width * settings.height
     origins, dirs = np.empty((count, 3)), np.empty((count, 3))
     frame = camera_frame(packed.camera, settings.width, settings.height)
     rays.primary_rays(0, settings.width, settings.height, np.zeros((0, 2)), frame, False, origins, dirs)
-    origins, dirs = origins.astype(np.float32), dirs.astype(np.float32)
     rates = {}
     for threads in (1, 2):
-        trace_geometry.THREADS = threads
-        geometry._query(origins, dirs, None, "INTERSECT", output=True)
+        set_threads(threads)
+        geometry.closest_hit(origins, dirs)
         times = []
         for _ in range(runs):
             start = time.perf_counter()
-            geometry._query(origins, dirs, None, "INTERSECT", output=True)
+            geometry.closest_hit(origins, dirs)
             times.append(time.perf_counter() - start)
         rates[threads] = count / statistics.median(times) / threads
-    return rates
+    set_threads(None)
+    return rates, statistics.median(builds), len(packed.triangles)
 
 
 def main():
@@ -86,9 +95,10 @@ def main():
     for name, text, target in SCENES:
         seconds = [whole_process(EXAMPLES / f"{name}.toml", options, args.runs) for _, options in RENDERERS]
         print(f"{text:<62} {target:>6.1f} " + " ".join(f"{f'{m:.2f} ({b:.2f})':>18}" for m, b in seconds), flush=True)
-    rates = embree_rates(args.runs)
-    print("\nEmbree closest hit, 2,073,600 primary rays on the 200,000-triangle mesh scene (Mrays/s per thread): "
+    rates, build, triangles = embree_rates(args.runs)
+    print(f"\nclosest hit, 2,073,600 primary rays on the {triangles:,}-triangle mesh scene (Mrays/s per thread): "
           + ", ".join(f"{threads} thread{'s' if threads > 1 else ''}: {rate / 1e6:.1f}" for threads, rate in rates.items()))
+    print(f"the mesh into Embree (vertices shared, BVH built): {build * 1000:.1f} ms, median of {args.runs}")
 
 
 if __name__ == "__main__":

@@ -13,8 +13,10 @@ route; Embree's is faster than one written here would be, and is already install
 
 Geometry 0 is the triangles, geometry 1 the rectangles (the exact planes, as Embree's quads,
 so that one query finds the nearest of both: the ray tracer refines a rectangle's t in double
-precision, ``queries.closest``). A scene shares its buffers with Embree, copied nowhere: vertices
-float32 (V + 1, 3), the last row padding for Embree's 16-byte loads, and corners uint32 (T, 3)
+precision, ``queries.closest``). A scene shares its buffers with Embree, copied nowhere else:
+the corners in float32, three per triangle and four per rectangle (one conversion of the
+packing's float64 corners, which takes a tenth of the time that numbering shared vertices
+would), plus a last row of padding for Embree's 16-byte loads, and their indices uint32 (T, 3)
 or (Q, 4). Triangle t of the packing is Embree's primitive t of geometry 0, and Embree's (u, v)
 are its barycentrics b1, b2; rectangle q has the hit-record id T + S + q (``rays``). The scene
 is built in robust mode (rays that meet an edge or a vertex shared by two triangles hit one of
@@ -72,21 +74,15 @@ def _open_device():
 
 @cython.cclass
 class Surfaces:
-    """The triangles and rectangles of a packing (``packed.triangles``, ``vertex_ids``,
-    ``planes``) in one committed Embree scene; ``address`` is what the compiled queries take
-    (0 for a scene with neither)."""
+    """The triangles and rectangles of a packing (``packed.triangles`` and ``planes``) in one
+    committed Embree scene; ``address`` is what the compiled queries take (0 for a scene with
+    neither)."""
 
     def __init__(self, packed):
-        triangles, vertex_ids = packed.triangles, packed.vertex_ids
-        count = len(triangles)
-        if vertex_ids.shape == (count, 3) and count:
-            vertices = np.zeros((int(vertex_ids.max()) + 2, 3), np.float32)
-            vertices[vertex_ids.ravel()] = triangles.reshape(-1, 3)
-            indices = np.ascontiguousarray(vertex_ids, dtype=np.uint32)
-        else:
-            vertices = np.zeros((3 * count + 1, 3), np.float32)
-            vertices[:3 * count] = triangles.reshape(-1, 3)
-            indices = np.arange(3 * count, dtype=np.uint32).reshape(count, 3)
+        count = len(packed.triangles)
+        vertices = np.zeros((3 * count + 1, 3), np.float32)
+        vertices[:3 * count] = packed.triangles.reshape(-1, 3)
+        indices = np.arange(3 * count, dtype=np.uint32).reshape(count, 3)
         corner, e1, e2 = pk.rectangle_edges(packed.planes)
         quads = len(packed.planes)
         corners = np.zeros((4 * quads + 1, 3), np.float32)
