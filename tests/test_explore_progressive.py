@@ -73,7 +73,7 @@ def test_an_edit_restarts_the_path_tracer_and_a_material_edit_keeps_its_geometry
         after = progressive.refinement(snap.scene, packed, snap.display, before)
         shown = refined(after, until=lambda r: r.samples >= 2)
         assert [info["samples"] for info, _ in shown] == [1, 2], f"{field}: the count starts again"
-        assert (after.geometry.embree is before.geometry.embree) is kept, f"{field}: Embree's scene built again"
+        assert (after.geometry.engine is before.geometry.engine) is kept, f"{field}: Embree's scene built again"
         assert np.array_equal(decoded(shown[-1][1][0].png), encode(shadelab.render(snap.scene, samples=2))), field
         before = after
 

@@ -3,9 +3,10 @@
 Spheres and planes are exact shapes (``pack(scene, renderer="raytrace")`` keeps them out of
 the triangles): spheres are intersected in double precision (``shapes``), the planes'
 rectangles and the triangles found by Embree's bounding-volume hierarchy (``embree``), a
-rectangle's t then taken again in double precision. Every query here is one compiled loop over its rays on every core (``queries``),
-the same functions the path tracer calls ray by ray. A shadow ray is filtered by the
-transparent surfaces it crosses: the light let through is the product of their kt.
+rectangle's t then taken again in double precision. Every query here is one compiled loop
+over its rays on every core (``queries``), the same functions the path tracer calls ray by
+ray. A shadow ray is filtered by the transparent surfaces it crosses: the light let through
+is the product of their kt.
 """
 
 import copy
