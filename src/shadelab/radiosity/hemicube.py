@@ -40,6 +40,7 @@ from typing import NamedTuple
 
 import cython
 import numpy as np
+from cython.cimports.shadelab.raster.fill import clip_vertex, fill_rows, set_up, signed_area, vertex
 from cython.parallel import prange, threadid
 
 from ..progress import progress_bar
@@ -51,8 +52,6 @@ BLOCK = 32           # patches per block of ``FormFactors.blocks``
 
 # a point in one face's view: depth d along the face's axis, image coordinates a, b
 view3 = cython.typedef(tuple[cython.double, cython.double, cython.double])
-# a projected corner: pixel column X, row Y and Q = 1 / d
-pixel3 = cython.typedef(tuple[cython.double, cython.double, cython.double])
 
 
 class FormFactors(NamedTuple):
@@ -171,16 +170,6 @@ def _mark_threads(seen: cython.uchar[::1]):
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-def _ceil(v: cython.double) -> cython.Py_ssize_t:
-    """The smallest integer >= v (v well inside the range of Py_ssize_t)."""
-    i: cython.Py_ssize_t = cython.cast(cython.Py_ssize_t, v)
-    return i + 1 if i < v else i
-
-
-@cython.cfunc
-@cython.inline
-@cython.nogil
-@cython.exceptval(check=False)
 def _in_frame(i: cython.Py_ssize_t, corners: cython.double[:, :, ::1], centers: cython.double[:, ::1],
               normals: cython.double[:, ::1], u: cython.double[:, ::1], v: cython.double[:, ::1], near: cython.double,
               local: cython.double[:, :, ::1], candidates: cython.int[:, ::1],
@@ -268,113 +257,42 @@ def _view_corner(p0: view3, p1: view3, p2: view3, i: cython.Py_ssize_t) -> view3
 @cython.nogil
 @cython.exceptval(check=False)
 def _clipped(p0: view3, p1: view3, p2: view3, near: cython.double, k: cython.Py_ssize_t) -> view3:
-    """Vertex k of the triangle (p0, p1, p2) clipped against d >= near (Sutherland-Hodgman;
-    an edge's crossing is computed from its inside corner, as its neighbour computes it)."""
-    emitted: cython.Py_ssize_t = 0
-    i: cython.Py_ssize_t
-    pi: view3
-    pj: view3
-    pa: view3
-    pb: view3
-    di: cython.double
-    dj: cython.double
+    """Vertex k of the triangle (p0, p1, p2) clipped against d >= near (raster's ``clip_vertex``)."""
+    a: cython.Py_ssize_t
+    b: cython.Py_ssize_t
     s: cython.double
-    for i in range(3):
-        pi, pj = _view_corner(p0, p1, p2, i), _view_corner(p0, p1, p2, (i + 1) % 3)
-        di, dj = pi[0] - near, pj[0] - near
-        if di >= 0.0:
-            if emitted == k:
-                return pi
-            emitted += 1
-        if (di >= 0.0) != (dj >= 0.0):
-            if emitted == k:
-                if di >= 0.0:
-                    pa, pb, s = pi, pj, di / (di - dj)
-                else:
-                    pa, pb, s = pj, pi, dj / (dj - di)
-                return near, pa[1] + s * (pb[1] - pa[1]), pa[2] + s * (pb[2] - pa[2])
-            emitted += 1
-    return near, 0.0, 0.0     # not reached: k is below the polygon's vertex count
+    a, b, s = clip_vertex(p0[0] - near, p1[0] - near, p2[0] - near, k)
+    pa: view3 = _view_corner(p0, p1, p2, a)
+    pb: view3
+    if b < 0:
+        return pa
+    pb = _view_corner(p0, p1, p2, b)
+    return near, pa[1] + s * (pb[1] - pa[1]), pa[2] + s * (pb[2] - pa[2])
 
 
 @cython.cfunc
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-def _project(p: view3, h: cython.Py_ssize_t, low: cython.double) -> pixel3:
-    """A point (d >= near) as pixel column X = (a / d + 1) h, row Y = (b / d + low) h, Q = 1 / d."""
+def _project(p: view3, h: cython.Py_ssize_t, low: cython.double) -> vertex:
+    """A point (d >= near) as pixel column X = (a / d + 1) h, row Y = (b / d + low) h and depth
+    z = -Q, Q = 1 / d (the nearest patch keeps the smallest z, the largest Q)."""
     q: cython.double = 1.0 / p[0]
-    return (p[1] * q + 1.0) * h, (p[2] * q + low) * h, q
+    return (p[1] * q + 1.0) * h, (p[2] * q + low) * h, -q, 0.0, 0.0, 0.0
 
 
 @cython.cfunc
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-def _below(s: pixel3, t: pixel3) -> cython.bint:
-    """Whether s comes after t top to bottom, ties left to right."""
-    return s[1] > t[1] or (s[1] == t[1] and s[0] > t[0])
-
-
-@cython.cfunc
-@cython.inline
-@cython.nogil
-@cython.exceptval(check=False)
-def _edge_x(s: pixel3, t: pixel3, y: cython.double) -> cython.double:
-    """x where the edge from s to t (s above t) crosses row centre y."""
-    return s[0] + (y - s[1]) * (t[0] - s[0]) / (t[1] - s[1])
-
-
-@cython.cfunc
-@cython.inline
-@cython.nogil
-@cython.exceptval(check=False)
-def _fill(p0: pixel3, p1: pixel3, p2: pixel3, j: cython.int, ids: cython.int[:, ::1], depth: cython.double[:, ::1],
+def _fill(p0: vertex, p1: vertex, p2: vertex, j: cython.int, ids: cython.int[:, ::1], depth: cython.double[:, ::1],
           tid: cython.Py_ssize_t, offset: cython.Py_ssize_t, rows: cython.Py_ssize_t,
           cols: cython.Py_ssize_t) -> cython.void:
     """Scan-convert the projected triangle (p0, p1, p2) of patch j into the face of rows x
-    cols pixels at ``offset`` of thread tid's buffers, keeping the largest Q per pixel."""
-    area: cython.double = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])
-    if area == 0.0:
-        return
-    q_dx: cython.double = ((p1[2] - p0[2]) * (p2[1] - p0[1]) - (p2[2] - p0[2]) * (p1[1] - p0[1])) / area
-    q_dy: cython.double = ((p2[2] - p0[2]) * (p1[0] - p0[0]) - (p1[2] - p0[2]) * (p2[0] - p0[0])) / area
-    o0: pixel3 = p0
-    o1: pixel3 = p1
-    o2: pixel3 = p2
-    if _below(o0, o1):
-        o0, o1 = o1, o0
-    if _below(o1, o2):
-        o1, o2 = o2, o1
-    if _below(o0, o1):
-        o0, o1 = o1, o0
-    first: cython.Py_ssize_t = max(0, _ceil(o0[1] - 0.5))
-    end: cython.Py_ssize_t = min(rows, _ceil(o2[1] - 0.5))
-    r: cython.Py_ssize_t
-    x: cython.Py_ssize_t
-    x_first: cython.Py_ssize_t
-    x_end: cython.Py_ssize_t
-    pixel: cython.Py_ssize_t
-    y: cython.double
-    x_long: cython.double
-    x_short: cython.double
-    q: cython.double
-    for r in range(first, end):
-        y = r + 0.5
-        x_long = _edge_x(o0, o2, y)
-        x_short = _edge_x(o0, o1, y) if y < o1[1] else _edge_x(o1, o2, y)
-        x_first = max(0, _ceil(min(x_long, x_short) - 0.5))
-        x_end = min(cols, _ceil(max(x_long, x_short) - 0.5))
-        if x_first >= x_end:
-            continue
-        q = o0[2] + q_dx * (x_first + 0.5 - o0[0]) + q_dy * (y - o0[1])
-        pixel = offset + r * cols + x_first
-        for x in range(x_first, x_end):
-            if q > depth[tid, pixel]:
-                depth[tid, pixel] = q
-                ids[tid, pixel] = j
-            q += q_dx
-            pixel += 1
+    cols pixels at ``offset`` of thread tid's buffers with raster's scan converter."""
+    area: cython.double = signed_area(p0, p1, p2)
+    if area != 0.0:
+        fill_rows(set_up(p0, p1, p2, area, False), j, 0, rows, cols, depth, ids, depth, depth, tid, offset, False)
 
 
 @cython.cfunc
@@ -411,8 +329,8 @@ def _draw(f: cython.Py_ssize_t, c: cython.Py_ssize_t, h: cython.Py_ssize_t, near
     code1: cython.int = _outside(p1, low, near)
     code2: cython.int = _outside(p2, low, near)
     inside: cython.Py_ssize_t
-    s0: pixel3
-    s2: pixel3
+    s0: vertex
+    s2: vertex
     if code0 & code1 & code2:
         return         # wholly outside one plane of the face's pyramid
     if not ((code0 | code1 | code2) & 16):

@@ -7,6 +7,10 @@ bottom and, for each attribute z_ndc, 1/w, b1/w, b2/w, the value at the top corn
 and y gradients. Those attributes are linear in screen space, so each span steps them by their
 x gradient, and b1 = (b1/w) / (1/w) is perspective-correct.
 
+This module is the one scan converter: ``clip_vertex`` (the near clip), ``set_up`` (sort and
+gradients) and ``fill_rows`` (the edge walk, the spans and the depth test, the smaller z
+winning) serve the hemicube's faces as well (radiosity.hemicube), declared for it in fill.pxd.
+
 The records are binned into bands of BAND_ROWS image rows and the bands filled in parallel
 (they share no pixel), each pixel keeping the nearest record (the z-buffer). Coverage follows
 the top-left rule: a pixel is covered when its centre (x + 0.5, y + 0.5) lies inside the
@@ -25,19 +29,21 @@ from cython.parallel import prange
 
 from .buffer import VisibilityBuffer
 
+if not cython.compiled:        # C types that fill.pxd declares for the compiler
+    vertex = record = crossing = tuple
+
 BAND_ROWS = cython.declare(cython.Py_ssize_t, 16)         # image rows per work unit of the fill
 # A setup record: the corners sorted top to bottom (x, y) * 3, then for each of the ATTRS
-# attributes z_ndc, 1/w, b1/w, b2/w its value at the top corner and its x and y gradients.
+# attributes z, 1/w, b1/w, b2/w its value at the top corner and its x and y gradients.
 ATTRS = cython.declare(cython.Py_ssize_t, 4)
 SETUP_SIZE = cython.declare(cython.Py_ssize_t, 6 + 3 * ATTRS)
 INF = cython.declare(cython.double, math.inf)
 
 # a corner in clip space (x, y, z, w)
 clip4 = cython.typedef(tuple[cython.double, cython.double, cython.double, cython.double])
-# a vertex of the clipped polygon: clip space x, y, z, w and its barycentrics b1, b2 relative
-# to the triangle's corners; once projected, pixel x, y and the attributes z_ndc, 1/w, b1/w, b2/w
-vertex = cython.typedef(tuple[cython.double, cython.double, cython.double, cython.double, cython.double,
-                              cython.double])
+# a ``vertex`` (fill.pxd) of the clipped polygon: clip space x, y, z, w and its barycentrics b1,
+# b2 relative to the triangle's corners; once projected, pixel x, y and the screen-linear
+# attributes z (z_ndc here), 1/w, b1/w, b2/w. A ``record`` is a set-up triangle (see SETUP_SIZE).
 
 
 def rasterize(packed, width, height):
@@ -55,30 +61,10 @@ def rasterize(packed, width, height):
     setup, owner, rows = np.empty((records, SETUP_SIZE)), np.empty(records, np.int32), np.empty((records, 2), np.int32)
     _set_up(triangles, to_clip, two_sided, width, height, counts, offsets, setup, owner, rows)
     starts, entries = _bin_rows(rows, -(-height // BAND_ROWS))
-    depth, ids = np.empty((height, width)), np.empty((height, width), np.int32)
-    b1, b2 = np.empty((height, width)), np.empty((height, width))
-    _fill_bands(setup, owner, rows, starts, entries, depth, ids, b1, b2)
-    return VisibilityBuffer(ids, b1, b2, depth)
-
-
-@cython.cfunc
-@cython.inline
-@cython.nogil
-@cython.exceptval(check=False)
-def _edge_x(xa: cython.double, ya: cython.double, xb: cython.double, yb: cython.double,
-            y: cython.double) -> cython.double:
-    """x where the edge from (xa, ya) to (xb, yb), ya < yb, crosses row centre y."""
-    return xa + (y - ya) * (xb - xa) / (yb - ya)
-
-
-@cython.cfunc
-@cython.inline
-@cython.nogil
-@cython.exceptval(check=False)
-def _ceil(v: cython.double) -> cython.Py_ssize_t:
-    """The smallest integer >= v (v well inside the range of Py_ssize_t), without a call to libm."""
-    i: cython.Py_ssize_t = cython.cast(cython.Py_ssize_t, v)
-    return i + 1 if i < v else i
+    depth, ids = np.empty((1, height * width)), np.empty((1, height * width), np.int32)
+    b1, b2 = np.empty((1, height * width)), np.empty((1, height * width))
+    _fill_bands(setup, owner, starts, entries, width, height, depth, ids, b1, b2)
+    return VisibilityBuffer(*(a.reshape(height, width) for a in (ids, b1, b2, depth)))
 
 
 @cython.cfunc
@@ -127,41 +113,20 @@ def _corner(c0: clip4, c1: clip4, c2: clip4, i: cython.Py_ssize_t) -> clip4:
 @cython.nogil
 @cython.exceptval(check=False)
 def _clipped_vertex(c0: clip4, c1: clip4, c2: clip4, k: cython.Py_ssize_t) -> vertex:
-    """Vertex k of the triangle (c0, c1, c2) clipped against z >= -w (Sutherland-Hodgman: each
-    corner inside in turn, then where its edge to the next corner crosses the plane). The
-    crossing point of an edge is computed from its inside corner, so the neighbour sharing that
-    edge computes the same point and no crack opens."""
-    emitted: cython.Py_ssize_t = 0
-    i: cython.Py_ssize_t
+    """Vertex k of the triangle (c0, c1, c2) clipped against z >= -w (``clip_vertex``), with
+    its barycentrics b1, b2."""
     a: cython.Py_ssize_t
     b: cython.Py_ssize_t
-    ci: clip4
-    cj: clip4
-    ca: clip4
-    cb: clip4
-    di: cython.double
-    dj: cython.double
     s: cython.double
-    for i in range(3):
-        ci, cj = _corner(c0, c1, c2, i), _corner(c0, c1, c2, (i + 1) % 3)
-        di, dj = ci[2] + ci[3], cj[2] + cj[3]
-        if di >= 0.0:
-            if emitted == k:
-                return ci[0], ci[1], ci[2], ci[3], (1.0 if i == 1 else 0.0), (1.0 if i == 2 else 0.0)
-            emitted += 1
-        if (di >= 0.0) != (dj >= 0.0):
-            if emitted == k:
-                # from the inside corner a towards b: weights 1 - s at a, s at b
-                if di >= 0.0:
-                    a, b, s = i, (i + 1) % 3, di / (di - dj)
-                else:
-                    a, b, s = (i + 1) % 3, i, dj / (dj - di)
-                ca, cb = _corner(c0, c1, c2, a), _corner(c0, c1, c2, b)
-                return (ca[0] + s * (cb[0] - ca[0]), ca[1] + s * (cb[1] - ca[1]), ca[2] + s * (cb[2] - ca[2]),
-                        ca[3] + s * (cb[3] - ca[3]), (1.0 - s) if a == 1 else (s if b == 1 else 0.0),
-                        (1.0 - s) if a == 2 else (s if b == 2 else 0.0))
-            emitted += 1
-    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0     # not reached: k is below the polygon's vertex count
+    a, b, s = clip_vertex(c0[2] + c0[3], c1[2] + c1[3], c2[2] + c2[3], k)
+    ca: clip4 = _corner(c0, c1, c2, a)
+    cb: clip4
+    if b < 0:
+        return ca[0], ca[1], ca[2], ca[3], (1.0 if a == 1 else 0.0), (1.0 if a == 2 else 0.0)
+    cb = _corner(c0, c1, c2, b)
+    return (ca[0] + s * (cb[0] - ca[0]), ca[1] + s * (cb[1] - ca[1]), ca[2] + s * (cb[2] - ca[2]),
+            ca[3] + s * (cb[3] - ca[3]), (1.0 - s) if a == 1 else (s if b == 1 else 0.0),
+            (1.0 - s) if a == 2 else (s if b == 2 else 0.0))
 
 
 @cython.cfunc
@@ -212,7 +177,7 @@ def _sub_triangle(p0: vertex, p1: vertex, p2: vertex, t: cython.Py_ssize_t, cull
                   setup: cython.double[:, ::1], owner: cython.int[::1], rows: cython.int[:, ::1]) -> cython.Py_ssize_t:
     """1 if the projected sub-triangle (p0, p1, p2) of triangle t survives culling and covers
     some row of pixel centres on screen (then, with ``write``, set up as record e), else 0."""
-    area: cython.double = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])
+    area: cython.double = signed_area(p0, p1, p2)
     # counter-clockwise in NDC (front facing) is clockwise with rows growing downwards
     if area == 0.0 or (cull and area > 0.0):
         return 0
@@ -221,11 +186,58 @@ def _sub_triangle(p0: vertex, p1: vertex, p2: vertex, t: cython.Py_ssize_t, cull
     if first >= end or _ceil(max(p0[0], p1[0], p2[0]) - 0.5) <= 0 or _ceil(min(p0[0], p1[0], p2[0]) - 0.5) >= width:
         return 0
     if write:
-        _write_record(p0, p1, p2, area, setup, e)
+        _store(set_up(p0, p1, p2, area, True), setup, e)
         owner[e] = cython.cast(cython.int, t)
         rows[e, 0] = cython.cast(cython.int, first)
         rows[e, 1] = cython.cast(cython.int, end)
     return 1
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _store(rec: record, setup: cython.double[:, ::1], e: cython.Py_ssize_t) -> cython.void:
+    """Row e of ``setup`` (R, SETUP_SIZE): the record."""
+    setup[e, 0], setup[e, 1], setup[e, 2], setup[e, 3], setup[e, 4], setup[e, 5] = (rec[0], rec[1], rec[2], rec[3],
+                                                                                    rec[4], rec[5])
+    setup[e, 6], setup[e, 7], setup[e, 8], setup[e, 9], setup[e, 10], setup[e, 11] = (rec[6], rec[7], rec[8], rec[9],
+                                                                                      rec[10], rec[11])
+    setup[e, 12], setup[e, 13], setup[e, 14], setup[e, 15], setup[e, 16], setup[e, 17] = (rec[12], rec[13], rec[14],
+                                                                                          rec[15], rec[16], rec[17])
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _load(setup: cython.double[:, ::1], e: cython.Py_ssize_t) -> record:
+    """The record in row e of ``setup``."""
+    return (setup[e, 0], setup[e, 1], setup[e, 2], setup[e, 3], setup[e, 4], setup[e, 5], setup[e, 6], setup[e, 7],
+            setup[e, 8], setup[e, 9], setup[e, 10], setup[e, 11], setup[e, 12], setup[e, 13], setup[e, 14],
+            setup[e, 15], setup[e, 16], setup[e, 17])
+
+
+# --- the scan converter: near clip, set-up, edge walk, spans and depth test --------------------
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _ceil(v: cython.double) -> cython.Py_ssize_t:
+    """The smallest integer >= v (v well inside the range of Py_ssize_t), without a call to libm."""
+    i: cython.Py_ssize_t = cython.cast(cython.Py_ssize_t, v)
+    return i + 1 if i < v else i
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _edge_x(xa: cython.double, ya: cython.double, xb: cython.double, yb: cython.double,
+            y: cython.double) -> cython.double:
+    """x where the edge from (xa, ya) to (xb, yb), ya < yb, crosses row centre y."""
+    return xa + (y - ya) * (xb - xa) / (yb - ya)
 
 
 @cython.cfunc
@@ -241,42 +253,164 @@ def _below(u: vertex, v: vertex) -> cython.bint:
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-def _write_record(p0: vertex, p1: vertex, p2: vertex, area: cython.double, setup: cython.double[:, ::1],
-                  e: cython.Py_ssize_t) -> cython.void:
-    """Record e of ``setup``: the projected sub-triangle (p0, p1, p2) of signed area ``area``."""
-    o0: vertex = p0
-    o1: vertex = p1
-    o2: vertex = p2
-    a: cython.Py_ssize_t
-    a0: cython.double
-    a1: cython.double
-    a2: cython.double
-    # sort the corners top to bottom (ties left to right) so a shared edge is always walked
-    # from the same end, whichever triangle walks it
-    if _below(o0, o1):
-        o0, o1 = o1, o0
-    if _below(o1, o2):
-        o1, o2 = o2, o1
-    if _below(o0, o1):
-        o0, o1 = o1, o0
-    setup[e, 0], setup[e, 1] = o0[0], o0[1]
-    setup[e, 2], setup[e, 3] = o1[0], o1[1]
-    setup[e, 4], setup[e, 5] = o2[0], o2[1]
-    for a in range(ATTRS):
-        a0, a1, a2 = _attribute(p0, a), _attribute(p1, a), _attribute(p2, a)
-        setup[e, 6 + 3 * a] = _attribute(o0, a)
-        setup[e, 7 + 3 * a] = ((a1 - a0) * (p2[1] - p0[1]) - (a2 - a0) * (p1[1] - p0[1])) / area
-        setup[e, 8 + 3 * a] = ((a2 - a0) * (p1[0] - p0[0]) - (a1 - a0) * (p2[0] - p0[0])) / area
+def clip_vertex(d0: cython.double, d1: cython.double, d2: cython.double, k: cython.Py_ssize_t) -> crossing:
+    """Vertex k of a triangle clipped against a plane, d0, d1, d2 its corners' signed distances
+    (d >= 0 kept), by Sutherland-Hodgman: each corner inside in turn, then where its edge to the
+    next corner crosses the plane. Returns (a, -1, 0) for corner a, (a, b, s) for the crossing
+    (1 - s) a + s b of the edge from its inside corner a to b, s = d_a / (d_a - d_b): computed
+    from the inside corner, it is the same for the neighbour sharing that edge, so no crack opens.
+    The polygon has 3 vertices where two corners are inside, 4 where one is."""
+    emitted: cython.Py_ssize_t = 0
+    i: cython.Py_ssize_t
+    j: cython.Py_ssize_t
+    di: cython.double
+    dj: cython.double
+    for i in range(3):
+        j = (i + 1) % 3
+        di = d0 if i == 0 else (d1 if i == 1 else d2)
+        dj = d0 if j == 0 else (d1 if j == 1 else d2)
+        if di >= 0.0:
+            if emitted == k:
+                return i, -1, 0.0
+            emitted += 1
+        if (di >= 0.0) != (dj >= 0.0):
+            if emitted == k:
+                if di >= 0.0:
+                    return i, j, di / (di - dj)
+                return j, i, dj / (dj - di)
+            emitted += 1
+    return 0, -1, 0.0     # not reached: k is below the polygon's vertex count
 
 
 @cython.cfunc
 @cython.inline
 @cython.nogil
 @cython.exceptval(check=False)
-def _attribute(p: vertex, a: cython.Py_ssize_t) -> cython.double:
-    """Attribute a (0 z_ndc, 1 1/w, 2 b1/w, 3 b2/w) of a projected vertex."""
-    return p[2] if a == 0 else (p[3] if a == 1 else (p[4] if a == 2 else p[5]))
+def signed_area(p0: vertex, p1: vertex, p2: vertex) -> cython.double:
+    """Twice the signed area of the projected triangle, (p1 - p0) x (p2 - p0); positive when it
+    runs clockwise on screen (rows growing downwards)."""
+    return (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1])
 
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def _gradients(a0: cython.double, a1: cython.double, a2: cython.double, p0: vertex, p1: vertex, p2: vertex,
+               area: cython.double) -> tuple[cython.double, cython.double]:
+    """(d/dx, d/dy) of the attribute taking a0, a1, a2 at the corners, linear on screen."""
+    return (((a1 - a0) * (p2[1] - p0[1]) - (a2 - a0) * (p1[1] - p0[1])) / area,
+            ((a2 - a0) * (p1[0] - p0[0]) - (a1 - a0) * (p2[0] - p0[0])) / area)
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def set_up(p0: vertex, p1: vertex, p2: vertex, area: cython.double, perspective: cython.bint) -> record:
+    """The record of the projected triangle (p0, p1, p2), ``area`` its nonzero ``signed_area``:
+    the corners sorted top to bottom, ties left to right (so a shared edge is always walked from
+    the same end, whichever triangle walks it), then per attribute z, 1/w, b1/w, b2/w its value
+    at the top corner and its x and y gradients; without ``perspective`` only z (the rest 0)."""
+    o0: vertex = p0
+    o1: vertex = p1
+    o2: vertex = p2
+    z_dx: cython.double
+    z_dy: cython.double
+    q_dx: cython.double = 0.0
+    q_dy: cython.double = 0.0
+    u_dx: cython.double = 0.0
+    u_dy: cython.double = 0.0
+    v_dx: cython.double = 0.0
+    v_dy: cython.double = 0.0
+    if _below(o0, o1):
+        o0, o1 = o1, o0
+    if _below(o1, o2):
+        o1, o2 = o2, o1
+    if _below(o0, o1):
+        o0, o1 = o1, o0
+    z_dx, z_dy = _gradients(p0[2], p1[2], p2[2], p0, p1, p2, area)
+    if perspective:
+        q_dx, q_dy = _gradients(p0[3], p1[3], p2[3], p0, p1, p2, area)
+        u_dx, u_dy = _gradients(p0[4], p1[4], p2[4], p0, p1, p2, area)
+        v_dx, v_dy = _gradients(p0[5], p1[5], p2[5], p0, p1, p2, area)
+    return (o0[0], o0[1], o1[0], o1[1], o2[0], o2[1], o0[2], z_dx, z_dy, o0[3], q_dx, q_dy, o0[4], u_dx, u_dy,
+            o0[5], v_dx, v_dy)
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def fill_rows(rec: record, t: cython.int, row_first: cython.Py_ssize_t, row_end: cython.Py_ssize_t,
+              cols: cython.Py_ssize_t, depth: cython.double[:, ::1], ids: cython.int[:, ::1],
+              b1: cython.double[:, ::1], b2: cython.double[:, ::1], plane: cython.Py_ssize_t,
+              base: cython.Py_ssize_t, perspective: cython.bint) -> cython.void:
+    """Scan-line fill of triangle t's record over rows [row_first, row_end) of a window of
+    ``cols`` columns, pixel (r, x) being element base + r cols + x of row ``plane`` of the
+    buffers. A pixel whose centre is covered (inside, or on a left or top edge) and whose z is
+    below its depth takes z and the id t and, with ``perspective``, b1 = (b1/w) / (1/w) and b2
+    (without, b1 and b2 are not touched)."""
+    xa: cython.double = rec[0]
+    ya: cython.double = rec[1]
+    xb: cython.double = rec[2]
+    yb: cython.double = rec[3]
+    xc: cython.double = rec[4]
+    yc: cython.double = rec[5]
+    z_dx: cython.double = rec[7]
+    inv_w_dx: cython.double = rec[10]
+    b1w_dx: cython.double = rec[13]
+    b2w_dx: cython.double = rec[16]
+    r: cython.Py_ssize_t
+    x: cython.Py_ssize_t
+    first: cython.Py_ssize_t
+    end: cython.Py_ssize_t
+    pixel: cython.Py_ssize_t
+    y: cython.double
+    x_long: cython.double
+    x_short: cython.double
+    dx: cython.double
+    dy: cython.double
+    z: cython.double
+    inv_w: cython.double
+    b1w: cython.double
+    b2w: cython.double
+    for r in range(max(row_first, _ceil(ya - 0.5)), min(row_end, _ceil(yc - 0.5))):
+        y = r + 0.5
+        x_long = _edge_x(xa, ya, xc, yc, y)
+        x_short = _edge_x(xa, ya, xb, yb, y) if y < yb else _edge_x(xb, yb, xc, yc, y)
+        first = max(0, _ceil(min(x_long, x_short) - 0.5))
+        end = min(cols, _ceil(max(x_long, x_short) - 0.5))
+        if first >= end:
+            continue
+        dx, dy = first + 0.5 - xa, y - ya
+        z = rec[6] + z_dx * dx + rec[8] * dy
+        pixel = base + r * cols + first
+        if not perspective:
+            for x in range(first, end):
+                if z < depth[plane, pixel]:
+                    depth[plane, pixel] = z
+                    ids[plane, pixel] = t
+                z += z_dx
+                pixel += 1
+            continue
+        inv_w = rec[9] + inv_w_dx * dx + rec[11] * dy
+        b1w = rec[12] + b1w_dx * dx + rec[14] * dy
+        b2w = rec[15] + b2w_dx * dx + rec[17] * dy
+        for x in range(first, end):
+            if z < depth[plane, pixel]:
+                depth[plane, pixel] = z
+                ids[plane, pixel] = t
+                b1[plane, pixel] = b1w / inv_w
+                b2[plane, pixel] = b2w / inv_w
+            z += z_dx
+            inv_w += inv_w_dx
+            b1w += b1w_dx
+            b2w += b2w_dx
+            pixel += 1
+
+
+# --- the rasterizer's passes -------------------------------------------------------------------
 
 def _set_up(triangles: cython.double[:, :, ::1], to_clip: cython.double[:, ::1], two_sided: cython.uchar[::1],
             width: cython.Py_ssize_t, height: cython.Py_ssize_t, counts: cython.uchar[::1],
@@ -333,87 +467,26 @@ def _bin_rows(rows: cython.int[:, ::1], n_bands: cython.Py_ssize_t):
     return starts, entries
 
 
-@cython.cfunc
-@cython.inline
-@cython.nogil
-@cython.exceptval(check=False)
-def _fill_record(setup: cython.double[:, ::1], e: cython.Py_ssize_t, t: cython.int, row_first: cython.Py_ssize_t,
-                 row_end: cython.Py_ssize_t, depth: cython.double[:, ::1], ids: cython.int[:, ::1],
-                 b1: cython.double[:, ::1], b2: cython.double[:, ::1]) -> cython.void:
-    """Scan-line fill of record e (triangle t) over rows [row_first, row_end)."""
-    width: cython.Py_ssize_t = depth.shape[1]
-    xa: cython.double = setup[e, 0]
-    ya: cython.double = setup[e, 1]
-    xb: cython.double = setup[e, 2]
-    yb: cython.double = setup[e, 3]
-    xc: cython.double = setup[e, 4]
-    yc: cython.double = setup[e, 5]
-    z_dx: cython.double = setup[e, 7]
-    inv_w_dx: cython.double = setup[e, 10]
-    b1w_dx: cython.double = setup[e, 13]
-    b2w_dx: cython.double = setup[e, 16]
-    r: cython.Py_ssize_t
-    x: cython.Py_ssize_t
-    first: cython.Py_ssize_t
-    end: cython.Py_ssize_t
-    y: cython.double
-    x_long: cython.double
-    x_short: cython.double
-    dx: cython.double
-    dy: cython.double
-    z: cython.double
-    inv_w: cython.double
-    b1w: cython.double
-    b2w: cython.double
-    for r in range(row_first, row_end):
-        y = r + 0.5
-        x_long = _edge_x(xa, ya, xc, yc, y)
-        x_short = _edge_x(xa, ya, xb, yb, y) if y < yb else _edge_x(xb, yb, xc, yc, y)
-        first = max(0, _ceil(min(x_long, x_short) - 0.5))
-        end = min(width, _ceil(max(x_long, x_short) - 0.5))
-        if first >= end:
-            continue
-        dx, dy = first + 0.5 - xa, y - ya
-        z = setup[e, 6] + z_dx * dx + setup[e, 8] * dy
-        inv_w = setup[e, 9] + inv_w_dx * dx + setup[e, 11] * dy
-        b1w = setup[e, 12] + b1w_dx * dx + setup[e, 14] * dy
-        b2w = setup[e, 15] + b2w_dx * dx + setup[e, 17] * dy
-        for x in range(first, end):
-            if z < depth[r, x]:
-                depth[r, x] = z
-                ids[r, x] = t
-                b1[r, x] = b1w / inv_w
-                b2[r, x] = b2w / inv_w
-            z += z_dx
-            inv_w += inv_w_dx
-            b1w += b1w_dx
-            b2w += b2w_dx
-
-
-def _fill_bands(setup: cython.double[:, ::1], owner: cython.int[::1], rows: cython.int[:, ::1],
-                starts: cython.longlong[::1], entries: cython.int[::1], depth: cython.double[:, ::1],
-                ids: cython.int[:, ::1], b1: cython.double[:, ::1], b2: cython.double[:, ::1]):
-    """Clear and fill every band in parallel (bands share no pixel): depth inf, ids -1 and
-    b1, b2 0 where no record covers a pixel."""
-    height: cython.Py_ssize_t = depth.shape[0]
-    width: cython.Py_ssize_t = depth.shape[1]
+def _fill_bands(setup: cython.double[:, ::1], owner: cython.int[::1], starts: cython.longlong[::1],
+                entries: cython.int[::1], width: cython.Py_ssize_t, height: cython.Py_ssize_t,
+                depth: cython.double[:, ::1], ids: cython.int[:, ::1], b1: cython.double[:, ::1],
+                b2: cython.double[:, ::1]):
+    """Clear and fill every band in parallel (bands share no pixel) of the buffers (1, H*W),
+    pixel (r, x) at r * width + x: depth inf, ids -1 and b1, b2 0 where no record covers a pixel."""
     band: cython.Py_ssize_t
     band_first: cython.Py_ssize_t
     band_end: cython.Py_ssize_t
-    r: cython.Py_ssize_t
-    x: cython.Py_ssize_t
+    k: cython.Py_ssize_t
     i: cython.Py_ssize_t
     e: cython.Py_ssize_t
     for band in prange(starts.shape[0] - 1, nogil=True, schedule="dynamic"):
         band_first = band * BAND_ROWS
         band_end = min(height, band_first + BAND_ROWS)
-        for r in range(band_first, band_end):
-            for x in range(width):
-                depth[r, x] = INF
-                ids[r, x] = -1
-                b1[r, x] = 0.0
-                b2[r, x] = 0.0
+        for k in range(band_first * width, band_end * width):
+            depth[0, k] = INF
+            ids[0, k] = -1
+            b1[0, k] = 0.0
+            b2[0, k] = 0.0
         for i in range(starts[band], starts[band + 1]):
             e = entries[i]
-            _fill_record(setup, e, owner[e], max(band_first, rows[e, 0]), min(band_end, rows[e, 1]), depth, ids,
-                         b1, b2)
+            fill_rows(_load(setup, e), owner[e], band_first, band_end, width, depth, ids, b1, b2, 0, 0, True)
