@@ -106,7 +106,10 @@ def _rows_of(result, aovs, first, end):
 def _report_non_finite(image, first_row=0):
     """One warning naming the first pixel, where some pixel is not a finite number (the image's
     first row the whole image's ``first_row``)."""
-    bad = ~np.isfinite(np.asarray(image)).all(axis=-1)
+    image = np.asarray(image)
+    if image.size == 0 or (np.isfinite(image.min()) and np.isfinite(image.max())):   # min and max keep a NaN
+        return
+    bad = ~np.isfinite(image).all(axis=-1)
     if bad.any():
         y, x = np.unravel_index(np.argmax(bad), bad.shape)
         y += first_row
