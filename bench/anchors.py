@@ -157,9 +157,10 @@ def gl_renderer():
     return gl_context().info["GL_RENDERER"]
 
 
-def llvmpipe_frame(packed, width, height, lights=None, background=(0.0, 0.0, 0.0)):
-    """A callable that draws ``packed``'s triangles into a width x height float framebuffer,
-    finishes, and returns the frame as an (H, W, 3) float32 array, row 0 at the top.
+def llvmpipe_frame(packed, width, height, lights=None, background=(0.0, 0.0, 0.0), dtype="f4"):
+    """A callable that draws ``packed``'s triangles into a width x height framebuffer, finishes,
+    and returns the frame as an (H, W, 3) array, row 0 at the top: float32 for ``dtype`` "f4",
+    uint8 for "f1" (an RGBA8 framebuffer read back as 8-bit pixels, as an OpenGL program would).
 
     Everything that is not per frame is done here, once: the vertex buffer, the material table,
     the light rows' values as uniforms, and a fragment shader compiled for the rows' kinds (one
@@ -208,10 +209,10 @@ def llvmpipe_frame(packed, width, height, lights=None, background=(0.0, 0.0, 0.0
     vertices["m"] = packed.material_ids[order, None]
     vertex_buffer = ctx.buffer(vertices.tobytes())
     vao = ctx.vertex_array(program, [(vertex_buffer, "3f 3f 1i", "in_position", "in_normal", "in_material")])
-    fbo = ctx.framebuffer(color_attachments=[ctx.renderbuffer((width, height), components=4, dtype="f4")],
+    fbo = ctx.framebuffer(color_attachments=[ctx.renderbuffer((width, height), components=4, dtype=dtype)],
                           depth_attachment=ctx.depth_renderbuffer((width, height)))
     clear = tuple(float(c) for c in background)
-    pixels = np.empty((height, width, 3), dtype=np.float32)
+    pixels = np.empty((height, width, 3), dtype=np.uint8 if dtype == "f1" else np.float32)
 
     def frame():
         fbo.use()
@@ -229,7 +230,7 @@ def llvmpipe_frame(packed, width, height, lights=None, background=(0.0, 0.0, 0.0
             _set(program, "two_sided", True)
             vao.render(moderngl.TRIANGLES, first=3 * closed, vertices=3 * (len(order) - closed))
         ctx.finish()
-        fbo.read_into(pixels, components=3, dtype="f4")
+        fbo.read_into(pixels, components=3, dtype=dtype)
         return pixels[::-1]
 
     frame.resources = (program, material_buffer, vertex_buffer, vao, fbo)

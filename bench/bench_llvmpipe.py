@@ -7,11 +7,13 @@ packed triangles with the same camera and a per-fragment shader of the same mode
     pip install moderngl                                     # into the project's venv
     apt-get update && apt-get install libegl1 libgl1-mesa-dri libegl-mesa0
 
-The scenes are bench_raster.py's: a UV sphere of about 200,000 or 2,000,000 triangles filling
-most of the frame, lit by 1 or 8 point lights. A shadelab frame is
-``render(scene, packed=packed, progress=False)``, an llvmpipe frame one draw, ``finish`` and
-the read-back of the float image; the two take turns within each run, after a warm-up of each,
-each size in its own process. ``--check`` compares the two images instead of timing them.
+The scenes are bench_raster.py's: a geodesic sphere of 200,000 or about 2,000,000 triangles
+filling about 90 % of the frame's height, lit by 1 or 8 point lights attenuated by
+(1, 0.05, 0.01). A shadelab frame is ``render(scene, packed=packed, progress=False)`` (the
+geometry resident), an llvmpipe frame one draw into an RGBA8 framebuffer, ``finish`` and the
+read-back of the 8-bit pixels; the two take turns within each run, after a warm-up of each,
+each size in its own process. ``--check`` compares the two images (llvmpipe's in float)
+instead of timing them. The table's head gives the CPU and the load average at the start.
 
     PYTHONPATH=src python bench/bench_llvmpipe.py              # 200k x {1, 8} lights, 2M x 1 light
     PYTHONPATH=src python bench/bench_llvmpipe.py --full       # and 2M x 8 lights
@@ -20,6 +22,8 @@ each size in its own process. ``--check`` compares the two images instead of tim
 
 import argparse
 import json
+import os
+import platform
 import subprocess
 import sys
 
@@ -40,7 +44,7 @@ def run_case(triangles, lights, runs):
 
     scene = scene_for(triangles, lights)
     packed = shadelab.pack(scene)
-    frame = llvmpipe_frame(packed, WIDTH, HEIGHT, background=scene.render.background)
+    frame = llvmpipe_frame(packed, WIDTH, HEIGHT, background=scene.render.background, dtype="f1")
     times = interleaved({"shadelab": lambda: shadelab.render(scene, packed=packed, progress=False),
                          "llvmpipe": frame}, runs)
     case = f"{len(packed.triangles):,} triangles, {lights} light{'s' * (lights > 1)}"
@@ -61,6 +65,16 @@ def check(triangles, lights):
           f"{difference.max():.3f}; pixels off by more than 1/255: {np.mean(difference > 1 / 255):.4%}")
 
 
+def _cpu():
+    """The CPU's model name (lscpu's), else the platform's processor string."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return platform.processor() or "unknown CPU"
+    names = [line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")]
+    return names[0] if names else platform.processor() or "unknown CPU"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=RUNS, help=f"timed runs per case (default {RUNS})")
@@ -76,13 +90,16 @@ def main():
         run_case(*args.case, args.runs)
         return
     cases = [(200_000, 1), (200_000, 8), (2_000_000, 1)] + [(2_000_000, 8)] * args.full
+    load = os.getloadavg()
     rows = []
     for triangles, lights in cases:
         out = subprocess.run([sys.executable, __file__, "--case", str(triangles), str(lights), "--runs",
                               str(args.runs)], check=True, capture_output=True, text=True).stdout
         rows += [json.loads(line) for line in out.splitlines() if line.startswith("{")]
     print(f"{WIDTH}x{HEIGHT} Phong, seconds per frame, median (fastest) of {args.runs} after a warm-up, "
-          f"interleaved; reference: {gl_renderer()}; ratio = shadelab / reference")
+          f"interleaved; reference: {gl_renderer()}, RGBA8; ratio = shadelab / reference")
+    print(f"CPU: {_cpu()}, {os.cpu_count()} cores; load average {load[0]:.2f} at the start, "
+          f"{os.getloadavg()[0]:.2f} at the end")
     print_table(rows)
 
 

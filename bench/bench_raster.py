@@ -1,7 +1,8 @@
 """Rasterizer benchmark: seconds per frame, triangles per second and peak memory.
 
-A UV sphere of about 200,000 or 2,000,000 triangles fills most of a 1920x1080 frame; each
-shading mode renders it with 1 and with 8 point lights. A frame is rasterization plus shading
+A geodesic sphere of 200,000 or about 2,000,000 triangles fills about 90 % of a 1920x1080
+frame's height; each shading mode renders it with 1 and with 8 point lights, attenuated by
+(1, 0.05, 0.01). A frame is rasterization plus shading
 of already packed arrays (``raster.rasterize`` then ``raster.SHADERS[mode]``); packing, done
 once per scene, is timed separately. Each case runs in its own process so its peak memory is
 its own.
@@ -19,21 +20,37 @@ import time
 
 WIDTH, HEIGHT = 1920, 1080
 RUNS = 9
+ATTENUATION = (1.0, 0.05, 0.01)     # fatt = 1 / (c1 + c2 d + c3 d^2) of every light
 
 
-def uv_sphere(triangles):
-    """Vertices, faces, exact normals of a unit UV sphere with about ``triangles`` triangles."""
+def geodesic_sphere(triangles):
+    """Vertices, faces, exact normals of a unit geodesic sphere of 20 f^2 triangles, f the
+    frequency giving about ``triangles``: each face of the icosahedron cut into an f x f grid of
+    triangles, its points i A + j B + k C (i + j + k = f) pushed out onto the sphere."""
     import numpy as np
 
-    n = max(4, int(round((triangles / 2) ** 0.5)))
-    theta = np.linspace(0, np.pi, n + 1)
-    phi = np.linspace(0, 2 * np.pi, n + 1)
-    t, p = np.meshgrid(theta, phi, indexing="ij")
-    normals = np.stack([np.sin(t) * np.cos(p), np.cos(t), -np.sin(t) * np.sin(p)], -1).reshape(-1, 3)
-    index = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
-    a, b, c, d = index[:-1, :-1], index[1:, :-1], index[1:, 1:], index[:-1, 1:]
-    faces = np.concatenate([np.c_[a.ravel(), b.ravel(), c.ravel()], np.c_[a.ravel(), c.ravel(), d.ravel()]])
-    return normals, faces, normals
+    from shadelab.scene.mesh import icosphere
+
+    corners, icosahedron = icosphere(0)
+    f = max(1, int(round((triangles / 20) ** 0.5)))
+    i, j = np.divmod(np.arange((f + 1) ** 2), f + 1)
+    keep = i + j <= f
+    i, j = i[keep], j[keep]
+    index = np.full((f + 1, f + 1), -1)
+    index[i, j] = np.arange(len(i))
+    weights = np.c_[f - i - j, i, j].astype(np.float64)
+    # the grid's triangles: (i, j), (i + 1, j), (i, j + 1) and, where it fits, the one opposite
+    up = i + j < f
+    down = i + j < f - 1
+    grid = np.concatenate([np.c_[index[i[up], j[up]], index[i[up] + 1, j[up]], index[i[up], j[up] + 1]],
+                           np.c_[index[i[down] + 1, j[down]], index[i[down] + 1, j[down] + 1],
+                                 index[i[down], j[down] + 1]]])
+    points = np.einsum("pk,fkc->fpc", weights, corners[icosahedron]).reshape(-1, 3)
+    faces = (grid[None] + len(i) * np.arange(len(icosahedron))[:, None, None]).reshape(-1, 3)
+    # a point on an edge of the icosahedron is the same sum from both of its faces: merge them
+    points, inverse = np.unique(points, axis=0, return_inverse=True)
+    vertices = points / np.linalg.norm(points, axis=1, keepdims=True)
+    return vertices, inverse.reshape(-1)[faces], vertices
 
 
 def scene_for(triangles, n_lights):
@@ -41,10 +58,10 @@ def scene_for(triangles, n_lights):
 
     import shadelab
 
-    vertices, faces, normals = uv_sphere(triangles)
+    vertices, faces, normals = geodesic_sphere(triangles)
     rng = np.random.default_rng(1)
-    lights = [shadelab.PointLight(position=rng.uniform(-4, 4, 3) + [0, 0, 5], intensity=0.8 / n_lights)
-              for _ in range(n_lights)]
+    lights = [shadelab.PointLight(position=rng.uniform(-4, 4, 3) + [0, 0, 5], intensity=0.8 / n_lights,
+                                  attenuation=ATTENUATION) for _ in range(n_lights)]
     return shadelab.Scene(
         render=shadelab.RenderSettings(width=WIDTH, height=HEIGHT),
         camera=shadelab.Camera(position=[0, 0, 4.3], fov=30),
