@@ -11,6 +11,7 @@ from shadelab.model import surface_arrays
 from shadelab.raster import rasterize
 
 from conftest import mesh_scene, ortho_camera
+from pure import load_pure
 
 
 def _grid(n, jitter, rng):
@@ -92,6 +93,23 @@ def test_triangles_crossing_the_near_plane_are_clipped_not_dropped():
     far_row = int(np.ceil(pixels[0, 1] - 0.5))
     assert np.all(ids[far_row + 1:] >= 0)
     assert np.all(ids[:far_row - 1] < 0)
+
+
+def test_the_near_clip_keeps_inside_corners_and_cuts_crossing_edges_from_their_inside_corner():
+    """``clip_vertex``, the near clip of the rasterizer and of the hemicube's faces (run as its
+    source): vertex k of the clipped polygon as corner a, or (a, b, s) = (1 - s) a + s b with
+    s = d_a / (d_a - d_b) from the edge's inside corner a."""
+    clip_vertex = load_pure().raster.fill.clip_vertex
+    assert [clip_vertex(1.0, 2.0, 0.0, k) for k in range(3)] == [(0, -1, 0.0), (1, -1, 0.0), (2, -1, 0.0)]
+    # one corner outside: a quadrilateral, its two new vertices on the edges 0-1 and 1-2
+    assert [clip_vertex(1.0, -3.0, 2.0, k) for k in range(4)] == [(0, -1, 0.0), (0, 1, 0.25), (2, 1, 0.4),
+                                                                  (2, -1, 0.0)]
+    # two outside: a triangle, corner 2 and the crossings of its edges to 1 and 0
+    assert [clip_vertex(-1.0, -1.0, 3.0, k) for k in range(3)] == [(2, 1, 0.75), (2, -1, 0.0), (2, 0, 0.75)]
+    # a neighbour walking the shared edge the other way cuts it at the same s, bit for bit
+    inside, outside = 0.1, -0.7
+    assert clip_vertex(inside, outside, 1.0, 1)[2] == clip_vertex(outside, inside, -1.0, 0)[2]
+    assert clip_vertex(outside, inside, -1.0, 0)[:2] == (1, 0)
 
 
 def test_interpolation_is_perspective_correct():
