@@ -40,7 +40,7 @@ from typing import NamedTuple
 
 import cython
 import numpy as np
-from cython.cimports.shadelab.raster.fill import clip_vertex, fill_rows, set_up, signed_area, vertex
+from cython.cimports.shadelab.raster.fill import clip_vertex, fill_nearest, vertex
 from cython.parallel import prange, threadid
 
 from ..progress import progress_bar
@@ -290,9 +290,7 @@ def _fill(p0: vertex, p1: vertex, p2: vertex, j: cython.int, ids: cython.int[:, 
           cols: cython.Py_ssize_t) -> cython.void:
     """Scan-convert the projected triangle (p0, p1, p2) of patch j into the face of rows x
     cols pixels at ``offset`` of thread tid's buffers with raster's scan converter."""
-    area: cython.double = signed_area(p0, p1, p2)
-    if area != 0.0:
-        fill_rows(set_up(p0, p1, p2, area, False), j, 0, rows, cols, depth, ids, depth, depth, tid, offset, False)
+    fill_nearest(p0, p1, p2, j, rows, cols, depth, ids, tid, offset)
 
 
 @cython.cfunc

@@ -9,7 +9,8 @@ x gradient, and b1 = (b1/w) / (1/w) is perspective-correct.
 
 This module is the one scan converter: ``clip_vertex`` (the near clip), ``set_up`` (sort and
 gradients) and ``fill_rows`` (the edge walk, the spans and the depth test, the smaller z
-winning) serve the hemicube's faces as well (radiosity.hemicube), declared for it in fill.pxd.
+winning). The hemicube's faces (radiosity.hemicube) are drawn with it too, through
+``clip_vertex`` and ``fill_nearest``, declared for them in fill.pxd.
 
 The records are binned into bands of BAND_ROWS image rows and the bands filled in parallel
 (they share no pixel), each pixel keeping the nearest record (the z-buffer). Coverage follows
@@ -408,6 +409,20 @@ def fill_rows(rec: record, t: cython.int, row_first: cython.Py_ssize_t, row_end:
             b1w += b1w_dx
             b2w += b2w_dx
             pixel += 1
+
+
+@cython.cfunc
+@cython.inline
+@cython.nogil
+@cython.exceptval(check=False)
+def fill_nearest(p0: vertex, p1: vertex, p2: vertex, t: cython.int, rows: cython.Py_ssize_t, cols: cython.Py_ssize_t,
+                 depth: cython.double[:, ::1], ids: cython.int[:, ::1], plane: cython.Py_ssize_t,
+                 base: cython.Py_ssize_t) -> cython.void:
+    """The projected triangle (p0, p1, p2) of id t filled by depth alone (``fill_rows`` without
+    ``perspective``) over a window of rows x cols pixels; nothing where its area is zero."""
+    area: cython.double = signed_area(p0, p1, p2)
+    if area != 0.0:
+        fill_rows(set_up(p0, p1, p2, area, False), t, 0, rows, cols, depth, ids, depth, depth, plane, base, False)
 
 
 # --- the rasterizer's passes -------------------------------------------------------------------
