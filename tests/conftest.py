@@ -41,9 +41,10 @@ def run(capsys, *args):
     return status, captured.out, captured.err
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def client():
-    """A Dask client of a 2-worker LocalCluster (one thread each), for one test module."""
+    """A Dask client of a 2-worker LocalCluster (one thread each) of its own, for one test (a test
+    may kill its workers, and a restarted worker takes a while to be one again)."""
     import logging
 
     distributed = pytest.importorskip("distributed")

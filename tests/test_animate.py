@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 import shadelab
-from shadelab.scale.animate import animate
+from shadelab.scale.animate import animate, save_video
 from shadelab.scale.params import Span
 
 from conftest import run
@@ -90,3 +90,14 @@ def test_a_bad_animation_is_one_line_and_exit_2(capsys, tmp_path, spheres, argum
     status, out, err = run(capsys, "animate", spheres, "--frames", 4, *arguments, *output, "--workers", 1)
     assert (status, out, err) == (2, "", f"shadelab: {message.format(scene=spheres, tmp=tmp_path)}\n")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_gif_keeps_the_mean_frame_rate_in_hundredths_of_a_second(tmp_path):
+    pixels = [np.full((4, 4, 3), 40 * k, np.uint8) for k in range(6)]     # six different frames
+    save_video(pixels, tmp_path / "a.gif", 30)
+    with Image.open(tmp_path / "a.gif") as gif:
+        times = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            times.append(gif.info["duration"])
+    assert times == [30, 40, 30, 30, 40, 30] and sum(times) == 6 * 1000 / 30       # 1000 / 30 ms a frame on average

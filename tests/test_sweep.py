@@ -1,14 +1,21 @@
 """Sweeps: the --set values, every combination checked before any work, frames equal wherever they
-render (a killed worker included), written atomically and resumed, Ctrl-C, and the contact sheet."""
+render, written atomically and resumed, and the contact sheet; a cluster's faults (a killed worker,
+a lost scheduler, Ctrl-C, workers without shadelab or of another version), each through the
+command against a real cluster, every wait bounded and ended by an event (a line, a frame, an exit)."""
 
-import glob
+import fcntl
 import json
 import os
+import pty
+import queue
+import re
+import select
 import signal
 import subprocess
 import sys
+import termios
 import threading
-import time
+import warnings
 
 import numpy as np
 import pytest
@@ -16,6 +23,7 @@ from PIL import Image
 
 import shadelab
 from shadelab.scale import jobs
+from shadelab.scale.folder import FrameFolder
 from shadelab.scale.params import Span, parse_setting
 from shadelab.scale.sweep import sweep
 from shadelab.scene.edit import with_field
@@ -130,9 +138,15 @@ def test_a_bad_set_is_one_line_and_exit_2_before_any_frame(capsys, tmp_path, sph
 def test_frames_on_the_cluster_equal_those_rendered_here(client, examples_dir):
     values = {"materials.floor.ks": [0.0, 0.5], "objects[0].rotate": [[0, 20, 0], [0, 80, 0]], **SMALL}
     knot = examples_dir / "knot_mesh.toml"          # the mesh and its MTL travel with the scene
-    here = sweep(knot, values, workers=1, progress=False)
-    there = sweep(knot, values, client=client, progress=False)
+    here = sweep(knot, values, progress=False)
+    assert np.array_equal(here.images, sweep(knot, values, workers=1, progress=False).images)
+    dask = pytest.importorskip("dask")
+    with dask.config.set({"distributed.admin.large-graph-warning-threshold": "100kB"}):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            there = sweep(knot, values, client=client, progress=False)
     assert np.array_equal(here.images, there.images) and here.params == there.params
+    assert [str(w.message) for w in caught] == []   # the 0.47 MB mesh went to the workers once, not in the tasks
 
 
 def test_a_worker_gets_the_mesh_files_and_the_files_they_name(tmp_path, examples_dir):
@@ -154,11 +168,12 @@ def test_a_worker_gets_the_mesh_files_and_the_files_they_name(tmp_path, examples
 
 def test_an_existing_cluster_by_its_address_or_the_environment(client, tmp_path, spheres, monkeypatch):
     values = {"materials.left.n": [1, 5], **SMALL}
-    here = sweep(spheres, values, workers=1, progress=False).images
+    here = sweep(spheres, values, progress=False).images
     address = client.scheduler.address
     assert np.array_equal(sweep(spheres, values, scheduler=address, progress=False).images, here)
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", address)
     assert np.array_equal(sweep(spheres, values, progress=False).images, here)
+    assert np.array_equal(sweep(spheres, values, workers=1, progress=False).images, here)   # the process's own
     with pytest.raises(shadelab.SceneError) as error:
         sweep(spheres, values, scheduler="nowhere", output=tmp_path / "sweep", progress=False)
     assert str(error.value) == "scheduler: cannot reach the Dask scheduler at nowhere: missing port number in " \
@@ -166,51 +181,307 @@ def test_an_existing_cluster_by_its_address_or_the_environment(client, tmp_path,
     assert not (tmp_path / "sweep").exists()
 
 
-def test_a_killed_worker_costs_only_its_frames(client, tmp_path, spheres):
+def test_a_killed_worker_costs_only_its_frames(client, tmp_path, spheres, monkeypatch):
     values = {"materials.left.n": list(range(1, 25)), "render.renderer": "raytrace", "render.samples": 2,
               "render.width": 96, "render.height": 48}
-    done = {}
+    victim = sorted(client.run(os.getpid).values())[0]
+    write, written = FrameFolder.write, []
 
-    def on_the_cluster():
-        try:
-            done["sweep"] = sweep(spheres, values, client=client, output=tmp_path / "cluster", progress=False)
-        except Exception as error:      # the test says what stopped the sweep
-            done["error"] = error
+    def killing(folder, index, *args):          # the 4th frame in place: a worker killed, the sweep in its middle
+        write(folder, index, *args)
+        written.append(index)
+        if len(written) == 4:
+            os.kill(victim, signal.SIGKILL)
 
-    thread = threading.Thread(target=on_the_cluster)
-    thread.start()
-    deadline = time.monotonic() + 60
-    while len(glob.glob(str(tmp_path / "cluster" / "frame_*.png"))) < 4 and thread.is_alive():
-        assert time.monotonic() < deadline, "no frames from the cluster"
-        time.sleep(0.01)
-    os.kill(sorted(client.run(os.getpid).values())[0], signal.SIGKILL)
-    written_then = len(glob.glob(str(tmp_path / "cluster" / "frame_*.png")))
-    thread.join(timeout=120)
-    assert not thread.is_alive() and written_then < 24      # the worker died in the middle of the sweep
-    assert "error" not in done, repr(done.get("error"))
-    here = sweep(spheres, values, workers=1, output=tmp_path / "here", progress=False)
-    assert len(done["sweep"]) == 24 and np.array_equal(done["sweep"].images, here.images)
+    monkeypatch.setattr(FrameFolder, "write", killing)
+    there = sweep(spheres, values, client=client, output=tmp_path / "cluster", progress=False)
+    monkeypatch.undo()
+    assert victim not in client.run(os.getpid).values() and sorted(written) == list(range(24))
+    here = sweep(spheres, values, output=tmp_path / "here", progress=False)
+    assert len(there) == 24 and np.array_equal(there.images, here.images)
     for name in (f"frame_{i:04d}.png" for i in range(24)):
         assert (tmp_path / "cluster" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
 
 
-def test_without_dask_one_worker_renders_and_more_say_what_to_install(tmp_path, spheres):
-    def sweep_without_dask(workers):
+def test_without_dask_the_default_renders_and_workers_say_what_to_install(tmp_path, spheres):
+    def sweep_without_dask(*where):
         code = ("import sys; sys.modules['dask'] = sys.modules['distributed'] = None\n"
                 "from shadelab.cli import main\n"
                 "sys.exit(main(sys.argv[1:]))")
         return subprocess.run([sys.executable, "-c", code, "sweep", str(spheres), "--set", "materials.left.n=1,5",
-                               "--set", "render.width=16", "--set", "render.height=8", "-o", str(tmp_path / workers),
-                               "--workers", workers], capture_output=True, text=True)
+                               "--set", "render.width=16", "--set", "render.height=8", "-o",
+                               str(tmp_path / "-".join(where or ["default"])), *where], capture_output=True, text=True)
 
-    here = sweep_without_dask("1")
-    assert here.returncode == 0 and sorted(os.listdir(tmp_path / "1"))[:3] == ["contact.png", "frame_0000.png",
-                                                                               "frame_0001.png"]
-    several = sweep_without_dask("2")
-    assert several.returncode == 2 and not (tmp_path / "2").exists()
-    assert several.stderr == ("shadelab: workers: rendering on several workers needs Dask's distributed scheduler "
-                              '(distributed is missing): pip install "shadelab[scale]", or --workers 1 (workers=1) '
-                              "renders in this process\n")
+    for where in ([], ["--workers", "1"]):
+        here = sweep_without_dask(*where)
+        assert (here.returncode, here.stderr) == (0, "")
+        assert sorted(os.listdir(tmp_path / "-".join(where or ["default"])))[:3] == [
+            "contact.png", "frame_0000.png", "frame_0001.png"]
+    message = ("rendering on a Dask cluster needs Dask's distributed scheduler (distributed is missing): pip install "
+               '"shadelab[scale]", or leave out workers and scheduler to render in this process')
+    for where in (["--workers", "2"], ["--scheduler", "tcp://127.0.0.1:8786"]):
+        several = sweep_without_dask(*where)
+        assert (several.returncode, several.stdout, several.stderr) == (2, "", f"shadelab: workers: {message}\n")
+        assert not (tmp_path / "-".join(where)).exists()
+
+
+@pytest.mark.parametrize("command", [["sweep", "--set", "materials.left.n=1,5"], ["animate", "--frames", "2"],
+                                     ["render", "--tiles", "2"]])
+def test_workers_and_a_scheduler_exclude_each_other(capsys, tmp_path, spheres, command):
+    output = tmp_path / ("out.png" if command[0] == "render" else "out")
+    status, out, err = run(capsys, command[0], spheres, *command[1:], "--workers", 2, "--scheduler",
+                           "tcp://127.0.0.1:8786", "-o", output)
+    assert (status, out, err) == (2, "", "shadelab: --scheduler: cannot be given with --workers (--workers K renders "
+                                         "on K processes of this machine, --scheduler on the workers of an existing "
+                                         "cluster)\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+# --- a cluster's faults, through the command, against clusters of processes of their own ------
+
+WAIT = 120      # seconds that any one awaited event (a line, a frame, an exit) may take, on a loaded machine
+HOOK = """
+import os, sys
+{before}
+from shadelab.cli import main
+from shadelab.scale.folder import FrameFolder
+
+write = FrameFolder.write
+
+
+def told(*args):                # each frame in place is told, then held until the test says go
+    write(*args)
+    os.write({told}, b"f")
+    os.read({go}, 1)
+
+
+FrameFolder.write = told
+sys.exit(main(sys.argv[1:]))
+"""
+BLOCKED = "import sys; sys.modules['shadelab'] = None"                 # a worker without shadelab
+CANNOT = "ModuleNotFoundError(\"No module named 'shadelab.scale'; 'shadelab' is not a package\")"   # as it says
+OLDER = "import shadelab; shadelab.__version__ = '0.0.1'"             # a worker with another version
+WORKER = "import sys\n{before}\nfrom distributed.cli.dask_worker import main\nmain()"
+
+
+class Lines:
+    """A process whose stderr is read line by line as it comes, on a thread of its own."""
+
+    def __init__(self, command, **options):
+        self.process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                        **options)
+        self.lines, self.seen = queue.Queue(), []
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self):
+        for line in self.process.stderr:
+            self.lines.put(line)
+        self.lines.put(None)
+
+    def wait_for(self, pattern):
+        """The match of ``pattern`` in the first line that has it."""
+        while True:
+            try:
+                line = self.lines.get(timeout=WAIT)
+            except queue.Empty:
+                pytest.fail(f"no line within {WAIT} s matched {pattern!r}: {''.join(self.seen)}")
+            assert line is not None, f"ended before a line matched {pattern!r}: {''.join(self.seen)}"
+            self.seen.append(line)
+            match = re.search(pattern, line)
+            if match:
+                return match
+
+
+class Scheduler:
+    """A ``dask scheduler`` on loopback, and ``dask worker --nthreads 1`` processes it has."""
+
+    def __init__(self):
+        self.scheduler = Lines([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                "--port", "0", "--dashboard-address", "127.0.0.1:0", "--no-dashboard"])
+        self.address = self.scheduler.wait_for(r"Scheduler at:\s+(\S+)")[1]
+        self.workers = []
+
+    def worker(self, before=""):
+        """Start a worker (``before``: code it runs first) and wait until it is the scheduler's: its address."""
+        worker = Lines([sys.executable, "-c", WORKER.format(before=before), self.address, "--nthreads", "1",
+                        "--no-nanny", "--no-dashboard"])
+        self.workers.append(worker)
+        address = worker.wait_for(r"Start worker at:\s+(\S+)")[1]
+        worker.wait_for(r"Registered to:")
+        return address
+
+    def close(self):
+        for lines in [self.scheduler, *self.workers]:
+            lines.process.kill()
+            lines.process.wait()
+
+
+@pytest.fixture
+def scheduler():
+    pytest.importorskip("distributed")
+    cluster = Scheduler()
+    yield cluster
+    cluster.close()
+
+
+def _take_terminal():
+    fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
+
+class Command:
+    """``shadelab ARGS`` in a process of its own that tells each frame it writes and waits for
+    ``go`` to go on; on a pseudo-terminal of its own (``terminal``: its controlling terminal,
+    echo off, its output read as it comes), else with stdout and stderr piped."""
+
+    def __init__(self, *args, terminal=False, env=None):
+        self.told, told = os.pipe()
+        go, self.going = os.pipe()
+        code = HOOK.format(before="", told=told, go=go)
+        command = [sys.executable, "-c", code, *map(str, args)]
+        if terminal:
+            self.terminal, slave = pty.openpty()
+            attributes = termios.tcgetattr(slave)
+            attributes[3] &= ~termios.ECHO
+            termios.tcsetattr(slave, termios.TCSANOW, attributes)
+            self.process = subprocess.Popen(command, stdin=slave, stdout=slave, stderr=slave, pass_fds=(told, go),
+                                            start_new_session=True, preexec_fn=_take_terminal, env=env)
+            os.close(slave)
+            self.output = []
+            self.reader = threading.Thread(target=self._read, daemon=True)
+            self.reader.start()
+        else:
+            self.terminal = None
+            self.process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                            pass_fds=(told, go), env=env)
+        os.close(told)
+        os.close(go)
+
+    def _read(self):
+        while True:
+            try:
+                chunk = os.read(self.terminal, 4096)
+            except OSError:         # EIO: no process has the terminal open any more
+                return
+            if not chunk:
+                return
+            self.output.append(chunk)
+
+    def frame(self):
+        """Wait for the command's next frame (held until ``go``): the frames told so far."""
+        ready, _, _ = select.select([self.told], [], [], WAIT)
+        assert ready and os.read(self.told, 1) == b"f", "no frame came"
+        return True
+
+    def go(self):
+        os.write(self.going, b"g")
+
+    def finish(self):
+        """(exit status, stdout, stderr) once it has ended, its frames no longer held (on a
+        terminal: its output in stderr, once every process has closed the terminal)."""
+        os.close(self.going)
+        if self.terminal is None:
+            out, err = self.process.communicate(timeout=WAIT)
+        else:
+            self.reader.join(timeout=WAIT)
+            assert not self.reader.is_alive(), "the terminal is still open"
+            out, err = "", b"".join(self.output).decode().replace("\r\n", "\n")
+            os.close(self.terminal)
+        status = self.process.wait(timeout=WAIT)
+        os.close(self.told)
+        return status, out, err
+
+
+def _sweep_command(spheres, output, *where, frames=40):
+    return ["sweep", spheres, "--set", f"materials.left.n=1:100:{frames}", "--set", "render.width=64", "--set",
+            "render.height=48", "-o", output, *where]
+
+
+def _records(output):
+    return sorted(json.loads(line)["file"] for line in (output / "frames.jsonl").read_text().splitlines())
+
+
+@pytest.mark.parametrize("where", [[], ["--workers", "2"]])
+def test_ctrl_c_on_a_terminal_says_one_line_and_leaves_only_complete_frames(tmp_path, spheres, where):
+    output = tmp_path / "sweep"
+    command = Command(*_sweep_command(spheres, output, *where), "-q", terminal=True)
+    command.frame()
+    command.go()
+    command.frame()
+    os.write(command.terminal, b"\x03")          # Ctrl-C: SIGINT to the terminal's process group, the workers too
+    assert command.finish() == (130, "", "shadelab: interrupted\n")
+    frames = sorted(p.name for p in output.glob("frame_*.png"))
+    assert 2 <= len(frames) < 40 and not list(output.glob(".*"))
+    for name in frames:
+        with Image.open(output / name) as picture:
+            picture.load()                                   # complete files
+    assert _records(output) == frames                        # each recorded, so a run again keeps them
+
+
+def test_a_lost_scheduler_is_one_line_and_the_same_command_resumes(capsys, tmp_path, spheres, scheduler):
+    scheduler.worker()
+    output = tmp_path / "sweep"
+    command = Command(*_sweep_command(spheres, output, "--scheduler", scheduler.address))
+    command.frame()
+    command.go()
+    command.frame()
+    scheduler.scheduler.process.kill()
+    scheduler.scheduler.process.wait()
+    assert command.finish() == (2, "", f"shadelab: scheduler: lost the Dask scheduler at {scheduler.address}: 2 of 40 "
+                                       f"frames are in {output}; the same command again renders only the other 38\n")
+    assert len(_records(output)) == 2
+    kept = {name: os.stat(output / name).st_ino for name in _records(output)}
+    status, out, err = run(capsys, *_sweep_command(spheres, output))          # here, this time
+    assert (status, err) == (0, "") and len(_records(output)) == 40
+    assert {name: os.stat(output / name).st_ino for name in kept} == kept     # those two kept, not written again
+
+
+def test_a_killed_worker_with_q_prints_nothing(tmp_path, spheres, scheduler):
+    scheduler.worker()
+    scheduler.worker()
+    output = tmp_path / "sweep"
+    command = Command(*_sweep_command(spheres, output, "--scheduler", scheduler.address, frames=24), "-q")
+    command.frame()
+    scheduler.workers[0].process.kill()
+    command.go()
+    assert command.finish() == (0, "", "")
+    assert _records(output) == [f"frame_{i:04d}.png" for i in range(24)]
+
+
+def test_a_scheduler_without_workers_says_so_after_its_wait(tmp_path, spheres, scheduler):
+    output = tmp_path / "sweep"
+    command = Command(*_sweep_command(spheres, output, "--scheduler", scheduler.address),
+                      env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
+    assert command.finish() == (2, "", f"shadelab: scheduler: no worker joined the Dask scheduler at "
+                                       f"{scheduler.address} within 2 s: start workers with `dask worker "
+                                       f"{scheduler.address}` where shadelab {shadelab.__version__} is installed "
+                                       '(pip install "shadelab[scale]")\n')
+    assert not output.exists()
+
+
+@pytest.mark.parametrize("before, message", [
+    (BLOCKED, "no worker of the Dask scheduler at {scheduler} can render: 1 cannot import shadelab ({cannot}): "
+              "install shadelab {version} with the same extras where they run"),
+    (OLDER, "1 of 1 workers run another shadelab than this process's {version} ({worker} runs 0.0.1): install "
+            "shadelab {version} with the same extras on every worker"),
+])
+def test_workers_that_cannot_render_are_refused_before_any_frame(tmp_path, spheres, scheduler, before, message):
+    worker = scheduler.worker(before)
+    output = tmp_path / "sweep"
+    line = message.format(scheduler=scheduler.address, worker=worker, cannot=CANNOT, version=shadelab.__version__)
+    assert Command(*_sweep_command(spheres, output, "--scheduler", scheduler.address)).finish() == (
+        2, "", f"shadelab: scheduler: {line}\n")
+    assert not output.exists()
+
+
+def test_a_worker_without_shadelab_beside_a_good_one_is_a_warning(tmp_path, spheres, scheduler):
+    broken = scheduler.worker(BLOCKED)
+    scheduler.worker()
+    output = tmp_path / "sweep"
+    status, out, err = Command(*_sweep_command(spheres, output, "--scheduler", scheduler.address, frames=4)).finish()
+    assert (status, out) == (0, f"{output / 'sweep.csv'}\n{output / 'contact.png'}\n")
+    assert err == f"shadelab: warning: 1 of 2 workers cannot import shadelab ({broken}: {CANNOT}): the work goes to " \
+                  "the other 1\n"
+    assert _records(output) == [f"frame_{i:04d}.png" for i in range(4)]
 
 
 # --- the folder: atomic, resumable -----------------------------------------------------------
@@ -219,7 +490,7 @@ def test_the_folder_holds_frames_the_table_and_the_contact_sheet(capsys, tmp_pat
     output = tmp_path / "sweep"
     status, out, err = run(capsys, "sweep", spheres, "--set", "materials.left.n=1,5,20", "--set",
                            "camera.position=[0, 0, 6]:[0, 1, 6]:2", "--set", "render.width=32", "--set",
-                           "render.height=16", "-o", output, "--workers", 1)
+                           "render.height=16", "-o", output)
     assert (status, err) == (0, "")
     assert out.split() == [str(output / "sweep.csv"), str(output / "contact.png")]
     assert (output / "sweep.csv").read_text() == (
@@ -241,8 +512,8 @@ def test_a_second_run_keeps_the_frames_whose_scene_and_values_match(tmp_path, sp
     output = tmp_path / "sweep"
 
     def again(n=(1, 5), **options):
-        return sweep(scene, {"materials.left.n": list(n), "materials.left.ks": [0.2, 0.8], **SMALL}, workers=1,
-                     output=output, progress=False, **options).rendered
+        return sweep(scene, {"materials.left.n": list(n), "materials.left.ks": [0.2, 0.8], **SMALL}, output=output,
+                     progress=False, **options).rendered
 
     assert again() == [0, 1, 2, 3]
     before = {p.name: p.read_bytes() for p in output.glob("frame_*.png")}
@@ -260,24 +531,18 @@ def test_a_second_run_keeps_the_frames_whose_scene_and_values_match(tmp_path, sp
     assert not list(output.glob(".*"))                       # no temporary file left behind
 
 
-def test_ctrl_c_stops_the_cluster_and_leaves_only_complete_frames(tmp_path, spheres):
+def test_a_frame_another_version_made_is_rendered_again(tmp_path, spheres):
     output = tmp_path / "sweep"
-    command = [sys.executable, "-m", "shadelab.cli", "sweep", str(spheres), "--set", "materials.left.n=1:100:40",
-               "--set", "render.renderer=raytrace", "--set", "render.samples=4", "--set", "render.width=320",
-               "--set", "render.height=240", "-o", str(output), "--workers", "2"]     # some 7 s of frames
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    while len(list(output.glob("frame_*.png"))) < 2 and process.poll() is None:
-        time.sleep(0.01)
-    process.send_signal(signal.SIGINT)
-    out, err = process.communicate(timeout=60)
-    assert (process.returncode, out, err) == (130, "", "shadelab: interrupted\n")
-    frames = sorted(p.name for p in output.glob("frame_*.png"))
-    assert 2 <= len(frames) < 40 and not list(output.glob(".*"))
-    for name in frames:
-        with Image.open(output / name) as picture:
-            picture.load()                                   # complete files
-    records = [json.loads(line)["file"] for line in (output / "frames.jsonl").read_text().splitlines()]
-    assert sorted(records) == frames                         # each recorded, so a run again keeps them
+
+    def again():
+        return sweep(spheres, {"materials.left.n": [1, 5, 20], **SMALL}, output=output, progress=False).rendered
+
+    assert again() == [0, 1, 2]
+    records = [json.loads(line) for line in (output / "frames.jsonl").read_text().splitlines()]
+    assert [record["version"] for record in records] == [shadelab.__version__] * 3
+    records[1]["version"] = "0.0.1"
+    (output / "frames.jsonl").write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+    assert again() == [1]
 
 
 # --- the contact sheet -----------------------------------------------------------------------

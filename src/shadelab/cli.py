@@ -150,11 +150,10 @@ def _figure_listing():
 
 
 def _cluster_arguments(parser, work):
-    parser.add_argument("--workers", type=int, default=None, metavar="K", help=f"render {work} on K worker "
-                        "processes of this machine (default: one per core); 1 renders them in this process, "
-                        "without Dask")
+    parser.add_argument("--workers", type=int, default=None, metavar="K", help=f"render {work} on a Dask cluster of "
+                        "K worker processes of this machine (default, and 1: in this process, on all the cores)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help=f"render {work} on the workers of the "
-                        "Dask cluster at ADDRESS, as tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS)")
+                        "Dask cluster at ADDRESS, as tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS, if set)")
 
 
 def _warning_line(message, category, filename, lineno, file=None, line=None):
@@ -192,10 +191,10 @@ def _render(args):
     for name, value, high in (("--samples", args.samples, MAX_SAMPLES), ("--max-depth", args.max_depth, MAX_DEPTH)):
         if value is not None:
             integer(value, name, 1 if name == "--samples" else 0, high)
-    _check_cluster(args)
     if args.tiles is None and (args.workers, args.scheduler) != (None, None):
         raise SceneError("render the image in --tiles to render it on workers", "--workers" if args.workers else
                          "--scheduler")
+    _check_cluster(args)
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
     for name in [] if names == ["all"] else names:     # the files beside too, before any work
         check_output(_beside(output, name))
@@ -235,12 +234,12 @@ def _beside(output, name):
 
 
 def _check_cluster(args):
+    from .scale.cluster import check
     from .scene.fields import integer
 
     if getattr(args, "tiles", None) is not None:
         integer(args.tiles, "--tiles", 1, MAX_SIZE)
-    if args.workers is not None:
-        integer(args.workers, "--workers", 1)
+    check(None, args.workers, args.scheduler, option="--")
 
 
 def _set_values(args, read):

@@ -100,8 +100,9 @@ def save_video(pixels, path, fps):
         from PIL import Image
 
         pictures = [Image.fromarray(p, "RGB") for p in pixels]
+        times = gif_durations(len(pictures), fps)
         replace_file(path, lambda stream: pictures[0].save(stream, format="GIF", save_all=True,
-                                                       append_images=pictures[1:], duration=round(1000 / fps), loop=0))
+                                                       append_images=pictures[1:], duration=times, loop=0))
         return path
     try:
         import imageio_ffmpeg
@@ -120,6 +121,14 @@ def save_video(pixels, path, fps):
         with open(encoded, "rb") as source:
             replace_file(path, lambda stream: shutil.copyfileobj(source, stream))
     return path
+
+
+def gif_durations(count, fps):
+    """The times of ``count`` GIF frames in ms, at ``fps`` frames a second: a GIF holds
+    hundredths of a second, so frame f lasts round(100 (f + 1) / fps) - round(100 f / fps) of
+    them (at 30 fps: 30, 30, 40, 30, ... ms, whose mean is 1000 / 30), and at least one."""
+    ends = [round(100 * f / fps) for f in range(count + 1)]
+    return [10 * max(1, b - a) for a, b in zip(ends[:-1], ends[1:])]
 
 
 def _video(output):

@@ -1,11 +1,11 @@
 """A folder of frames: ``frame_0000.png`` ..., a table of each frame's values (``sweep.csv``:
 the frame's number, then one column per key), and ``frames.jsonl``, the record of the frames
 written: one line per frame once its file is in place (its file, the hash of its scene, its
-values).
+values, the version of shadelab that rendered it).
 
 Each file is written beside its name and renamed over it, so the folder holds only complete
 frames whatever stops the run. Run again, the frames whose file is there and whose record
-names the same scene and values are kept; the others are rendered. Before the first frame is
+names the same scene, values and version are kept; the others are rendered. Before the first frame is
 written, the records that no longer hold are dropped, so a record never speaks for a file
 that another run has replaced.
 """
@@ -15,6 +15,7 @@ import io
 import json
 from pathlib import Path
 
+from .. import __version__
 from ..image import output_folder, replace_file
 from .params import label
 
@@ -77,5 +78,6 @@ class FrameFolder:
 
 
 def _record(name, digest, params):
-    """A frame's record line: its file name, its scene's digest and its values, as JSON."""
-    return json.dumps({"file": name, "scene": digest, "params": params}, sort_keys=True) + "\n"
+    """A frame's record line: its file name, its scene's digest, its values and the version of
+    shadelab (the cluster's workers run this process's), as JSON."""
+    return json.dumps({"file": name, "scene": digest, "params": params, "version": __version__}, sort_keys=True) + "\n"

@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import __version__
 from ..image import PNG, encode, to_pil
 from ..packed import pack, packing
 from ..process import tune_process
@@ -55,12 +56,14 @@ class Job:
 
 class Rendered(NamedTuple):
     """What a worker sends back: ``data`` (as the work asked: a float Image, its 8-bit pixels,
-    PNG bytes, or a render's band), the warnings the render gave, as lines, and where asked
-    for, a frame's thumbnail for a contact sheet ((h, w, 3) uint8)."""
+    PNG bytes, or a render's band), the warnings the render gave, as lines, where asked for a
+    frame's thumbnail for a contact sheet ((h, w, 3) uint8), and the version of shadelab that
+    rendered it."""
 
     data: object
     warnings: tuple
     thumbnail: object = None
+    version: str = __version__
 
 
 def job_of(scene):
@@ -167,14 +170,18 @@ def base_of(job):
         return base
 
 
-def frame(base, scene, kind, thumbnail=None):
-    """``render(scene)`` (an edit of the Base ``base``'s) as ``kind`` asks: "image" the float
-    Image, "pixels" its 8-bit pixels (H, W, 3) uint8, "png" the bytes of its PNG file; a
-    Rendered, with the frame ``thumbnail`` pixels wide at most (made here, where there are
-    many workers, not where the frames come together)."""
+def rendered(base, scene):
+    """(``render(scene)``, the warnings it gave as lines), ``scene`` an edit of the Base ``base``'s."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         image = render(scene, packed=base.packed(scene), progress=False)
+    return image, tuple(str(w.message) for w in caught)
+
+
+def finished(image, caught, kind, thumbnail=None):
+    """A Rendered of the float Image ``image`` as ``kind`` asks: "image" the Image, "pixels" its
+    8-bit pixels (H, W, 3) uint8, "png" the bytes of its PNG file; with the frame ``thumbnail``
+    pixels wide at most (made where the frame is, not where the frames come together)."""
     picture = to_pil(image, image.gamma) if kind == "png" or thumbnail else None     # encoded once for both
     small = None if thumbnail is None else np.asarray(shrunk(picture, thumbnail))
     if kind == "pixels":
@@ -183,18 +190,18 @@ def frame(base, scene, kind, thumbnail=None):
         buffer = io.BytesIO()
         picture.save(buffer, format="PNG", **PNG)
         image = buffer.getvalue()
-    return Rendered(image, tuple(str(w.message) for w in caught), small)
+    return Rendered(image, caught, small)
 
 
 def render_frame(job, edits, kind, thumbnail=None):
     """On a worker: the frame of ``job``'s scene with ``edits`` ((field, value), ...) made in
-    order, as ``frame`` renders it, on one core."""
+    order, rendered on one core and ``finished``."""
     _as_a_worker()
     base = base_of(job)
     scene = base.scene
     for field, value in edits:
         scene = with_field(scene, field, value)
-    return frame(base, scene, kind, thumbnail)
+    return finished(*rendered(base, scene), kind, thumbnail)
 
 
 def band(base, rows, options):

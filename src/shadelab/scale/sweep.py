@@ -27,7 +27,7 @@ from ..scene.edit import with_field
 from ..scene.fields import SceneError
 from ..scene.file import load_scene
 from . import jobs
-from .cluster import check, connect, results
+from .cluster import Lost, check, connect, on_dask, results
 from .folder import FrameFolder
 from .params import label, plain
 from .sheet import columns_for, frame_width, labelled_grid, shrunk
@@ -133,12 +133,12 @@ def sweep(scene, values, *, client=None, workers=None, scheduler=None, output=No
     value, has it in every frame). Returns a Sweep.
 
     ``client`` (a dask.distributed Client), ``workers`` and ``scheduler`` say where the
-    frames render (``cluster.connect``: by default a LocalCluster of this machine; ``workers``
-    1 renders in this process). ``output``, a folder: the frames are written there as they
+    frames render (``cluster.connect``: by default in this process; ``workers`` K >= 2 on a
+    LocalCluster of K processes, ``scheduler`` on an existing cluster). ``output``, a folder: the frames are written there as they
     come, frame_0000.png ..., with sweep.csv (each frame's values) and the contact sheets,
     contact.png (contact_0.png, contact_1.png ... where there are several); run again, the
     frames already there for the same scene and values are kept, unless ``force``.
-    ``progress`` False: no progress bar.
+    ``progress`` False: no progress bar (nor the cluster's dashboard link).
     """
     scene, base, source = opened(scene)
     keys = list(values)
@@ -181,35 +181,47 @@ class Frames:
         self.edits, self.params, self.scenes = edits, params, scenes
 
     def render(self, kind, client, workers, scheduler, folder, force, progress, description, thumbnail=None):
-        """Render the frames (see ``jobs.frame`` for ``kind`` and ``thumbnail``), into ``folder``
+        """Render the frames (see ``jobs.finished`` for ``kind`` and ``thumbnail``), into ``folder``
         where there is one (only those it does not hold yet, unless ``force``). Returns (per
         frame what the Sweep keeps of it, per frame its thumbnail or None, the frames rendered)."""
-        distributed = client is not None or workers != 1
+        workers, scheduler = check(client, workers, scheduler)
         try:
-            work = self._jobs() if distributed or folder is not None else None
+            work = self._jobs() if on_dask(client, workers, scheduler) or folder is not None else None
         except SceneError as error:
             raise in_file(error, self.source) from None
         stored = [folder.path(i) if folder is not None else None for i in range(len(self.scenes))]
         thumbnails, seen = [None] * len(self.scenes), set()
-        with connect(client, workers, scheduler) as client:
+        with connect(client, workers, scheduler, announce=progress) as cluster:
             todo = range(len(self.scenes))
             if folder is not None:
                 todo = folder.start([job.digest for job, _ in work], self.params, force)
-            if client is None:
+
+            def kept(k, rendered):          # frame todo[k] rendered: written where there is a folder
+                if folder is not None:
+                    folder.write(todo[k], rendered.data, work[todo[k]][0].digest, self.params[todo[k]])
+                return rendered
+
+            def encoded(k, result):         # in this process: the frame's (Image, warnings)
+                return kept(k, jobs.finished(*result, kind, thumbnail))
+
+            if cluster is None:
                 base = jobs.Base(self.scene)
-                items, function = [(base, self.scenes[i], kind, thumbnail) for i in todo], jobs.frame
+                items, function, finish = [(base, self.scenes[i]) for i in todo], jobs.rendered, encoded
             else:
-                items, function = [(*work[i], kind, thumbnail) for i in todo], jobs.render_frame
+                items, function, finish = [(*work[i], kind, thumbnail) for i in todo], jobs.render_frame, kept
+            count = 0
             with progress_bar(len(todo), description, unit="frame", quiet=not progress) as bar:
-                for k, rendered in results(client, function, items):
-                    index = todo[k]
-                    jobs.warn_once(rendered, seen)
-                    thumbnails[index] = rendered.thumbnail
-                    if folder is not None:
-                        folder.write(index, rendered.data, work[index][0].digest, self.params[index])
-                    else:
-                        stored[index] = rendered.data
-                    bar.update(1)
+                try:
+                    for k, rendered in results(cluster, function, items, finish):
+                        jobs.warn_once(rendered, seen)
+                        thumbnails[todo[k]] = rendered.thumbnail
+                        if folder is None:
+                            stored[todo[k]] = rendered.data
+                        count += 1
+                        bar.update(1)
+                except Lost as lost:
+                    raise SceneError(_lost(lost, len(self.scenes) - len(todo) + count, len(self.scenes), folder),
+                                     "scheduler") from None
         return stored, thumbnails, list(todo)
 
     def _jobs(self):
@@ -225,6 +237,14 @@ class Frames:
                 made[paths] = jobs.job_of(scene)
             work.append((made[paths], [(field, value) for field, value in edits if not _MESH_PATH.fullmatch(field)]))
         return work
+
+
+def _lost(lost, done, count, folder):
+    """The line saying that the scheduler was lost, with ``done`` of ``count`` frames done."""
+    if folder is None:
+        return f"{lost}: {done} of {count} frames had come back"
+    return (f"{lost}: {done} of {count} frames are in {folder.folder}; the same command again renders only the "
+            f"other {count - done}")
 
 
 def opened(scene):

@@ -23,7 +23,7 @@ from ..progress import progress_bar
 from ..scene.fields import SceneError, integer
 from ..scene.scene import MAX_SIZE
 from . import jobs
-from .cluster import connect, results
+from .cluster import Lost, connect, results
 from .sweep import in_file, opened
 
 SETTINGS = ("shading", "width", "height", "renderer", "samples", "max_depth", "shadows", "denoise")
@@ -33,7 +33,7 @@ def render_tiled(scene, tiles, *, aovs=False, client=None, workers=None, schedul
                  max_memory=None, **settings):
     """``render(scene, aovs=aovs, max_memory=max_memory, **settings)`` (``settings`` among
     SETTINGS) as ``tiles`` bands of rows, rendered where ``client``, ``workers`` and
-    ``scheduler`` say (``cluster.connect``) and stacked: the same Image (and AOVs), bit for bit.
+    ``scheduler`` say (``cluster.connect``: by default in this process) and stacked: the same Image (and AOVs), bit for bit.
     ``progress`` False: no progress bar."""
     scene, _, source = opened(scene)
     tiles = integer(tiles, "tiles", 1, MAX_SIZE)
@@ -57,18 +57,22 @@ def render_tiled(scene, tiles, *, aovs=False, client=None, workers=None, schedul
     bands = [None] if whole else list(zip(bounds[:-1], bounds[1:]))
     options = {"aovs": aovs, "max_memory": max_memory}
     parts, seen = [None] * len(bands), set()
-    with connect(client, workers, scheduler) as client:
-        if client is None:
+    with connect(client, workers, scheduler, announce=progress) as cluster:
+        if cluster is None:
             base = jobs.Base(scene)
             function, items = jobs.band, [(base, rows, options) for rows in bands]
         else:
             job = jobs.job_of(scene)
             function, items = jobs.render_band, [(job, rows, options) for rows in bands]
         with progress_bar(len(bands), "tiles", unit="tile", quiet=not progress) as bar:
-            for index, rendered in results(client, function, items):
-                jobs.warn_once(rendered, seen)
-                parts[index] = rendered.data
-                bar.update(1)
+            try:
+                for index, rendered in results(cluster, function, items):
+                    jobs.warn_once(rendered, seen)
+                    parts[index] = rendered.data
+                    bar.update(1)
+            except Lost as lost:
+                done = sum(part is not None for part in parts)
+                raise SceneError(f"{lost}: {done} of {len(bands)} tiles had come back", "scheduler") from None
     if not aovs:
         return Image(np.concatenate(parts), scene.render.gamma)
     image = Image(np.concatenate([part[0] for part in parts]), scene.render.gamma)
