@@ -463,7 +463,7 @@ def test_a_scheduler_without_workers_says_so_after_its_wait(tmp_path, spheres, s
               "install shadelab {version} with the same extras where they run"),
     (OLDER, "1 of 1 workers run another shadelab than this process's {version} ({worker} runs 0.0.1): install "
             "shadelab {version} with the same extras on every worker"),
-])
+], ids=["without shadelab", "another version"])
 def test_workers_that_cannot_render_are_refused_before_any_frame(tmp_path, spheres, scheduler, before, message):
     worker = scheduler.worker(before)
     output = tmp_path / "sweep"

@@ -177,7 +177,8 @@ def results(cluster, function, items, finish=None):
 
     In this process (``cluster`` None) the items are done in order, each one's ``finish`` on a
     second thread while the next one's ``function`` runs; whatever stops the work lets the
-    finish under way end. Else ``function`` runs as Dask tasks on the Cluster's workers, each Job among the arguments scattered to them once (not sent inside every task), and
+    finish under way end. Else ``function`` runs as Dask tasks on the Cluster's workers, each
+    Job among the arguments scattered to them once (not sent inside every task), and
     ``finish`` here as each result comes, a Rendered of another shadelab version refused; work
     not done when the caller stops is cancelled. Lost: the scheduler went away."""
     finish = finish or (lambda index, result: result)

@@ -5,9 +5,9 @@ values, the version of shadelab that rendered it).
 
 Each file is written beside its name and renamed over it, so the folder holds only complete
 frames whatever stops the run. Run again, the frames whose file is there and whose record
-names the same scene, values and version are kept; the others are rendered. Before the first frame is
-written, the records that no longer hold are dropped, so a record never speaks for a file
-that another run has replaced.
+names the same scene, values and version are kept; the others are rendered. Before the first
+frame is written, the records that no longer hold are dropped, so a record never speaks for a
+file that another run has replaced.
 """
 
 import csv
@@ -29,20 +29,21 @@ class FrameFolder:
     def __init__(self, folder, count, keys, table="sweep.csv"):
         self.folder, self.keys, self.table = Path(folder), list(keys), table
         self.width = max(4, len(str(count - 1)))
+        self._started = None            # the table's text and the records kept, until ``flush`` writes them
 
     def path(self, index):
         return self.folder / f"frame_{index:0{self.width}d}.png"
 
     def start(self, digests, params, force=False):
-        """Write the table of the frames' ``params`` (dicts), keep the records that still hold
-        for the scenes' ``digests`` (one per frame) unless ``force``, and return the frames to
-        render: those without one."""
+        """Make the folder, keep the records that still hold for the scenes' ``digests`` (one per
+        frame) unless ``force``, and return the frames to render: those without one. The table
+        of the frames' ``params`` (dicts) and the records kept are written by ``flush``, which
+        the first ``write`` calls (so that, in this process, while the first frame renders)."""
         output_folder(self.folder)
         text = io.StringIO()
         writer = csv.writer(text, lineterminator="\n")
         writer.writerow(["frame", *self.keys])
         writer.writerows([index, *(label(values[key]) for key in self.keys)] for index, values in enumerate(params))
-        replace_file(self.folder / self.table, lambda stream: stream.write(text.getvalue().encode()))
         wanted = {self.path(i).name: _record(self.path(i).name, digest, values)
                   for i, (digest, values) in enumerate(zip(digests, params))}
         kept = []
@@ -50,12 +51,21 @@ class FrameFolder:
             name = json.loads(line)["file"]
             if wanted.get(name) == line and (self.folder / name).is_file():
                 kept.append(line)
-        replace_file(self.folder / RECORDS, lambda stream: stream.write("".join(kept).encode()))
+        self._started = text.getvalue(), "".join(kept)
         done = {json.loads(line)["file"] for line in kept}
         return [index for index in range(len(params)) if self.path(index).name not in done]
 
+    def flush(self):
+        """Write the table and the records that ``start`` kept, where not written yet."""
+        if self._started is not None:
+            table, records = self._started
+            replace_file(self.folder / self.table, lambda stream: stream.write(table.encode()))
+            replace_file(self.folder / RECORDS, lambda stream: stream.write(records.encode()))
+            self._started = None
+
     def write(self, index, png, digest, params):
-        """Frame ``index``'s PNG bytes, then its record."""
+        """Frame ``index``'s PNG bytes, then its record (the table and records first: ``flush``)."""
+        self.flush()
         path = self.path(index)
         replace_file(path, lambda stream: stream.write(png))
         with open(self.folder / RECORDS, "a", encoding="utf-8") as records:

@@ -134,10 +134,11 @@ def sweep(scene, values, *, client=None, workers=None, scheduler=None, output=No
 
     ``client`` (a dask.distributed Client), ``workers`` and ``scheduler`` say where the
     frames render (``cluster.connect``: by default in this process; ``workers`` K >= 2 on a
-    LocalCluster of K processes, ``scheduler`` on an existing cluster). ``output``, a folder: the frames are written there as they
-    come, frame_0000.png ..., with sweep.csv (each frame's values) and the contact sheets,
-    contact.png (contact_0.png, contact_1.png ... where there are several); run again, the
-    frames already there for the same scene and values are kept, unless ``force``.
+    LocalCluster of K processes, ``scheduler`` on an existing cluster). ``output``, a folder:
+    the frames are written there as they come, frame_0000.png ..., with sweep.csv (each
+    frame's values) and the contact sheets, contact.png (contact_0.png, contact_1.png ...
+    where there are several; none for a sweep of one frame, which would be the frame); run
+    again, the frames already there for the same scene and values are kept, unless ``force``.
     ``progress`` False: no progress bar (nor the cluster's dashboard link).
     """
     scene, base, source = opened(scene)
@@ -161,10 +162,10 @@ def sweep(scene, values, *, client=None, workers=None, scheduler=None, output=No
     axes = [(key, options) for key, options in zip(keys, lists) if len(options) > 1]
     folder = FrameFolder(output, len(scenes), keys) if output is not None else None
     stored, thumbnails, rendered = frames.render("image" if folder is None else "png", client, workers, scheduler,
-                                                 folder, force, progress, "sweep", sheet_width(axes))
+                                                 folder, force, progress, "sweep", sheet_width(axes) if axes else None)
     result = Sweep(frames.params, axes, stored, rendered, thumbnails=thumbnails)
     if folder is not None:
-        sheets = result.contact_sheets()
+        sheets = result.contact_sheets() if axes else []      # one frame: its sheet would be the frame
         result.files = [folder.folder / folder.table] + [
             save_image(sheet, folder.folder / ("contact.png" if len(sheets) == 1 else f"contact_{k}.png"))
             for k, (_, sheet) in enumerate(sheets)]
@@ -222,6 +223,8 @@ class Frames:
                 except Lost as lost:
                     raise SceneError(_lost(lost, len(self.scenes) - len(todo) + count, len(self.scenes), folder),
                                      "scheduler") from None
+            if folder is not None:
+                folder.flush()              # where no frame was rendered
         return stored, thumbnails, list(todo)
 
     def _jobs(self):

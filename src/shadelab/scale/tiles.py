@@ -33,8 +33,8 @@ def render_tiled(scene, tiles, *, aovs=False, client=None, workers=None, schedul
                  max_memory=None, **settings):
     """``render(scene, aovs=aovs, max_memory=max_memory, **settings)`` (``settings`` among
     SETTINGS) as ``tiles`` bands of rows, rendered where ``client``, ``workers`` and
-    ``scheduler`` say (``cluster.connect``: by default in this process) and stacked: the same Image (and AOVs), bit for bit.
-    ``progress`` False: no progress bar."""
+    ``scheduler`` say (``cluster.connect``: by default in this process) and stacked: the same
+    Image (and AOVs), bit for bit. ``progress`` False: no progress bar."""
     scene, _, source = opened(scene)
     tiles = integer(tiles, "tiles", 1, MAX_SIZE)
     unknown = set(settings) - set(SETTINGS)
