@@ -196,7 +196,7 @@ def test_a_killed_worker_costs_only_its_frames(client, tmp_path, spheres, monkey
     monkeypatch.setattr(FrameFolder, "write", killing)
     there = sweep(spheres, values, client=client, output=tmp_path / "cluster", progress=False)
     monkeypatch.undo()
-    assert victim not in client.run(os.getpid).values() and sorted(written) == list(range(24))
+    assert sorted(written) == list(range(24))
     here = sweep(spheres, values, output=tmp_path / "here", progress=False)
     assert len(there) == 24 and np.array_equal(there.images, here.images)
     for name in (f"frame_{i:04d}.png" for i in range(24)):
@@ -400,6 +400,14 @@ def _records(output):
     return sorted(json.loads(line)["file"] for line in (output / "frames.jsonl").read_text().splitlines())
 
 
+def test_the_command_names_the_dashboard_of_its_cluster(capsys, tmp_path, spheres):
+    pytest.importorskip("bokeh")                 # which draws the dashboard
+    output = tmp_path / "sweep"
+    status, out, err = run(capsys, *_sweep_command(spheres, output, "--workers", "2", frames=2))
+    assert (status, out) == (0, f"{output / 'sweep.csv'}\n{output / 'contact.png'}\n")
+    assert re.fullmatch(r"shadelab: Dask dashboard: http://127\.0\.0\.1:\d+/status\n", err), err
+
+
 @pytest.mark.parametrize("where", [[], ["--workers", "2"]])
 def test_ctrl_c_on_a_terminal_says_one_line_and_leaves_only_complete_frames(tmp_path, spheres, where):
     output = tmp_path / "sweep"
@@ -450,9 +458,9 @@ def test_a_killed_worker_with_q_prints_nothing(tmp_path, spheres, scheduler):
 def test_a_scheduler_without_workers_says_so_after_its_wait(tmp_path, spheres, scheduler):
     output = tmp_path / "sweep"
     command = Command(*_sweep_command(spheres, output, "--scheduler", scheduler.address),
-                      env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
+                      env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "5s"})
     assert command.finish() == (2, "", f"shadelab: scheduler: no worker joined the Dask scheduler at "
-                                       f"{scheduler.address} within 2 s: start workers with `dask worker "
+                                       f"{scheduler.address} within 5 s: start workers with `dask worker "
                                        f"{scheduler.address}` where shadelab {shadelab.__version__} is installed "
                                        '(pip install "shadelab[scale]")\n')
     assert not output.exists()

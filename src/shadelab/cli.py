@@ -234,11 +234,14 @@ def _beside(output, name):
 
 
 def _check_cluster(args):
-    from .scale.cluster import check
     from .scene.fields import integer
 
     if getattr(args, "tiles", None) is not None:
         integer(args.tiles, "--tiles", 1, MAX_SIZE)
+    elif hasattr(args, "tiles"):        # a render in one piece, in this process
+        return
+    from .scale.cluster import check
+
     check(None, args.workers, args.scheduler, option="--")
 
 

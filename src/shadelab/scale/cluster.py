@@ -108,9 +108,9 @@ def connect(client=None, workers=None, scheduler=None, announce=False):
                                           dashboard_address=":0", silence_logs=logging.CRITICAL, preload=[__name__])
             client = module.Client(cluster)
         try:
-            workers = ready(client)
+            able = ready(client)
             _show_dashboard(client, announce)
-            yield Cluster(client, workers)
+            yield Cluster(client, able)
         finally:
             if own:
                 client.close()
