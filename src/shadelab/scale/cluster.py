@@ -18,10 +18,12 @@ each; a task on a worker that dies is run again on another, so a killed worker c
 own frames. Dask's log lines are not shown: what stops the work is one line (a SceneError).
 """
 
+import json
 import logging
 import os
 import signal
 import sys
+import urllib.parse
 import urllib.request
 import warnings
 from concurrent.futures import CancelledError, ThreadPoolExecutor
@@ -235,17 +237,19 @@ def _here(function, items, finish):
 
 
 def _show_dashboard(client, announce):
-    """The link to the cluster's dashboard, where its scheduler serves one (a scheduler without
-    bokeh answers only Dask's own requests): on stderr where ``announce``, in a Jupyter notebook
-    on its output."""
+    """The link to the cluster's dashboard, where its scheduler serves one (its list of plots,
+    beside the link, is empty without bokeh): on stderr where ``announce``, in a Jupyter
+    notebook on its output."""
     shell = getattr(sys.modules.get("IPython"), "get_ipython", lambda: None)()
     notebook = shell is not None and hasattr(shell, "kernel")
     if not (notebook or announce) or "dashboard" not in client.scheduler_info().get("services", {}):
         return
     link = client.dashboard_link
     try:
-        with urllib.request.urlopen(link, timeout=DASHBOARD_WAIT):
-            pass
+        with urllib.request.urlopen(urllib.parse.urljoin(link, "individual-plots.json"),
+                                    timeout=DASHBOARD_WAIT) as answer:
+            if not json.loads(answer.read()):
+                return
     except (OSError, ValueError):
         return
     if notebook:
