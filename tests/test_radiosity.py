@@ -8,6 +8,9 @@ from numpy.testing import assert_allclose
 
 import shadelab
 from shadelab import radiosity
+from shadelab.radiosity import direct as direct_module
+from shadelab.radiosity import hemicube as hemicube_module
+from shadelab.radiosity import patches as patches_module
 from shadelab.radiosity import render as radiosity_cache
 from shadelab.scene.fields import SceneError
 
@@ -182,10 +185,14 @@ def test_the_display_shows_the_radiosities_and_its_parts_add_up(shading):
     assert np.all(shown.specular[covered] >= 0) and shown.specular.max() > 0.01
     solution = solved.solution
     if shading == "flat":
-        diffuse = shown.intrinsic + shown.diffuse + shown.ambient
-        assert_allclose(diffuse[covered], solution.B[ids[covered]], rtol=1e-6, atol=1e-7)
+        # the patch's own values, but the direct light of the point light and of the lamp, per pixel
+        lamp = shown.direct[:, 6:9]
+        emitting = np.flatnonzero(solution.intrinsic.max(axis=1) > 0)
+        first_bounce = direct_module.patch_share(solution.form_factors, solution, emitting)
         assert_allclose(shown.intrinsic[covered], solution.intrinsic[ids[covered]], rtol=1e-6, atol=1e-7)
-        assert_allclose(shown.ambient[covered], (solution.B - solution.E)[ids[covered]], rtol=1e-5, atol=1e-6)
+        assert_allclose((shown.ambient - lamp)[covered], (solution.B - solution.E - first_bounce)[ids[covered]],
+                        rtol=1e-5, atol=1e-6)
+        assert np.all(lamp >= 0) and lamp.max() > 0.01
 
 
 def test_gouraud_spreads_a_uniform_radiosity_unchanged():
@@ -248,8 +255,14 @@ def test_patches_split_every_triangle_uniformly():
             assert face_of_vertex.setdefault(vertex, face) == face
     # each face a (k + 1) x (k + 1) grid, k = ceil(diagonal / 0.5): 5, 7 and 8 for the 1 x 2, 1 x 3, 2 x 3 faces
     assert patches.n_vertices == 2 * (6 * 6 + 8 * 8 + 9 * 9)
-    # the default patch size is 1/32 of the diagonal
-    assert radiosity.split(packed).size == pytest.approx(np.sqrt(1 + 4 + 9) / 32)
+    # the default patch size: 1/32 of the diagonal where that makes at most DEFAULT_PATCHES patches
+    small = shadelab.pack(shadelab.Scene(objects=[shadelab.Plane(size=1)]), "radiosity")
+    assert radiosity.split(small).size == pytest.approx(np.sqrt(2) / 32)
+    # else the smallest size that makes no more
+    size = radiosity.split(packed).size
+    assert size > np.sqrt(1 + 4 + 9) / 32
+    count = lambda size: int((patches_module.divisions(packed, size)[0] ** 2).sum())
+    assert count(size) <= patches_module.DEFAULT_PATCHES < count(size * (1 - 1e-6))
 
 
 def test_the_compiled_kernels_match_their_source():
@@ -273,8 +286,9 @@ def test_form_factors_that_would_not_fit_in_memory_are_refused_before_they_start
     packed = shadelab.pack(cornell_like(), "radiosity")
     radiosity.clear_cache()
     monkeypatch.setattr(budget, "available_memory", lambda: 1 << 20)
+    n = len(radiosity.split(packed, 0.1).areas)
     with pytest.raises(shadelab.SceneError, match=r"^radiosity\.patch_size: the render needs about \d+ MiB \(the form "
-                                                  r"factors of 3,636 patches: \d+ MiB\), more than the 1 MiB free "
+                                                  rf"factors of {n:,} patches: \d+ MiB\), more than the 1 MiB free "
                                                   r"\(--max-memory to allow more\)$"):
         radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=64)
     radiosity.radiosity_render(packed, 8, 8, patch_size=0.1, hemicube=16, max_memory=1 << 30)
@@ -305,3 +319,45 @@ def test_a_bad_radiosity_key_is_one_line_naming_it(line, message):
     with pytest.raises(shadelab.SceneError) as error:
         shadelab.parse_scene(f"[radiosity]\n{line}\n", source="s.toml")
     assert str(error.value) == f"s.toml: {message}"
+
+
+def room(lamp_gap=None, blocks=(), size=2.0):
+    """A closed white room (kd 0.75) of side ``size`` lit by a 0.5 x 0.5 lamp (ki 10) at the
+    ceiling's centre: set into an opening of the ceiling (None), or hung ``lamp_gap`` below a
+    whole ceiling. ``blocks``: (center, size) of white boxes."""
+    h = size / 2
+    white = shadelab.Material(kd=0.75, ka=0, ks=0)
+    lamp = shadelab.Material(ki=10, kd=0, ka=0, ks=0)
+    walls = [([0, 0, 0], [0, 1, 0], size), ([0, h, -h], [0, 0, 1], size), ([0, h, h], [0, 0, -1], size),
+             ([-h, h, 0], [1, 0, 0], size), ([h, h, 0], [-1, 0, 0], size)]
+    objects = [shadelab.Plane(point=p, normal=n, size=s, material=white) for p, n, s in walls]
+    down = [0, -1, 0]
+    if lamp_gap is None:
+        strip = (size - 0.5) / 2
+        for point, extent in [([0, size, -(0.25 + strip / 2)], [size, strip]), ([0, size, 0.25 + strip / 2], [size, strip]),
+                              ([-(0.25 + strip / 2), size, 0], [strip, 0.5]), ([0.25 + strip / 2, size, 0], [strip, 0.5])]:
+            objects.append(shadelab.Plane(point=point, normal=down, size=extent, material=white))
+        objects.append(shadelab.Plane(point=[0, size, 0], normal=down, size=0.5, material=lamp))
+    else:
+        objects.append(shadelab.Plane(point=[0, size, 0], normal=down, size=size, material=white))
+        objects.append(shadelab.Plane(point=[0, size - lamp_gap, 0], normal=down, size=0.5, material=lamp))
+    objects += [shadelab.Box(center=c, size=s, material=white) for c, s in blocks]
+    return shadelab.Scene(camera=shadelab.Camera(position=[0, h, 0.99 * h], look_at=[0, h, -h], fov=90),
+                          objects=objects)
+
+
+def floor_mean(packed, patches, solution):
+    floor = (np.abs(patches.centers[:, 1]) < 1e-9) & (patches.normals[:, 1] > 0.5)
+    return (solution.B[floor, 0] * patches.areas[floor]).sum() / patches.areas[floor].sum()
+
+
+def test_a_lamp_hung_just_below_the_ceiling_sends_the_room_what_a_lamp_set_into_it_does():
+    """The lamp's upper side lights the ceiling behind it, a gap of a hundredth of a patch away:
+    that light is trapped there (what leaves through the gap is a few thousandths of it). No ceiling patch may lie
+    half behind the lamp and half in the room, carrying the trapped light out."""
+    means = []
+    for gap in (None, 0.002):
+        packed = shadelab.pack(room(gap), "radiosity")
+        patches, ff = geometry(packed, 0.25, 64)
+        means.append(floor_mean(packed, patches, radiosity.solve(packed, patches, ff, 1e-4)))
+    assert means[1] == pytest.approx(means[0], rel=0.005)

@@ -1,19 +1,20 @@
-"""Showing a radiosity solution: the camera's view rasterized, the patches' radiosities spread
-over their pixels, and the lecture's specular term added per pixel (the classical two-pass
-method: view-independent diffuse light from radiosity, the view-dependent highlight from the
-lights).
+"""Showing a radiosity solution: the camera's view rasterized, the patches' inter-reflected
+light spread over their pixels, and the lights' direct terms computed per pixel (the classical
+two-pass method: the smooth, view-independent inter-reflection from radiosity, the direct light
+with its sharp shadows and the view-dependent highlight from the lights).
 
-    gouraud  (the default) each vertex takes the area-weighted mean of the radiosities of the
-             patches that share it, interpolated across each patch with the pixel's
-             perspective-correct barycentrics (``raster.modes.interpolate_corners``)
-    flat     every pixel of a patch takes the patch's own B (``raster.modes.gather_faces``)
+    gouraud  (the default) each vertex takes the area-weighted mean of the values of the
+             patches that share it (patches.py says which do), interpolated across each patch
+             with the pixel's perspective-correct barycentrics (``raster.modes.interpolate_corners``)
+    flat     every pixel of a patch takes the patch's own values (``raster.modes.gather_faces``)
     phong    as gouraud: radiosity has no normal to interpolate
 
-The specular term is ``raster.modes.phong`` on the patches with a copy of the materials
-without ki, ka and kd (and Ia = 0), shadowed by ``raster.shadows.visibility_at`` with
-``shadows``. The image is split in four parts that sum to it where a surface is: intrinsic
-(ki Od), diffuse (the lights' direct diffuse term, part of E), ambient (B - E: what arrived
-by inter-reflection, the environment's Ia included) and specular.
+The lights' direct diffuse and specular terms are ``raster.modes.phong`` on the patches with
+a copy of the materials without ki, ka, kr and kt (and Ia = 0), shadowed by
+``raster.shadows.visibility_at`` with ``shadows``, in every display mode. The image is split
+in four parts that sum to it where a surface is: intrinsic (ki Od, from the patches), diffuse
+(the lights' direct diffuse term, per pixel), ambient (B - E from the patches: what arrived by
+inter-reflection, the environment's Ia included) and specular (per pixel).
 """
 
 from typing import NamedTuple
@@ -22,7 +23,10 @@ import numpy as np
 
 from .. import packed as pk
 from ..raster import rasterize
+from ..model import diffuse_slot, surface_arrays
 from ..raster.modes import gather_faces, interpolate_corners, phong
+from .direct import MAX_EMITTERS, emitter_direct, emitters, patch_share
+from .solve import opaque
 
 PARTS = ("intrinsic", "diffuse", "ambient", "specular")    # the parts of a Display that sum to its color
 
@@ -30,7 +34,9 @@ PARTS = ("intrinsic", "diffuse", "ambient", "specular")    # the parts of a Disp
 class Display(NamedTuple):
     """color, intrinsic, diffuse, ambient, specular : (H*W, 3) float32 (row by row; color the
     background where no surface is, the parts 0 there); buffer : the VisibilityBuffer of the
-    patches (patch t is triangle t of ``Patches.packed``)."""
+    patches (patch t is triangle t of ``Patches.packed``); direct : (H*W, 9) float64, the
+    lights' direct diffuse and specular terms (``direct_terms``) and the emitters' direct light
+    (``direct.py``, part of ambient)."""
 
     color: np.ndarray
     intrinsic: np.ndarray
@@ -38,20 +44,25 @@ class Display(NamedTuple):
     ambient: np.ndarray
     specular: np.ndarray
     buffer: object
+    direct: np.ndarray
 
 
 def display(packed, patches, solution, width, height, shading="gouraud", shadows=True, background=(0.0, 0.0, 0.0),
-            buffer=None, specular=None, quiet=True):
+            buffer=None, direct=None, quiet=True, geometry=None):
     """The Display of ``solution`` on ``patches`` (of ``packed``) at width x height, seen
-    from packed.camera. ``buffer`` and ``specular`` reuse an earlier Display's (same patches,
-    camera and size; for the specular term also the same lights and materials), as when the
-    solution has only taken more shots."""
+    from packed.camera. ``buffer`` and ``direct`` reuse an earlier Display's (same patches,
+    camera and size; for ``direct`` also the same lights and materials), as when the solution
+    has only taken more shots. ``geometry``: the opaque ``trace.Geometry`` of packed's
+    triangles for the emitters' shadow rays (built when needed and None)."""
     scene = patches.packed(packed)
     if buffer is None:
         buffer = rasterize(scene, width, height)
     n = len(patches.areas)
-    values = np.ascontiguousarray(np.concatenate([solution.intrinsic, solution.direct, solution.B - solution.E],
-                                                 axis=1), dtype=np.float64)               # (n, 9)
+    triangles, radiance, emitting = emitters(patches, solution)
+    two_pass = 0 < len(triangles) <= MAX_EMITTERS
+    first_bounce = patch_share(solution.form_factors, solution, emitting) if two_pass else 0.0
+    values = np.ascontiguousarray(np.concatenate([solution.intrinsic, solution.B - solution.E - first_bounce],
+                                                 axis=1), dtype=np.float64)                 # (n, 6)
     out = np.empty((buffer.ids.size, values.shape[1]))
     empty = np.zeros(values.shape[1])
     if shading == "flat":
@@ -59,13 +70,36 @@ def display(packed, patches, solution, width, height, shading="gouraud", shadows
     else:
         interpolate_corners(buffer.ids, buffer.b1, buffer.b2, np.arange(n, dtype=np.int32),
                             patches.vertex_ids.astype(np.int32), vertex_means(patches, values), empty, out)
-    intrinsic, diffuse, ambient = out[:, 0:3], out[:, 3:6], out[:, 6:9]
-    if specular is None:
-        specular = specular_term(scene, buffer, shadows, quiet)
-    color = intrinsic + diffuse + ambient + specular
+    intrinsic, ambient = out[:, 0:3], out[:, 3:6]
+    if direct is None:
+        direct = np.concatenate([direct_terms(scene, buffer, shadows, quiet), np.zeros((buffer.ids.size, 3))], axis=1)
+        if two_pass:
+            direct[:, 6:9] = emitters_at_pixels(packed, patches, solution, buffer, triangles, radiance, geometry)
+    diffuse, highlight = direct[:, 0:3], direct[:, 3:6]
+    ambient = ambient + direct[:, 6:9]
+    color = intrinsic + diffuse + ambient + highlight
     color[buffer.ids.reshape(-1) < 0] = background
-    return Display(*(np.asarray(part, dtype=np.float32) for part in (color, intrinsic, diffuse, ambient, specular)),
-                   buffer)
+    return Display(*(np.asarray(part, dtype=np.float32) for part in (color, intrinsic, diffuse, ambient, highlight)),
+                   buffer, direct)
+
+
+def emitters_at_pixels(packed, patches, solution, buffer, triangles, radiance, geometry=None):
+    """(H*W, 3): the emitting triangles' direct light at every covered pixel (``direct``)."""
+    ids = buffer.ids.reshape(-1)
+    covered = np.flatnonzero(ids >= 0)
+    out = np.zeros((ids.size, 3))
+    if len(covered) == 0:
+        return out
+    if geometry is None:
+        from ..trace.geometry import Geometry
+
+        geometry = Geometry(opaque(packed))
+    points, _, _ = surface_arrays(ids[covered], buffer.b1.reshape(-1)[covered], buffer.b2.reshape(-1)[covered],
+                                  patches.packed(packed), smooth=False)
+    patch = ids[covered]
+    out[covered] = emitter_direct(points, patches.normals[patch], solution.rho[patch], packed.triangles[triangles],
+                                  radiance, packed.face_normals[triangles], geometry, patches.diagonal)
+    return out
 
 
 def vertex_means(patches, values):
@@ -80,15 +114,16 @@ def vertex_means(patches, values):
     return np.ascontiguousarray(means / np.maximum(total, 1e-300)[:, None])
 
 
-def specular_term(scene, buffer, shadows=True, quiet=True):
-    """(H*W, 3) float64: the lights' specular term at every covered pixel of ``buffer``
-    (``scene``: the patches as a packing), 0 elsewhere and where no material has ks."""
+def direct_terms(scene, buffer, shadows=True, quiet=True):
+    """(H*W, 6) float64: the lights' direct diffuse (columns 0..2) and specular (3..5) terms,
+    summed over the lights, at every covered pixel of ``buffer`` (``scene``: the patches as a
+    packing), 0 elsewhere."""
     pixels = buffer.ids.size
     used = np.unique(scene.material_ids)
-    if not len(scene.lights) or not np.any(scene.materials[used, pk.KS] > 0.0):
-        return np.zeros((pixels, 3))
+    if not len(scene.lights) or not np.any(scene.materials[used][:, [pk.KD, pk.KS]] > 0.0):
+        return np.zeros((pixels, 6))
     materials = scene.materials.copy()
-    materials[:, [pk.KI, pk.KA, pk.KD, pk.KR, pk.KT]] = 0.0
+    materials[:, [pk.KI, pk.KA, pk.KR, pk.KT]] = 0.0
     highlight = scene._replace(materials=materials, ambient=np.zeros(3))
     vis = None
     if shadows:
@@ -96,5 +131,9 @@ def specular_term(scene, buffer, shadows=True, quiet=True):
 
         vis = visibility_at(highlight, buffer.ids.reshape(-1), buffer.b1.reshape(-1), buffer.b2.reshape(-1), True,
                             quiet=quiet)
-    terms, _ = phong(buffer, highlight, np.zeros(3), vis=vis)
-    return terms[:, 0].astype(np.float64)
+    terms, _ = phong(buffer, highlight, np.zeros(3), split=True, vis=vis)
+    out = np.zeros((pixels, 6))
+    for j in range(scene.n_lights):
+        out[:, 0:3] += terms[:, diffuse_slot(j)]
+        out[:, 3:6] += terms[:, diffuse_slot(j) + 1]
+    return out

@@ -7,13 +7,14 @@ its centre c as origin, its unit normal N as z and two unit axes u, v in its pla
 Around c stands the half of a cube of side 2: the top face z = 1 (|x|, |y| <= 1) of
 2h x 2h pixels and four side faces x = +-1, y = +-1 (0 <= z <= 1) of 2h x h pixels,
 2h = ``hemicube`` rounded up to an even number. A pixel of area dA centred at (x, y, 1) on
-the top face, or at (1, y, z) on a side face, covers the delta form factor
+the top face, or at (1, y, z) on a side face, covers the delta form factor, to first order in dA,
 
     top:   dF = dA / (pi (x^2 + y^2 + 1)^2)        side:  dF = z dA / (pi (y^2 + z^2 + 1)^2)
 
-(over the whole hemicube these sum to 1; the discrete sums are scaled to exactly 1), so F_ij
-is the sum of dF over the pixels where j is nearest, and sky_i the sum over the pixels that
-see nothing: the share of the hemisphere open to the environment. Each row: sum_j F_ij + sky_i = 1.
+and exactly the form factor of its square (Lambert's formula), which dF is: the pixels' dF sum
+to 1 with nothing scaled. F_ij is the sum of dF over the pixels where j is nearest,
+and sky_i the sum over the pixels that see nothing: the share of the hemisphere open to the
+environment. Each row: sum_j F_ij + sky_i = 1.
 
 For patch i every other patch is taken into its frame once and dropped when it lies wholly on
 or behind i's plane (z <= NEAR times the scene's diagonal: i's own plane included). Back faces
@@ -43,6 +44,7 @@ import numpy as np
 from cython.parallel import prange, threadid
 
 from ..progress import progress_bar
+from .direct import point_polygon
 
 FACES = cython.declare(cython.Py_ssize_t, 5)
 NEAR = 1e-6          # the near plane and the patch's own plane, in units of the scene's diagonal
@@ -132,16 +134,28 @@ class FormFactorJob:
 
 def delta_form_factors(h):
     """(12 h^2,) float64: the delta form factor of every pixel, the top face's 2h x 2h row by
-    row, then each side face's h x 2h (rows z, columns the face's in-plane axis), scaled to
-    sum to 1."""
-    across = (np.arange(2 * h) + 0.5) / h - 1.0           # x (or y) at the pixel centres
-    up = (np.arange(h) + 0.5) / h                         # z on a side face
-    x, y = np.meshgrid(across, across, indexing="xy")
-    top = 1.0 / (math.pi * (x * x + y * y + 1.0) ** 2)
-    a, z = np.meshgrid(across, up, indexing="xy")
-    side = z / (math.pi * (a * a + z * z + 1.0) ** 2)
-    dff = np.concatenate([top.ravel()] + [side.ravel()] * 4) / (h * h)
-    return dff / dff.sum()
+    row, then each side face's h x 2h (rows z, columns the face's in-plane axis): each the exact
+    form factor from the centre to its square (``direct.point_polygon``), so that they sum to 1
+    without being scaled."""
+    edges = np.arange(2 * h + 1) / h - 1.0                 # x (or y) at the pixel edges
+    ups = np.arange(h + 1) / h                             # z on a side face
+    x0, y0 = np.meshgrid(edges[:-1], edges[:-1], indexing="xy")
+    x1, y1 = np.meshgrid(edges[1:], edges[1:], indexing="xy")
+    top = np.stack([np.c_[x0.ravel(), y0.ravel()], np.c_[x1.ravel(), y0.ravel()], np.c_[x1.ravel(), y1.ravel()],
+                    np.c_[x0.ravel(), y1.ravel()]], axis=1)                          # (4 h^2, 4, 2)
+    top = np.concatenate([top, np.ones(top.shape[:2] + (1,))], axis=2)
+    a0, z0 = np.meshgrid(edges[:-1], ups[:-1], indexing="xy")
+    a1, z1 = np.meshgrid(edges[1:], ups[1:], indexing="xy")
+    side = np.stack([np.c_[a0.ravel(), z0.ravel()], np.c_[a1.ravel(), z0.ravel()], np.c_[a1.ravel(), z1.ravel()],
+                     np.c_[a0.ravel(), z1.ravel()]], axis=1)                         # (2 h^2, 4, 2): (y, z)
+    side = np.concatenate([np.ones(side.shape[:2] + (1,)), side], axis=2)            # the face x = 1
+    squares = np.concatenate([top, side])
+    quads = len(squares)
+    halves = np.concatenate([squares[:, [0, 1, 2]], squares[:, [0, 2, 3]]])
+    origin, up = np.zeros((2 * quads, 3)), np.broadcast_to([0.0, 0.0, 1.0], (2 * quads, 3))
+    F = point_polygon(origin, up, halves)
+    F = F[:quads] + F[quads:]
+    return np.concatenate([F[:4 * h * h]] + [F[4 * h * h:]] * 4)
 
 
 def tangents(normals):

@@ -148,5 +148,6 @@ def radiosity_render(packed, width, height, *, patch_size=None, hemicube=128, to
         print("shadelab: warning: radiosity ignores kr and kt (mirror reflection and transmission)", file=sys.stderr)
     solution = solve(packed, patches, geometry.form_factors, tolerance, shadows,
                      geometry.shadows(packed) if shadows and len(packed.lights) else None, max_shots)
-    shown = display(packed, patches, solution, width, height, shading, shadows, background, quiet=quiet)
+    shown = display(packed, patches, solution, width, height, shading, shadows, background, quiet=quiet,
+                    geometry=geometry.shadows(packed))
     return RadiosityRender(shown, solution, patches)
