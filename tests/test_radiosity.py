@@ -361,3 +361,187 @@ def test_a_lamp_hung_just_below_the_ceiling_sends_the_room_what_a_lamp_set_into_
         patches, ff = geometry(packed, 0.25, 64)
         means.append(floor_mean(packed, patches, radiosity.solve(packed, patches, ff, 1e-4)))
     assert means[1] == pytest.approx(means[0], rel=0.005)
+
+
+def corner_form_factor(a, b, c):
+    """From a point to the rectangle [0, a] x [0, b] in the parallel plane at distance c above
+    it, the point under a corner (odd in a and in b, so signed extents superpose)."""
+    A, B = a / c, b / c
+    return (A / np.sqrt(1 + A * A) * np.arctan(B / np.sqrt(1 + A * A))
+            + B / np.sqrt(1 + B * B) * np.arctan(A / np.sqrt(1 + B * B))) / (2 * np.pi)
+
+
+def rectangle_form_factor(x, z, x0, x1, z0, z1, c):
+    """From the points (x, z) (n,) of a plane to the parallel rectangle [x0, x1] x [z0, z1] at distance c."""
+    return (corner_form_factor(x1 - x, z1 - z, c) - corner_form_factor(x0 - x, z1 - z, c)
+            - corner_form_factor(x1 - x, z0 - z, c) + corner_form_factor(x0 - x, z0 - z, c))
+
+
+def test_lamberts_point_to_polygon_form_factor_against_the_closed_forms():
+    rng = np.random.default_rng(1)
+    x, z, c = rng.uniform(-1, 1, 200), rng.uniform(-1, 1, 200), rng.uniform(0.01, 1, 200)
+    square = np.array([[-0.3, -0.2], [0.4, -0.2], [0.4, 0.5], [-0.3, 0.5]])
+    halves = [square[[0, 1, 2]], square[[0, 2, 3]]]
+    points, up = np.c_[x, np.zeros(200), z], np.broadcast_to([0.0, 1.0, 0.0], (200, 3))
+    F = sum(direct_module.point_polygon(points, up, np.broadcast_to(
+        np.stack([half[:, 0], np.zeros(3), half[:, 1]], axis=1), (200, 3, 3)) + np.c_[np.zeros(200), c,
+                                                                                      np.zeros(200)][:, None])
+            for half in halves)
+    assert_allclose(F, rectangle_form_factor(x, z, -0.3, 0.4, -0.2, 0.5, c), rtol=1e-9, atol=1e-12)
+    # a square across the point's horizon counts only above it: a side of the unit hemicube
+    wall = np.array([[1.0, -1, -1], [1, 1, -1], [1, 1, 1], [1, -1, 1]])
+    origin, normal = np.zeros((2, 3)), np.broadcast_to([0.0, 0, 1], (2, 3))
+    side = direct_module.point_polygon(origin, normal, np.stack([wall[[0, 1, 2]], wall[[0, 2, 3]]])).sum()
+    top = 4 * corner_form_factor(1.0, 1.0, 1.0)
+    assert side == pytest.approx((1 - top) / 4, rel=1e-12)
+
+
+@pytest.mark.parametrize("h", [4, 17, 64])
+def test_the_delta_form_factors_are_those_of_the_pixels_and_sum_to_one_unscaled(h):
+    dff = hemicube_module.delta_form_factors(h)
+    assert dff.sum() == pytest.approx(1.0, abs=1e-12)
+    edges = np.arange(2 * h + 1) / h - 1
+    x0, z0 = np.meshgrid(edges[:-1], edges[:-1], indexing="xy")
+    exact = rectangle_form_factor(0.0, 0.0, x0.ravel(), x0.ravel() + 1 / h, z0.ravel(), z0.ravel() + 1 / h, 1.0)
+    assert_allclose(dff[:4 * h * h], exact, rtol=1e-9)
+    # the hemicube's own error is the pixels' aliasing, not the weights: midpoint weights differ at O(1/h^2)
+    centre = (edges[:-1] + edges[1:]) / 2
+    x, y = np.meshgrid(centre, centre, indexing="xy")
+    midpoint = 1 / (np.pi * (x * x + y * y + 1) ** 2) / (h * h)
+    assert np.abs(midpoint.ravel() / dff[:4 * h * h] - 1).max() < 1.0 / h ** 2
+
+
+def test_two_perpendicular_squares_at_the_default_settings():
+    patches = radiosity.split(two_squares(True))
+    ff = radiosity.form_factors(patches)
+    F, A = ff.F.astype(np.float64), patches.areas
+    a = patches.source < 2
+    assert (A[a, None] * F[np.ix_(a, ~a)]).sum() / A[a].sum() == pytest.approx(PERPENDICULAR, rel=0.01)
+
+
+def test_patches_are_cut_along_contacts_and_meet_corner_to_corner():
+    """A block standing on the floor: no floor patch straddles its footprint, every floor
+    patch edge inside the floor is shared by exactly two patches (no T-junction), and the
+    display shares no vertex across the footprint."""
+    scene = shadelab.Scene(objects=[shadelab.Plane(size=2), shadelab.Box(center=[0.1, 0.3, 0.05], size=[0.6, 0.6, 0.6],
+                                                                         rotate=[0, 23, 0])])
+    packed = shadelab.pack(scene, "radiosity")
+    patches = radiosity.split(packed, 0.3)
+    floor = patches.source < 2
+    assert patches.areas[floor].sum() == pytest.approx(4.0)
+    corners = patches.corners[floor]
+    footprint = packed.triangles[2:][np.abs(packed.triangles[2:, :, 1]).max(axis=1) < 1e-12]     # the block's bottom
+    assert len(footprint) == 2
+    outline = np.unique(np.round(footprint.reshape(-1, 3), 9), axis=0)
+    angle = np.arctan2(outline[:, 2] - 0.05, outline[:, 0] - 0.1)
+    outline = outline[np.argsort(angle)]
+    centres = patches.centers[floor]
+    inside = np.ones(len(centres), bool)
+    for a, b in zip(outline, np.roll(outline, -1, axis=0)):
+        side = np.cross(b - a, [0, 1, 0])
+        s = (corners - a) @ side
+        assert np.all((s.max(axis=1) <= 1e-7) | (s.min(axis=1) >= -1e-7)), "a patch straddles the footprint"
+        inside &= (centres - a) @ side > 0
+    keys = np.round(corners * 1e7).astype(np.int64)
+    edges = np.concatenate([np.stack([keys[:, k], keys[:, (k + 1) % 3]], axis=1) for k in range(3)])
+    edges = np.sort(edges.view(np.dtype((np.void, 24))).reshape(-1, 2), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    ends = unique.view(np.int64).reshape(-1, 2, 3) / 1e7
+    on_border = np.all(np.isclose(np.abs(ends[:, :, 0]), 1), axis=1) | np.all(np.isclose(np.abs(ends[:, :, 2]), 1),
+                                                                                  axis=1)
+    assert np.all(count[~on_border] == 2) and np.all(count[on_border] == 1)
+    ids = patches.vertex_ids[floor]
+    assert patches.areas[floor][inside].sum() == pytest.approx(0.36)
+    assert not set(ids[inside].ravel()) & set(ids[~inside].ravel())
+
+
+def test_the_ceiling_beside_a_lamp_is_no_brighter_than_further_out_but_for_the_lamps_own_light():
+    """Looking up at a ceiling with a lamp hung a hundredth of a patch below it: the ring of the
+    ceiling within one patch of the lamp is brighter than the ring one patch further out by no
+    more than the lamp's direct light there (the closed form) accounts for."""
+    gap, size = 0.0025, 0.25
+    scene = room(gap)
+    scene.camera = shadelab.Camera(position=[0, 1, 0], look_at=[0, 2, 0], up=[0, 0, -1], fov=100)
+    packed = shadelab.pack(scene, "radiosity")
+    shown = radiosity.radiosity_render(packed, 96, 96, patch_size=size, hemicube=64).shown
+    from shadelab.model import surface_arrays
+
+    ids = shown.buffer.ids.reshape(-1)
+    covered = ids >= 0
+    patches = radiosity.split(packed, size)
+    points, _, _ = surface_arrays(ids[covered], shown.buffer.b1.reshape(-1)[covered],
+                                  shown.buffer.b2.reshape(-1)[covered], patches.packed(packed), smooth=False)
+    ceiling = np.abs(points[:, 1] - 2) < 1e-9
+    x, z = points[ceiling, 0], points[ceiling, 2]
+    color = shown.color[covered][ceiling].mean(axis=1)
+    beyond = np.maximum(np.abs(x), np.abs(z)) - 0.25
+    lamp = 0.75 * 10 * rectangle_form_factor(x, z, -0.25, 0.25, -0.25, 0.25, gap)
+    near, far = (beyond > 0) & (beyond < size), (beyond > size) & (beyond < 2 * size)
+    assert near.sum() > 100 and far.sum() > 100
+    assert color[near].mean() - color[far].mean() <= lamp[near].mean() - lamp[far].mean() + 0.05 * color[far].mean()
+
+
+def test_the_display_shows_the_lights_direct_term_per_pixel():
+    """A plane under a point light: the radiosity display's diffuse part is the lecture's
+    diffuse term at every pixel, as the rasterizer's Phong shading computes it."""
+    scene = shadelab.Scene(camera=shadelab.Camera(position=[0, 2, 2], look_at=[0, 0, 0]),
+                           lights=[shadelab.PointLight(position=[0.3, 0.7, 0.2], intensity=0.8)],
+                           objects=[shadelab.Plane(size=2, material=shadelab.Material(kd=0.7, ks=0.3, n=20))])
+    scene.radiosity = shadelab.RadiositySettings(patch_size=0.5, hemicube=16)
+    _, raster = shadelab.render(scene, renderer="raster", shading="phong", width=40, height=32, aovs=True,
+                                progress=False)
+    _, shown = shadelab.render(scene, renderer="radiosity", width=40, height=32, aovs=True, progress=False)
+    both = (raster["coverage"] > 0) & (shown["coverage"] > 0)
+    assert both.sum() > 600
+    assert_allclose(shown["diffuse"][both], raster["diffuse"][both], rtol=1e-5, atol=1e-6)
+    assert_allclose(shown["specular"][both], raster["specular"][both], rtol=1e-5, atol=1e-6)
+
+
+SAMPLES = 448
+
+
+def test_radiosity_and_the_path_tracer_agree_surface_by_surface():
+    """A closed room with a block, lit by a lamp hung just below the ceiling: the mean of each
+    surface's pixels (away from its edges and the lamp; the two side walls together) agrees
+    within 2 %, the path tracer's noise there below 0.5 % (its paths long enough that what
+    they leave out, 0.75^49 of the light, is nothing)."""
+    scene = room(0.01, blocks=[([0.3, 0.3, -0.2], [0.6, 0.6, 0.6])])
+    scene.camera = shadelab.Camera(position=[0, 1, 0.99], look_at=[0, 1, -1], fov=90)
+    scene.render = shadelab.RenderSettings(width=40, height=40, samples=SAMPLES, max_depth=48, seed=0)
+    scene.radiosity = shadelab.RadiositySettings(patch_size=0.25, hemicube=64)
+    image, aovs = shadelab.render(scene, renderer="radiosity", aovs=True, progress=False)
+    traced, traced_aovs = shadelab.render(scene, renderer="pathtrace", aovs=True, progress=False)
+    normal = np.round(aovs["normal"]).astype(int)
+    normal = np.abs(normal[..., 0]) * 9 + normal[..., 1] * 3 + normal[..., 2]          # the side walls are one region
+    inner = np.ones(normal.shape, bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            inner &= np.roll(np.roll(normal, dy, 0), dx, 1) == normal
+    inner[[0, -1]] = inner[:, [0, -1]] = False
+    lamp = aovs["intrinsic"].max(axis=2) > 0
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            inner &= ~np.roll(np.roll(lamp, dy, 0), dx, 1)
+    image, traced = np.asarray(image).mean(axis=2), np.asarray(traced).mean(axis=2)
+    variance = traced_aovs["variance"].mean(axis=2)
+    regions = [inner & (normal == k) for k in np.unique(normal[inner])]
+    regions = [region for region in regions if region.sum() >= 40]
+    assert len(regions) == 4
+    for region in regions:
+        mean = traced[region].mean()
+        assert np.sqrt(variance[region].sum() / SAMPLES) / region.sum() < 0.005 * mean
+        assert image[region].mean() == pytest.approx(mean, rel=0.02)
+
+
+def test_a_radiosity_render_reports_its_patches_and_hemicube():
+    scene = cornell_like()
+    scene.radiosity = shadelab.RadiositySettings(patch_size=0.3, hemicube=24)
+    radiosity.clear_cache()
+    _, aovs = shadelab.render(scene, renderer="radiosity", width=16, height=12, aovs=True, progress=False)
+    patches = radiosity.split(shadelab.pack(scene, "radiosity"), 0.3)
+    assert aovs.stats["patches"] == len(patches.areas) and aovs.stats["hemicube"] == 24
+    assert aovs.stats["patch_size"] == 0.3 and aovs.stats["converged"] and aovs.stats["shots"] > 0
+    assert aovs.stats["form_factor_seconds"] > 0
+    job = hemicube_module.FormFactorJob(patches, 24)
+    assert job.description == f"form factors ({len(patches.areas):,} patches, hemicube 24)"
+    radiosity.clear_cache()

@@ -31,7 +31,10 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     ``ambient`` the light that arrived there by the integral (what Ia ka Od stands for); it
     adds ``indirect`` (the share of the image that came by the integral at any vertex),
     ``variance`` (the sample variance of the paths of each pixel) and ``albedo`` (kd Od);
-    with ``denoise`` its image is denoised (then ``noisy`` is the image before).
+    with ``denoise`` its image is denoised (then ``noisy`` is the image before). Radiosity's
+    dict is an ``AOVs``, whose ``stats`` give its patch count, patch size, hemicube, the
+    seconds its form factors took (0 when kept from an earlier render), its shots and whether
+    it converged.
 
     ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth``, ``shadows``
     and ``denoise`` override the scene's render settings, checked as the scene's keys are;
@@ -218,7 +221,20 @@ def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, se
                               tolerance=options.tolerance, shading=mode, shadows=shadows,
                               background=settings.background, max_shots=options.max_shots, quiet=not progress,
                               max_memory=max_memory)
-    return radiosity_image(solved.shown, solved.patches, packed, width, height, settings, aovs)
+    rendered = radiosity_image(solved.shown, solved.patches, packed, width, height, settings, aovs)
+    if not aovs:
+        return rendered
+    image, out = rendered
+    return image, AOVs(out, stats=solved.stats)
+
+
+class AOVs(dict):
+    """The AOVs by name, and ``stats``: what the renderer reports of the render (radiosity:
+    patches, patch_size, hemicube, form_factor_seconds, shots, converged)."""
+
+    def __init__(self, aovs, stats=None):
+        super().__init__(aovs)
+        self.stats = dict(stats or {})
 
 
 def radiosity_image(shown, patches, packed, width, height, settings, aovs=False):

@@ -37,6 +37,7 @@ that the solver reads what a shot from j gives every patch from one contiguous r
 from __future__ import annotations
 
 import math
+import time
 from typing import NamedTuple
 
 import cython
@@ -85,7 +86,7 @@ def form_factors(patches, hemicube=128, quiet=True):
     """The FormFactors of ``patches`` (a ``patches.Patches``) by hemicubes of ``hemicube``
     pixels on a side of the top face; a progress bar on the terminal unless ``quiet``."""
     job = FormFactorJob(patches, hemicube)
-    with progress_bar(job.n, "form factors", unit="patch", quiet=quiet) as bar:
+    with progress_bar(job.n, job.description, unit="patch", quiet=quiet) as bar:
         while not job.done:
             bar.update(job.step())
     return job.result()
@@ -94,7 +95,8 @@ def form_factors(patches, hemicube=128, quiet=True):
 class FormFactorJob:
     """The form factors of ``patches`` computed a batch of patches at a time, so that a caller
     can do other work between the batches: ``step()`` computes the next one (and returns how
-    many patches it did), ``done`` says all are, and ``result()`` gives the FormFactors."""
+    many patches it did), ``done`` says all are, and ``result()`` gives the FormFactors;
+    ``seconds`` the time the steps took."""
 
     def __init__(self, patches, hemicube=128):
         n = self.n = len(patches.areas)
@@ -108,18 +110,26 @@ class FormFactorJob:
         self.row = np.zeros((threads, n))
         self.u, self.v = tangents(patches.normals)
         self.near = NEAR * max(patches.diagonal, 1e-300)
+        self.seconds = 0.0       # spent in ``step`` so far
 
     @property
     def done(self):
         return self.first >= self.n
 
+    @property
+    def description(self):
+        """What the progress line says: "form factors (3,938 patches, hemicube 128)"."""
+        return f"form factors ({self.n:,} patches, hemicube {2 * self.h})"
+
     def step(self, batch=BATCH):
         """The hemicubes of the next ``batch`` patches; returns how many were done."""
+        started = time.perf_counter()
         first, last = self.first, min(self.n, self.first + batch)
         p = self.patches
         _hemicube_rows(first, last, p.corners, p.centers, p.normals, self.u, self.v, self.h, self.dff, self.near,
                        self.threads, self.F, self.sky, self.local, self.candidates, self.ids, self.depth, self.row)
         self.first = last
+        self.seconds += time.perf_counter() - started
         return last - first
 
     def result(self):

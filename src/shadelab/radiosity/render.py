@@ -32,14 +32,17 @@ _cache = OrderedDict()
 
 class RadiosityGeometry(NamedTuple):
     """What one geometry keeps: its Patches, their FormFactors, the ray tracer's Geometry of
-    its triangles (opaque, for shadow rays; built on first use), and the arrays it was made
-    from (so a key reused by another packing is never mistaken for it)."""
+    its triangles (opaque, for shadow rays; built on first use), the arrays it was made from
+    (so a key reused by another packing is never mistaken for it), the hemicube's resolution
+    and the seconds the form factors took."""
 
     patches: object
     form_factors: object
     shadow_geometry: list
     triangles: np.ndarray
     material_ids: np.ndarray
+    hemicube: int = 0
+    seconds: float = 0.0
 
     def shadows(self, packed):
         """The opaque ``trace.Geometry`` of packed's triangles, built once."""
@@ -52,11 +55,21 @@ class RadiosityGeometry(NamedTuple):
 
 class RadiosityRender(NamedTuple):
     """shown : the Display (the image, its parts, the patches' VisibilityBuffer); solution :
-    the Solution; patches : the Patches."""
+    the Solution; patches : the Patches; geometry : the RadiosityGeometry."""
 
     shown: object
     solution: object
     patches: object
+    geometry: object
+
+    @property
+    def stats(self):
+        """What the render used: patches (their count), patch_size, hemicube (pixels on a side
+        of its top face), form_factor_seconds (when they were computed, not kept), shots,
+        converged."""
+        return {"patches": len(self.patches.areas), "patch_size": self.patches.size,
+                "hemicube": self.geometry.hemicube, "form_factor_seconds": self.geometry.seconds,
+                "shots": self.solution.shots, "converged": self.solution.converged}
 
 
 def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True, max_memory=None):
@@ -66,7 +79,7 @@ def radiosity_geometry(packed, patch_size=None, hemicube=128, quiet=True, max_me
     pending = pending_geometry(packed, patch_size, hemicube, max_memory)
     if isinstance(pending, RadiosityGeometry):
         return pending
-    with progress_bar(pending.job.n, "form factors", unit="patch", quiet=quiet) as bar:
+    with progress_bar(pending.job.n, pending.job.description, unit="patch", quiet=quiet) as bar:
         while not pending.done:
             bar.update(pending.step())
     return pending.geometry()
@@ -105,7 +118,8 @@ class PendingGeometry:
 
     def geometry(self):
         packed = self.packed
-        kept = RadiosityGeometry(self.patches, self.job.result(), [], packed.triangles, packed.material_ids)
+        kept = RadiosityGeometry(self.patches, self.job.result(), [], packed.triangles, packed.material_ids,
+                                 2 * self.job.h, self.job.seconds)
         _cache[self.key] = kept
         while len(_cache) > CACHED:
             _cache.popitem(last=False)
@@ -150,4 +164,4 @@ def radiosity_render(packed, width, height, *, patch_size=None, hemicube=128, to
                      geometry.shadows(packed) if shadows and len(packed.lights) else None, max_shots)
     shown = display(packed, patches, solution, width, height, shading, shadows, background, quiet=quiet,
                     geometry=geometry.shadows(packed))
-    return RadiosityRender(shown, solution, patches)
+    return RadiosityRender(shown, solution, patches, geometry)
