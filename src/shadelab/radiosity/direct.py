@@ -10,10 +10,12 @@ for an unoccluded polygon with corners r_k = v_k - x):
 
     F = 1 / (2 pi) |sum_k angle(r_k, r_k+1) N . (r_k x r_k+1) / |r_k x r_k+1||
 
-and V the share of e seen from x: SAMPLES points on e, each weighted by what it would send
-unoccluded (max(N.d, 0) |N_e.d| / |d|^4, d from x to the point), shadow rays to the visible
-ones. The points are a stratified pattern shifted by one random offset per pixel (seeded: the
-same pixel gets the same points), so a penumbra is smooth, without the pattern's bands.
+and V the share of e seen from x: 1 or 0 where shadow rays to e's centroid and to points near
+its three corners all arrive or all are blocked (PROBES), else SAMPLES points on e, each
+weighted by what it would send unoccluded (max(N.d, 0) |N_e.d| / |d|^4, d from x to the
+point), shadow rays to the visible ones. The points are a stratified pattern shifted by one
+random offset per pixel (seeded: the same pixel gets the same points), so a penumbra is smooth,
+without the pattern's bands.
 
 The radiosity solution holds the same first bounce on its patches, rho_i sum_e F_ie K_e by the
 hemicube (``patch_share``); the display shows D in its place, so that the light next to an
@@ -28,6 +30,8 @@ SAMPLES = 16         # points on each emitter triangle (a square number)
 MAX_EMITTERS = 64    # more emissive triangles than this: the patches' first bounce is shown
 OFFSET = 1e-5        # shadow rays start and stop this far (times the scene's diagonal) off the surfaces
 SEED = 0
+# first, rays to the centroid and near the corners: where all four agree, V is 1 or 0
+PROBES = np.array([[1 / 3, 1 / 3, 1 / 3], [0.98, 0.01, 0.01], [0.01, 0.98, 0.01], [0.01, 0.01, 0.98]])
 
 
 def emitters(patches, solution):
@@ -89,6 +93,13 @@ def sample_points(corners, offsets):
     return corners[:, None, 0] + uv[..., :1] * e1[:, None] + uv[..., 1:] * e2[:, None]
 
 
+def blocked_rays(geometry, starts, ends, diagonal):
+    """(n,) bool: whether anything lies between starts and ends (n, 3), OFFSET short of the ends."""
+    towards = ends - starts
+    reach = np.linalg.norm(towards, axis=1)
+    return geometry.blocked(starts, towards / np.maximum(reach, 1e-300)[:, None], reach - OFFSET * diagonal)
+
+
 def emitter_direct(points, normals, rho, triangles, radiance, emitter_normals, geometry, diagonal):
     """(P, 3): D at the points (P, 3) with unit normals (P, 3) and albedos rho (P, 3), from the
     emitting triangles (E, 3, 3) of radiance (E, 3) and unit normals (E, 3), with shadow rays
@@ -107,21 +118,23 @@ def emitter_direct(points, normals, rho, triangles, radiance, emitter_normals, g
         seen = np.flatnonzero(F > 0.0)
         if len(seen) == 0:
             continue
-        y = sample_points(corners[seen], offsets[seen])                          # (Q, S, 3)
-        d = y - x[seen, None]
-        length = np.linalg.norm(d, axis=2)
-        cos_x = np.maximum(np.einsum("qsd,qd->qs", d, N[seen]), 0.0) / length
-        cos_e = np.abs(d @ emitter_normals[e]) / length
-        weight = cos_x * cos_e / np.maximum(length, 1e-300) ** 2
-        towards = y - start[seen, None]
-        reach = np.linalg.norm(towards, axis=2)
-        ask = weight > 0.0
-        blocked = np.zeros(weight.shape, bool)
-        if ask.any():
-            dirs = (towards / np.maximum(reach, 1e-300)[..., None])[ask]
-            blocked[ask] = geometry.blocked(np.repeat(start[seen], SAMPLES, axis=0).reshape(-1, SAMPLES, 3)[ask],
-                                            dirs, reach[ask] - OFFSET * diagonal)
-        total = weight.sum(axis=1)
-        V = np.where(total > 0.0, (weight * ~blocked).sum(axis=1) / np.maximum(total, 1e-300), 0.0)
+        start_seen = start[seen]
+        probes = PROBES @ triangles[e]                                                   # (4, 3)
+        free = ~blocked_rays(geometry, np.repeat(start_seen, len(PROBES), axis=0),
+                             np.tile(probes, (len(seen), 1)), diagonal).reshape(len(seen), len(PROBES))
+        V = free.all(axis=1).astype(np.float64)
+        mixed = np.flatnonzero(free.any(axis=1) & ~free.all(axis=1))          # a penumbra: the full estimate
+        if len(mixed):
+            at = seen[mixed]
+            y = sample_points(corners[at], offsets[at])                                  # (Q, S, 3)
+            d = y - x[at, None]
+            length = np.linalg.norm(d, axis=2)
+            cos_x = np.maximum(np.einsum("qsd,qd->qs", d, N[at]), 0.0) / length
+            cos_e = np.abs(d @ emitter_normals[e]) / length
+            weight = cos_x * cos_e / np.maximum(length, 1e-300) ** 2
+            hidden = blocked_rays(geometry, np.repeat(start[at], SAMPLES, axis=0), y.reshape(-1, 3),
+                                  diagonal).reshape(weight.shape)
+            total = weight.sum(axis=1)
+            V[mixed] = np.where(total > 0.0, (weight * ~hidden).sum(axis=1) / np.maximum(total, 1e-300), 0.0)
         D[lit[seen]] += (F[seen] * V)[:, None] * radiance[e]
     return D * rho
