@@ -233,11 +233,12 @@ class RadiosityRefinement(Refinement):
         """What the page reads while the form factors are computed (None once they are)."""
         if self.solution is not None:
             return None
-        try:
-            count = patch_count(self.packed, self.scene.radiosity.patch_size)
+        job = getattr(self.pending, "job", None)
+        try:                            # the split's own count once it is made (the cuts along contacts add patches)
+            count = job.n if job is not None else patch_count(self.packed, self.scene.radiosity.patch_size)
         except SceneError:              # the step says so
             return None
-        done = f", {self.pending.job.first:,} done" if getattr(self.pending, "job", None) is not None else ""
+        done = f", {job.first:,} done" if job is not None else ""
         return (f"radiosity: splitting into {count:,} patches and computing their form factors "
                 f"(hemicube {self.scene.radiosity.hemicube}{done}), kept for edits of the materials and lights\u2026")
 
