@@ -2,18 +2,26 @@
 
 Every triangle of a packing for "radiosity" (triangles only) is split uniformly into k^2
 sub-triangles, k = ceil(longest side / patch_size), so that no patch side exceeds
-``patch_size`` (default: 1/32 of the diagonal of the scene's bounding box). The corners of the
-lattice are b0 v0 + b1 v1 + b2 v2 with (b1, b2) = (a / k, b / k); the sub-triangles are the
-upright (a, b), (a + 1, b), (a, b + 1) and the inverted (a + 1, b), (a + 1, b + 1), (a, b + 1),
-wound as their triangle, all of its area / k^2.
+``patch_size`` (default: 1/32 of the diagonal of the scene's bounding box, or larger where that
+would make more than DEFAULT_PATCHES). The corners of the lattice are b0 v0 + b1 v1 + b2 v2
+with (b1, b2) = (a / k, b / k); the sub-triangles are the upright (a, b), (a + 1, b), (a, b + 1)
+and the inverted (a + 1, b), (a + 1, b + 1), (a, b + 1), wound as their triangle, all of its
+area / k^2.
+
+Then the patches are cut along the lines where other surfaces touch or cross their triangle
+(``contact_lines``: a block standing on the floor, a lamp hung just below the ceiling, a wall
+through the floor), each line across the whole plane, so that no patch lies partly under the
+block or behind the lamp (its one radiosity would carry the light of one side to the other)
+and the pieces meet corner to corner (``cut``).
 
 Corners at one position, rounded to a grid of GRID times the diagonal, are made one
 (``snapped``: an edge's lattice computed from either triangle beside it differs by a few
 ulps). A patch keeps its triangle's face normal (the radiosity is solved on flat patches) and,
 for display, its corners' interpolated vertex normals. Corners are numbered across the scene
-for Gouraud display: corners at one position with one vertex normal and one material share a
-number, so a box's corners are not shared across its faces, nor a red wall's with the white
-floor it meets.
+for Gouraud display: corners at one position with one vertex normal, one material and one side
+of the outline of a surface lying on theirs share a number, so a box's corners are not shared
+across its faces, nor a red wall's with the white floor it meets, nor the floor's under a block
+with the floor's beside it.
 """
 
 import math
