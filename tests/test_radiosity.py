@@ -334,8 +334,9 @@ def room(lamp_gap=None, blocks=(), size=2.0):
     down = [0, -1, 0]
     if lamp_gap is None:
         strip = (size - 0.5) / 2
-        for point, extent in [([0, size, -(0.25 + strip / 2)], [size, strip]), ([0, size, 0.25 + strip / 2], [size, strip]),
-                              ([-(0.25 + strip / 2), size, 0], [strip, 0.5]), ([0.25 + strip / 2, size, 0], [strip, 0.5])]:
+        middle = 0.25 + strip / 2
+        for point, extent in [([0, size, -middle], [size, strip]), ([0, size, middle], [size, strip]),
+                              ([-middle, size, 0], [strip, 0.5]), ([middle, size, 0], [strip, 0.5])]:
             objects.append(shadelab.Plane(point=point, normal=down, size=extent, material=white))
         objects.append(shadelab.Plane(point=[0, size, 0], normal=down, size=0.5, material=lamp))
     else:

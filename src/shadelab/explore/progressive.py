@@ -349,13 +349,16 @@ class RadiosityRefinement(Refinement):
         width, height = width or self.width, height or self.height
         patches, camera = self.geometry.patches, self.packed.camera
         key = (id(patches), id(camera), width, height)
-        buffer = self.buffers.get(key, (None, None, None))[2]
         settings = self.scene.render
+        _, _, buffer, lit, direct = self.buffers.get(key, (None, None, None, (None, None), None))
+        if lit[0] is not self.packed or lit[1] != settings.casts_shadows():
+            direct = None               # the direct light is of this packing's lights and materials, shadowed or not
         result = shown(self.packed, patches, self.solution, width, height, shading, settings.casts_shadows(),
-                       settings.background, buffer=buffer)
+                       settings.background, buffer=buffer, direct=direct, geometry=self.geometry.shadows(self.packed))
         if buffer is None:
             self.buffers.clear()
-            self.buffers[key] = (patches, camera, result.buffer)      # holding the keyed objects keeps their ids
+        # holding the keyed objects keeps their ids
+        self.buffers[key] = (patches, camera, result.buffer, (self.packed, settings.casts_shadows()), result.direct)
         return result
 
 
