@@ -498,7 +498,7 @@ def test_the_display_shows_the_lights_direct_term_per_pixel():
     assert_allclose(shown["specular"][both], raster["specular"][both], rtol=1e-5, atol=1e-6)
 
 
-SAMPLES = 448
+SAMPLES = 512
 
 
 def test_radiosity_and_the_path_tracer_agree_surface_by_surface():
@@ -508,7 +508,7 @@ def test_radiosity_and_the_path_tracer_agree_surface_by_surface():
     they leave out, 0.75^49 of the light, is nothing)."""
     scene = room(0.01, blocks=[([0.3, 0.3, -0.2], [0.6, 0.6, 0.6])])
     scene.camera = shadelab.Camera(position=[0, 1, 0.99], look_at=[0, 1, -1], fov=90)
-    scene.render = shadelab.RenderSettings(width=40, height=40, samples=SAMPLES, max_depth=48, seed=0)
+    scene.render = shadelab.RenderSettings(width=44, height=44, samples=SAMPLES, max_depth=48, seed=0)
     scene.radiosity = shadelab.RadiositySettings(patch_size=0.25, hemicube=64)
     image, aovs = shadelab.render(scene, renderer="radiosity", aovs=True, progress=False)
     traced, traced_aovs = shadelab.render(scene, renderer="pathtrace", aovs=True, progress=False)
