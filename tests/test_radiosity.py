@@ -195,6 +195,27 @@ def test_the_display_shows_the_radiosities_and_its_parts_add_up(shading):
         assert np.all(lamp >= 0) and lamp.max() > 0.01
 
 
+def test_a_solution_part_of_the_way_shows_the_patches_light_until_every_emitter_has_shot():
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    patches, ff = geometry(packed, 0.3, 16)
+    lamp = np.flatnonzero(packed.material_ids[patches.source] == packed.material_rows["lamp"])
+    seen = set()
+    for shots in (1, 10 * len(lamp)):
+        solution = radiosity.solve(packed, patches, ff, max_shots=shots)
+        shown = radiosity.display(packed, patches, solution, 48, 40, "flat")
+        ids = shown.buffer.ids.reshape(-1)
+        covered = ids >= 0
+        first_bounce = direct_module.patch_share(ff, solution, lamp)
+        per_pixel = bool(np.all(solution.shot[lamp].sum(axis=1) >= solution.source[lamp].sum(axis=1)))
+        seen.add(per_pixel)
+        expected = solution.B - solution.direct - (first_bounce if per_pixel else 0)
+        assert_allclose((shown.intrinsic + shown.ambient - (shown.direct[:, 6:9] if per_pixel else 0))[covered],
+                        expected[ids[covered]], rtol=1e-5, atol=1e-6)
+        assert np.all(shown.ambient >= -1e-6)
+        assert np.isnan(shown.direct[:, 6]).all() != per_pixel
+    assert seen == {False, True}
+
+
 def test_gouraud_spreads_a_uniform_radiosity_unchanged():
     scene = shadelab.Scene(ambient=0.5, camera=shadelab.Camera(position=[0.5, 2, 3]),
                            objects=[shadelab.Box(size=[1, 1, 1], material=shadelab.Material(color=[1, 0.5, 0.2], ks=0))])

@@ -14,7 +14,8 @@ a copy of the materials without ki, ka, kr and kt (and Ia = 0), shadowed by
 ``raster.shadows.visibility_at`` with ``shadows``, in every display mode. The image is split
 in four parts that sum to it where a surface is: intrinsic (ki Od, from the patches), diffuse
 (the lights' direct diffuse term, per pixel), ambient (B - E from the patches: what arrived by
-inter-reflection, the environment's Ia included) and specular (per pixel).
+inter-reflection, the environment's Ia included; once every emitting patch has shot, the
+emitters' first bounce in it comes per pixel, ``direct.py``) and specular (per pixel).
 """
 
 from typing import NamedTuple
@@ -36,7 +37,7 @@ class Display(NamedTuple):
     background where no surface is, the parts 0 there); buffer : the VisibilityBuffer of the
     patches (patch t is triangle t of ``Patches.packed``); direct : (H*W, 9) float64, the
     lights' direct diffuse and specular terms (``direct_terms``) and the emitters' direct light
-    (``direct.py``, part of ambient)."""
+    (``direct.py``, part of ambient; NaN until every emitting patch has shot)."""
 
     color: np.ndarray
     intrinsic: np.ndarray
@@ -59,7 +60,9 @@ def display(packed, patches, solution, width, height, shading="gouraud", shadows
         buffer = rasterize(scene, width, height)
     n = len(patches.areas)
     triangles, radiance, emitting = emitters(patches, solution)
-    two_pass = 0 < len(triangles) <= MAX_EMITTERS
+    # the emitters' light per pixel once every emitting patch has shot its own (until then, that of the patches)
+    two_pass = (0 < len(triangles) <= MAX_EMITTERS
+                and np.all(solution.shot[emitting].sum(axis=1) >= solution.source[emitting].sum(axis=1)))
     first_bounce = patch_share(solution.form_factors, solution, emitting) if two_pass else 0.0
     values = np.ascontiguousarray(np.concatenate([solution.intrinsic, solution.B - solution.E - first_bounce],
                                                  axis=1), dtype=np.float64)                 # (n, 6)
@@ -72,11 +75,14 @@ def display(packed, patches, solution, width, height, shading="gouraud", shadows
                             patches.vertex_ids.astype(np.int32), vertex_means(patches, values), empty, out)
     intrinsic, ambient = out[:, 0:3], out[:, 3:6]
     if direct is None:
-        direct = np.concatenate([direct_terms(scene, buffer, shadows, quiet), np.zeros((buffer.ids.size, 3))], axis=1)
-        if two_pass:
-            direct[:, 6:9] = emitters_at_pixels(packed, patches, solution, buffer, triangles, radiance, geometry)
+        direct = np.concatenate([direct_terms(scene, buffer, shadows, quiet), np.full((buffer.ids.size, 3), np.nan)],
+                                axis=1)
+    if two_pass and np.isnan(direct[:, 6]).any():        # not yet computed
+        direct = direct.copy()
+        direct[:, 6:9] = emitters_at_pixels(packed, patches, solution, buffer, triangles, radiance, geometry)
     diffuse, highlight = direct[:, 0:3], direct[:, 3:6]
-    ambient = ambient + direct[:, 6:9]
+    if two_pass:
+        ambient = ambient + direct[:, 6:9]
     color = intrinsic + diffuse + ambient + highlight
     color[buffer.ids.reshape(-1) < 0] = background
     return Display(*(np.asarray(part, dtype=np.float32) for part in (color, intrinsic, diffuse, ambient, highlight)),

@@ -41,7 +41,8 @@ CHECK = cython.declare(cython.longlong, 32)      # shots between two sums of the
 class Solution:
     """A radiosity solution in progress, for n patches.
 
-    ``B`` (n, 3) the radiosity so far, ``unshot`` (n, 3) the radiosity left to shoot,
+    ``B`` (n, 3) the radiosity so far, ``unshot`` (n, 3) the radiosity left to shoot, ``shot``
+    (n, 3) the radiosity shot,
     ``shots`` the shots taken, ``converged`` whether the unshot power is at most
     ``tolerance`` of the source power. ``intrinsic`` (n, 3) ki Od, ``direct`` (n, 3) the
     lights' direct diffuse term, ``E`` their sum, ``source`` E + rho sky Ia, ``rho`` (n, 3)
@@ -68,6 +69,11 @@ class Solution:
     @property
     def unshot(self):
         return self._unshot / self.areas[:, None]
+
+    @property
+    def shot(self):
+        """(n, 3): the radiosity each patch has shot so far."""
+        return self._shot / self.areas[:, None]
 
     @property
     def converged(self):
