@@ -233,11 +233,12 @@ class RadiosityRefinement(Refinement):
         """What the page reads while the form factors are computed (None once they are)."""
         if self.solution is not None:
             return None
-        try:
-            count = patch_count(self.packed, self.scene.radiosity.patch_size)
+        job = getattr(self.pending, "job", None)
+        try:                            # the split's own count once it is made (the cuts along contacts add patches)
+            count = job.n if job is not None else patch_count(self.packed, self.scene.radiosity.patch_size)
         except SceneError:              # the step says so
             return None
-        done = f", {self.pending.job.first:,} done" if getattr(self.pending, "job", None) is not None else ""
+        done = f", {job.first:,} done" if job is not None else ""
         return (f"radiosity: splitting into {count:,} patches and computing their form factors "
                 f"(hemicube {self.scene.radiosity.hemicube}{done}), kept for edits of the materials and lights\u2026")
 
@@ -348,13 +349,16 @@ class RadiosityRefinement(Refinement):
         width, height = width or self.width, height or self.height
         patches, camera = self.geometry.patches, self.packed.camera
         key = (id(patches), id(camera), width, height)
-        buffer = self.buffers.get(key, (None, None, None))[2]
         settings = self.scene.render
+        _, _, buffer, lit, direct = self.buffers.get(key, (None, None, None, (None, None), None))
+        if lit[0] is not self.packed or lit[1] != settings.casts_shadows():
+            direct = None               # the direct light is of this packing's lights and materials, shadowed or not
         result = shown(self.packed, patches, self.solution, width, height, shading, settings.casts_shadows(),
-                       settings.background, buffer=buffer)
+                       settings.background, buffer=buffer, direct=direct, geometry=self.geometry.shadows(self.packed))
         if buffer is None:
             self.buffers.clear()
-            self.buffers[key] = (patches, camera, result.buffer)      # holding the keyed objects keeps their ids
+        # holding the keyed objects keeps their ids
+        self.buffers[key] = (patches, camera, result.buffer, (self.packed, settings.casts_shadows()), result.direct)
         return result
 
 
