@@ -2,8 +2,8 @@
 
 ``llvmpipe_frame`` draws a packed scene's triangles with OpenGL on Mesa's llvmpipe (a
 multi-threaded, LLVM-compiled software rasterizer) and a per-fragment shader of the lecture's
-model; ``povray_scene`` writes a ray-tracer scene as POV-Ray 3.7 source and ``povray_command``
-the command line that renders it; ``interleaved`` and ``process`` time them beside shadelab in
+model; ``povray_scene`` writes a ray-tracer scene as POV-Ray 3.7 source (shadelab's own export)
+and ``povray_command`` the command line that renders it; ``interleaved`` and ``process`` time them beside shadelab in
 the same run. Neither renderer is a dependency of shadelab; install them with
 
     pip install moderngl                                     # into the project's venv
@@ -15,8 +15,6 @@ context is made. shadelab is imported on first use only, so the timing helpers a
 benchmarks that run shadelab as separate processes.
 """
 
-import math
-import os
 import statistics
 import subprocess
 import time
@@ -242,117 +240,25 @@ def _set(program, name, value):
 
 
 def povray_scene(scene_or_path, width=None, height=None, path=None):
-    """POV-Ray 3.7 source equivalent to a ray-traced shadelab scene; written to ``path`` if given.
+    """POV-Ray 3.7 source of a ray-traced shadelab scene (``shadelab.convention.pov``, which says
+    how each term maps) at width x height (default: the scene's); written to ``path`` if given.
+    ``scene_or_path`` is a Scene or a scene file."""
+    import dataclasses
 
-    ``scene_or_path`` is a Scene or a scene file. Spheres and planes (rectangles) stay exact,
-    every other object becomes one mesh2 of its triangles with their vertex normals; the camera,
-    Ia, point and directional lights, shadows (``render.shadows``), the background and the
-    reflection depth (max_trace_level = max_depth + 1) are the scene's. Each material maps onto
-    a finish: ``emission ki``, ``ambient ka`` (times ambient_light Ia), ``diffuse kd``,
-    ``phong ks phong_size n`` ((R.V)^n; ``specular ks roughness 1/n`` for Blinn), and kr onto
-    ``reflection kr``, which adds kr times what the mirror ray sees as shadelab does. POV-Ray's
-    highlight is the light's colour, so Os is taken as white; transmission (kt > 0), spot and
-    area lights and light attenuation other than none have no mapping here and raise ValueError.
-    POV-Ray is left-handed: every z is negated, which shows the same picture.
-    """
     import shadelab
-    from shadelab import packed as pk
+    from shadelab.convention import pov
 
     scene = scene_or_path if isinstance(scene_or_path, shadelab.Scene) else shadelab.load_scene(scene_or_path)
-    settings = scene.render
-    width, height = width or settings.width, height or settings.height
-    packed = shadelab.pack(scene, renderer="raytrace")
-    camera = scene.camera
-    if camera.orthographic:
-        raise ValueError("only perspective cameras are mapped onto POV-Ray")
-    if np.any(packed.materials[:, pk.KT] > 0):
-        raise ValueError("transmission (kt > 0) has no mapping onto POV-Ray here")
-    aspect = width / height
-    horizontal = 2 * math.degrees(math.atan(math.tan(math.radians(camera.fov) / 2) * aspect))
-    lines = [
-        "#version 3.7;",
-        (f"global_settings {{ assumed_gamma 1.0 ambient_light {_rgb(packed.ambient)} "
-         f"max_trace_level {settings.max_depth + 1} }}"),
-        f"background {{ color {_rgb(settings.background)} }}",
-        (f"camera {{ perspective location {_vec(camera.position)} sky {_vec(camera.up)} up y "
-         f"right x*{_f(aspect)} angle {_f(horizontal)} look_at {_vec(camera.look_at)} }}"),
-    ]
-    if any(type(light) not in (shadelab.PointLight, shadelab.DirectionalLight) for light in packed.sources):
-        raise ValueError("only point and directional lights are mapped onto POV-Ray")
-    shadowless = "" if settings.casts_shadows("raytrace") else " shadowless"
-    for row in packed.lights:
-        color = _rgb(row[pk.IL:pk.IL + 3])
-        if row[pk.KIND] == pk.DIRECTIONAL:
-            lines.append(f"light_source {{ {_vec(-1e4 * row[pk.DIR:pk.DIR + 3])} color {color} parallel "
-                         f"point_at <0, 0, 0>{shadowless} }}")
-            continue
-        if not np.allclose(row[pk.ATT:pk.ATT + 3], (1, 0, 0)):
-            raise ValueError("light attenuation has no mapping onto POV-Ray here")
-        lines.append(f"light_source {{ {_vec(row[pk.POS:pk.POS + 3])} color {color}{shadowless} }}")
-    for m, row in enumerate(packed.materials):
-        specular = (f"phong {_f(row[pk.KS])} phong_size {_f(row[pk.N_EXP])}" if row[pk.MODEL] == 0
-                    else f"specular {_f(row[pk.KS])} roughness {_f(1 / max(row[pk.N_EXP], 1e-6))}")
-        lines.append(f"#declare M{m} = texture {{ pigment {{ color {_rgb(row[pk.OD:pk.OD + 3])} }} "
-                     f"finish {{ emission {_f(row[pk.KI])} ambient {_f(row[pk.KA])} diffuse {_f(row[pk.KD])} "
-                     f"{specular} reflection {{ {_f(row[pk.KR])} }} }} }}")
-    for sphere, m in zip(packed.spheres, packed.sphere_material_ids):
-        lines.append(f"sphere {{ {_vec(sphere[pk.CENTER:pk.CENTER + 3])}, {_f(sphere[pk.RADIUS])} texture {{ M{m} }} }}")
-    for plane, m in zip(packed.planes, packed.plane_material_ids):
-        corner, normal = plane[pk.CORNER:pk.CORNER + 3], plane[pk.NORMAL:pk.NORMAL + 3]
-        f1, f2 = plane[pk.AXIS_A:pk.AXIS_A + 3], plane[pk.AXIS_B:pk.AXIS_B + 3]
-        # the dual axes: [f1; f2; N] e1 = (1, 0, 0) and [f1; f2; N] e2 = (0, 1, 0)
-        edges = np.linalg.inv(np.array([f1, f2, normal]))
-        e1, e2 = edges[:, 0], edges[:, 1]
-        corners = [corner, corner + e1, corner + e1 + e2, corner + e2, corner]
-        lines.append(f"polygon {{ 5, {', '.join(_vec(c) for c in corners)} texture {{ M{m} }} }}")
-    if len(packed.triangles):
-        lines.append(_mesh2(packed))
-    text = "\n".join(lines) + "\n"
+    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=width or scene.render.width,
+                                                                  height=height or scene.render.height))
+    text = pov.convert(scene, "scene")[0]["scene.pov"]
     if path is not None:
-        Path(path).write_text(text)
-    return text
+        Path(path).write_bytes(text)
+    return text.decode()
 
 
 def povray_command(pov_file, out_png, width, height, threads=None):
-    """The argument list that renders ``pov_file`` to ``out_png`` as one POV-Ray process: no
-    display, no anti-aliasing (one ray per pixel, as shadelab's one sample), ``threads`` render
-    threads (default: the cores), linear PNG output. Run it in the folder of ``pov_file``
-    (POV-Ray's default I/O restrictions allow only that folder and the ones below)."""
-    threads = threads or os.cpu_count()
-    return ["povray", "-D", "-A", "-GA", f"+WT{threads}", f"+W{width}", f"+H{height}", "+FN", "File_Gamma=1.0",
-            f"+I{pov_file}", f"+O{out_png}"]
+    """``shadelab.convention.pov.povray_command``: POV-Ray's arguments, one ray per pixel."""
+    from shadelab.convention import pov
 
-
-def _f(x):
-    return f"{float(x):.10g}"
-
-
-def _vec(v):
-    """A world point or direction as a POV-Ray vector (z negated: POV-Ray is left-handed)."""
-    return f"<{_f(v[0])}, {_f(v[1])}, {_f(-v[2])}>"
-
-
-def _rgb(c):
-    c = np.broadcast_to(np.asarray(c, dtype=np.float64), 3)
-    return f"rgb <{_f(c[0])}, {_f(c[1])}, {_f(c[2])}>"
-
-
-def _mesh2(packed):
-    """packed's triangles as one mesh2 (shared vertices by packed.vertex_ids), one texture per
-    material, z negated."""
-    ids, first = np.unique(packed.vertex_ids.ravel(), return_index=True)
-    index = np.searchsorted(ids, packed.vertex_ids)
-    flip = np.array([1.0, 1.0, -1.0])
-    points = packed.triangles.reshape(-1, 3)[first] * flip
-    normals = packed.vertex_normals.reshape(-1, 3)[first] * flip
-    used = np.unique(packed.material_ids)
-    texture_of = np.searchsorted(used, packed.material_ids)
-
-    def rows(array, fmt):
-        return ",\n".join(fmt % tuple(r) for r in array)
-
-    faces = np.c_[index, texture_of]
-    return (f"mesh2 {{\n vertex_vectors {{ {len(points)},\n{rows(points, '<%.9g, %.9g, %.9g>')} }}\n"
-            f" normal_vectors {{ {len(normals)},\n{rows(normals, '<%.9g, %.9g, %.9g>')} }}\n"
-            f" texture_list {{ {len(used)}, {', '.join(f'texture {{ M{m} }}' for m in used)} }}\n"
-            f" face_indices {{ {len(faces)},\n{rows(faces, '<%d, %d, %d>, %d')} }}\n}}")
+    return pov.povray_command(pov_file, out_png, width, height, threads)

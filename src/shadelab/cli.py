@@ -1,5 +1,5 @@
 """The command line: ``shadelab render``, ``shadelab figures``, ``shadelab explore``,
-``shadelab sweep``, ``shadelab animate``. A thin layer over the API.
+``shadelab sweep``, ``shadelab animate``, ``shadelab export``. A thin layer over the API.
 
 Bad input never ends in a traceback: the one-line SceneError goes to stderr and the exit
 status is 2.
@@ -105,6 +105,16 @@ def main(argv=None):
     _cluster_arguments(animate, "the frames")
     animate.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     animate.set_defaults(run=_animate)
+
+    export = commands.add_parser("export", help="write a scene in another renderer's convention: .pov (POV-Ray "
+                                 "3.7), .xml (Mitsuba 3), .obj (Wavefront OBJ with its MTL)")
+    export.add_argument("scene", help="the scene file (TOML)")
+    export.add_argument("-o", "--output", required=True, help="the file to write; its suffix names the target")
+    export.add_argument("--explain", action="store_true", help="print each term of each material and light, how "
+                        "it maps, and whether exactly, approximately (its largest difference on a reference "
+                        "sphere, in 8-bit levels) or not at all")
+    export.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    export.set_defaults(run=_export)
 
     args = parser.parse_args(argv)
     warnings.showwarning = _warning_line
@@ -301,6 +311,20 @@ def _figures(args):
         for path in write_figures(output_folder(args.output), only or None):
             if not args.quiet:
                 print(path)
+
+
+def _export(args):
+    from .convention import export, target
+    from .convention.terms import explanation
+    from .scene.file import load_scene
+
+    target(args.output)            # a bad output path, before the scene is read
+    written = export(load_scene(args.scene), args.output)
+    if args.explain:
+        print(explanation(written.terms, target(args.output)[1].TARGET))
+    if not args.quiet:
+        for path in written.files:
+            print(path)
 
 
 def _explore(args):

@@ -142,17 +142,20 @@ def save_aov(values, name, path):
     return save_image(values if keep else aov_picture(values, name), path)
 
 
-def check_output(path):
-    """``path`` as a Path if an image can be written there (a suffix of ``formats()``, an
-    existing folder this process may write into, not a folder itself, a name the folder's file
-    system takes); else the SceneError (field "output") that writing would end in."""
+def check_output(path, suffixes=None, kind="a format for RGB images"):
+    """``path`` as a Path if an image (or a file of one of ``suffixes``, ``kind`` naming them)
+    can be written there (a suffix of ``formats()``, an existing folder this process may write
+    into, not a folder itself, a name the folder's file system takes); else the SceneError
+    (field "output") that writing would end in."""
     path = Path(path)
     if os.path.isdir(path):
         raise _cannot(path, "it is a folder")
-    if path.suffix.lower() not in VALUES and _pillow_format(path.suffix.lower()) is None:
+    known = (path.suffix.lower() in suffixes if suffixes is not None
+             else path.suffix.lower() in VALUES or _pillow_format(path.suffix.lower()) is not None)
+    if not known:
         named = f'"{path.suffix}"' if path.suffix else "a name without a suffix"
-        raise SceneError(f'cannot write "{path}": {named} is not a format for RGB images '
-                         f"(use {', '.join(formats())})", "output")
+        raise SceneError(f'cannot write "{path}": {named} is not {kind} '
+                         f"(use {', '.join(formats() if suffixes is None else suffixes)})", "output")
     directory = path.parent
     if not os.path.isdir(directory):
         raise SceneError(f'cannot write "{path}": folder "{directory}" does not exist', "output")

@@ -1,0 +1,55 @@
+"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba or as OBJ/MTL,
+every term of the lecture's model marked exact, approximate (with its error) or dropped.
+
+    shadelab.export(scene, "out.pov")        # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL
+
+One module per target (``pov``, ``mitsuba``, ``obj``), each with ``convert``; ``terms`` holds
+the records and the reference sphere on which approximate terms are measured.
+"""
+
+import importlib
+from pathlib import Path
+from typing import NamedTuple
+
+TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj"}
+
+
+class Export(NamedTuple):
+    files: list
+    terms: list
+
+
+def target(path):
+    """The target module for ``path``'s suffix, or the SceneError (field "output") naming it."""
+    from ..image import check_output
+
+    path = check_output(path, TARGETS, "an export format")
+    return path, importlib.import_module(f".{TARGETS[path.suffix.lower()]}", __name__)
+
+
+def export(scene, path):
+    """Write ``scene`` (a Scene or a scene file) for the target ``path``'s suffix names; files
+    beside it where the target needs them (the .mtl of an .obj, a Mitsuba scene's meshes).
+    Returns an Export: the paths written and the [Term] of ``--explain``."""
+    from ..image import check_output, replace_file
+    from ..scene.file import load_scene
+    from ..scene.scene import Scene
+
+    path, module = target(path)
+    scene = scene if isinstance(scene, Scene) else load_scene(scene)
+    files, terms = module.convert(scene, path.stem)
+    written = []
+    for name, content in files.items():
+        beside = check_output(path.with_name(name), {Path(name).suffix.lower(): None}, "an export format")
+        replace_file(beside, lambda stream, content=content: stream.write(content))
+        written.append(beside)
+    return Export(written, terms)
+
+
+def explain(scene, path):
+    """The ``--explain`` text of exporting ``scene`` to ``path`` (nothing written)."""
+    from .terms import explanation
+
+    path, module = target(path)
+    _, terms = module.convert(scene, path.stem)
+    return explanation(terms, module.TARGET)
