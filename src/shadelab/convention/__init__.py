@@ -38,11 +38,10 @@ def export(scene, path):
     path, module = target(path)
     scene = scene if isinstance(scene, Scene) else load_scene(scene)
     files, terms = module.convert(scene, path.stem)
-    written = []
-    for name, content in files.items():
-        beside = check_output(path.with_name(name), {Path(name).suffix.lower(): None}, "an export format")
+    # every file's path checked before any is written
+    written = [check_output(path.with_name(name), [Path(name).suffix.lower()], "an export format") for name in files]
+    for beside, content in zip(written, files.values()):
         replace_file(beside, lambda stream, content=content: stream.write(content))
-        written.append(beside)
     return Export(written, terms)
 
 

@@ -185,9 +185,8 @@ def _numbers(values):
     return ", ".join(f"{float(v):.10g}" for v in values)
 
 
-def _lights(packed_scene, packed, materials):
+def _lights(scene, packed, materials):
     """({name: emitter dict}, terms) of the scene's lights and Ia."""
-    scene = packed_scene
     emitters, terms = {}, []
     reference = [m for _, m in materials]
     d0 = float(np.linalg.norm(scene.camera.look_at - scene.camera.position))

@@ -62,8 +62,9 @@ def _newmtl(name, material):
 def _terms(scene, name, material):
     terms = [Term(name, "ka", "Ka = ka Od", EXACT), Term(name, "kd", "Kd = kd Od", EXACT),
              Term(name, "ks, Os", "Ks = ks Os", EXACT), Term(name, "ki", "Ke = ki Od", EXACT)]
-    if material.specular == "blinn":
-        terms.append(Term(name, "n", "Ns = n, illum 2: (N.H)^Ns", EXACT))
+    if material.specular == "blinn" or material.ks == 0:
+        terms.append(Term(name, "n", "Ns = n, illum 2: (N.H)^Ns" if material.specular == "blinn" else
+                          f"Ns = {PHONG_TO_BLINN:g} n (no highlight: ks = 0)", EXACT))
     else:
         target = dataclasses.replace(material, specular="blinn", n=blinn_exponent(material))
         error = difference(scene.camera, (material, scene.lights, scene.ambient), (target, scene.lights, scene.ambient))

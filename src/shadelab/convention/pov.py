@@ -77,7 +77,8 @@ def convert(scene, stem):
     for name, material in materials:
         terms += _material_terms(scene, name, material)
     for sphere, m in zip(packed.spheres, packed.sphere_material_ids):
-        lines.append(f"sphere {{ {_vec(sphere[pk.CENTER:pk.CENTER + 3])}, {_f(sphere[pk.RADIUS])} texture {{ M{m} }}{shadowless} }}")
+        lines.append(f"sphere {{ {_vec(sphere[pk.CENTER:pk.CENTER + 3])}, {_f(sphere[pk.RADIUS])} "
+                     f"texture {{ M{m} }}{shadowless} }}")
     for plane, m in zip(packed.planes, packed.plane_material_ids):
         corner, normal = plane[pk.CORNER:pk.CORNER + 3], plane[pk.NORMAL:pk.NORMAL + 3]
         # the dual axes: [f1; f2; N] e1 = (1, 0, 0) and [f1; f2; N] e2 = (0, 1, 0)

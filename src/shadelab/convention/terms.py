@@ -20,7 +20,7 @@ from .. import packed as pk
 from ..model import shade
 
 EXACT, APPROXIMATE, DROPPED = "exact", "approximate", "dropped"
-REFERENCE_POINTS = 4096
+REFERENCE_POINTS = 16384
 
 
 class Term(NamedTuple):

@@ -60,16 +60,39 @@ class Material:
             raise SceneError(f"kr + kt must be at most 1, got {self.kr:g} + {self.kt:g}", "kt")
 
     @classmethod
-    def from_mtl(cls, ka_rgb, kd_rgb, ks_rgb, ns):
-        """A Wavefront MTL material (illum 2): Ka, Kd, Ks map onto ka*Od, kd*Od, ks*Os, Ns onto n.
+    def from_mtl(cls, ka_rgb, kd_rgb, ks_rgb, ns, illum=2, ke_rgb=(0, 0, 0), ni=1.5, dissolve=1.0,
+                 name="an MTL material"):
+        """A Wavefront MTL material: Ka, Kd, Ks, Ke map onto ka Od, kd Od, ks Os, ki Od, Ns onto n.
 
-        kd is the largest channel of Kd and Od = Kd / kd; ks and Os likewise from Ks; ka is the
-        largest channel of Ka, exact when Ka is a multiple of Kd (the usual case).
+        kd is the largest channel of Kd and Od = Kd / kd; ks and Os likewise from Ks; ka and ki
+        are the largest channels of Ka and Ke, exact when those are multiples of Kd (else a
+        one-line warning names the material). ``illum`` (the MTL illumination model):
+
+        - 0 colour only: I = Kd, as ki = 1 with ka = kd = ks = 0;
+        - 1 ambient and diffuse, no highlight (ks = 0); 2 and 10 Blinn's highlight (N.H)^Ns;
+        - 3, 5 and 8 (reflection) also kr = the largest channel of Ks (Fresnel is not modelled);
+        - 4, 6, 7 and 9 (glass, refraction) also kt = 1 - d (dissolve, at most 1 - kr), ior = Ni.
         """
+        import warnings
+
         kd_rgb, ks_rgb = np.clip(kd_rgb, 0, 1), np.clip(ks_rgb, 0, 1)
         kd, ks = float(np.max(kd_rgb)), float(np.max(ks_rgb))
-        return cls(
-            color=kd_rgb / kd if kd > 0 else np.ones(3),
-            specular_color=ks_rgb / ks if ks > 0 else np.ones(3),
-            ka=float(np.clip(np.max(ka_rgb), 0, 1)), kd=kd, ks=ks, n=max(float(ns), 0.0),
-        )
+        color = kd_rgb / kd if kd > 0 else np.ones(3)
+        ka = float(np.clip(np.max(ka_rgb), 0, 1))
+        ki = float(np.clip(np.max(ke_rgb), 0, RADIANCE))
+        for key, value, k in (("Ka", ka_rgb, ka), ("Ke", ke_rgb, ki)):
+            if not np.allclose(k * color, value, atol=1e-6):
+                warnings.warn(f"{name}: {key} {_text(value)} is not a multiple of Kd {_text(kd_rgb)}; "
+                              f"taken as {k:g} times Od = Kd / {kd:g} = {_text(k * color)}", stacklevel=2)
+        illum = int(illum)
+        kr = ks if illum in (3, 4, 5, 6, 7, 8, 9) else 0.0
+        kt = min(max(1.0 - float(dissolve), 0.0), 1.0 - kr) if illum in (4, 6, 7, 9) else 0.0
+        if illum == 0:
+            ki, ka, kd, ks = 1.0, 0.0, 0.0, 0.0
+        return cls(color=color, specular_color=ks_rgb / ks if ks > 0 else np.ones(3), ki=ki, ka=ka, kd=kd,
+                   ks=ks if illum >= 2 else 0.0, n=max(float(ns), 0.0), specular="blinn", kr=kr, kt=kt,
+                   ior=float(ni) if float(ni) > 0 else 1.5)
+
+
+def _text(rgb_value):
+    return "[" + ", ".join(f"{float(c):g}" for c in np.ravel(rgb_value)) + "]"

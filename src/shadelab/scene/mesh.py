@@ -163,7 +163,7 @@ def load_mesh(path):
         normals = (np.asarray(geometry.vertex_normals, dtype=np.float64) if has_normals
                    else vertex_normals(vertices, faces))
         mesh = Mesh(vertices, faces, normals).transformed(transform)
-        material = _file_material(geometry)
+        material = _file_material(geometry, path)
         groups.append(np.full(len(faces), len(materials) if material else -1))
         if material:
             materials.append(material)
@@ -179,8 +179,9 @@ def load_mesh(path):
                 group_array if materials else None, tuple(materials))
 
 
-def _file_material(geometry):
-    """The Material a trimesh geometry carries (MTL Ka/Kd/Ks/Ns or glTF base colour), or None."""
+def _file_material(geometry, path):
+    """The Material a trimesh geometry of mesh file ``path`` carries (MTL, by ``Material.from_mtl``,
+    or a glTF base colour), or None."""
     material = getattr(getattr(geometry, "visual", None), "material", None)
     if material is None:
         return None
@@ -188,8 +189,13 @@ def _file_material(geometry):
     if "kd" in mtl or "ka" in mtl or "ks" in mtl:
         def channel(key, default):
             return np.asarray(mtl.get(key, default), dtype=np.float64)[:3]
+
+        def value(key, default):       # trimesh keeps the keys it does not know as lists of strings
+            return float(np.ravel(np.asarray(mtl.get(key, default), dtype=np.float64))[0])
         return Material.from_mtl(channel("ka", [0, 0, 0]), channel("kd", [0.8, 0.8, 0.8]),
-                                 channel("ks", [0, 0, 0]), float(np.ravel(mtl.get("ns", 0))[0]))
+                                 channel("ks", [0, 0, 0]), value("ns", 0), illum=value("illum", 2),
+                                 ke_rgb=channel("ke", [0, 0, 0]), ni=value("ni", 1.5), dissolve=value("d", 1),
+                                 name=f"mesh file {quoted(path)}, material {quoted(material.name or '')}")
     base = getattr(material, "baseColorFactor", None)
     if base is not None:
         return Material(color=np.clip(np.asarray(base[:3], dtype=np.float64) / (255 if np.max(base) > 1 else 1), 0, 1))
