@@ -82,3 +82,31 @@ def test_other_attenuations_and_highlights_are_marked():
     fatt = [t for t in terms if t.term == "fatt"][0]
     assert fatt.status == "approximate" and fatt.error > 1
     assert [t.status for t in terms if t.term == "ks, n"] == ["dropped"]
+
+
+def reference_scene(light):
+    """The reference sphere alone (radius 1 about look_at) under ``light``, Ia = 0."""
+    material = shadelab.Material(color=[0.8, 0.7, 0.5], ka=0.0, kd=0.8, ks=0.0)
+    return shadelab.Scene(
+        render=shadelab.RenderSettings(width=64, height=64, renderer="raytrace", max_depth=0, shadows=False),
+        camera=shadelab.Camera(position=[0, 0, 6], look_at=[0, 0, 0], fov=25), lights=[light],
+        materials={"m": material}, objects=[shadelab.Sphere(center=[0, 0, 0], radius=1.0, material="m")])
+
+
+@pytest.mark.parametrize("term, light", [
+    ("fatt", shadelab.PointLight(position=[2, 2, 3], intensity=0.8, attenuation=[1, 0.1, 0])),
+    ("spot", shadelab.SpotLight(position=[0.5, 1, 4], direction=[-0.5, -1, -4], cutoff=20, exponent=30,
+                                intensity=16.0, attenuation=[0, 0, 1]))])
+def test_the_predicted_error_of_an_approximate_light_is_what_mitsuba_shows(tmp_path, term, light):
+    scene = reference_scene(light)
+    written = shadelab.export(scene, tmp_path / "scene.xml")
+    (predicted,) = [t for t in written.terms if t.term == term]
+    assert predicted.status == "approximate" and predicted.error > 5
+    mi.set_variant("scalar_rgb")
+    theirs = np.array(mi.render(mi.load_file(str(tmp_path / "scene.xml")), spp=SPP, seed=1), dtype=np.float64)
+    ours = np.asarray(shadelab.render(scene, progress=False), dtype=np.float64)
+    difference = 255 * np.abs(np.clip(theirs, 0, 1) - np.clip(ours, 0, 1)).max(axis=-1)
+    # inside the outline (Mitsuba's samples spread over each pixel), away from the spot's edge
+    hit = ours.max(axis=-1) > 0
+    inside = hit & np.roll(hit, 1, 0) & np.roll(hit, -1, 0) & np.roll(hit, 1, 1) & np.roll(hit, -1, 1)
+    assert predicted.error - 2 <= difference[inside].max() <= predicted.error + 2

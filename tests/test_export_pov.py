@@ -2,6 +2,7 @@
 8-bit level, on scenes whose every term --explain calls exact; the fade that stands for other
 attenuations has the closed form it claims, and its predicted error is the one POV-Ray shows."""
 
+import dataclasses
 import shutil
 import subprocess
 
@@ -123,3 +124,46 @@ def test_reference_sphere_faces_the_camera():
     points, normals, views = reference_sphere(camera)
     np.testing.assert_allclose(np.linalg.norm(points - camera.look_at, axis=1), 1.0)
     assert len(points) > 1000 and np.all(np.einsum("ij,ij->i", normals, views) > 0)
+
+
+def reference_scene(light, material, samples=1):
+    """The reference sphere alone (radius 1 about look_at), under ``light``, no shadows."""
+    return shadelab.Scene(
+        render=shadelab.RenderSettings(width=128, height=128, renderer="raytrace", max_depth=0, shadows=False,
+                                       samples=samples),
+        camera=shadelab.Camera(position=[0, 0, 6], look_at=[0, 0, 0], fov=25), ambient=0.2, lights=[light],
+        materials={"m": material}, objects=[shadelab.Sphere(center=[0, 0, 0], radius=1.0, material="m")])
+
+
+def interior(image_scene):
+    """(H, W) bool: the pixels whose 3 x 3 neighbourhood is all on the sphere (jitter moves no edge there)."""
+    hit = np.asarray(shadelab.render(dataclasses.replace(image_scene, ambient=1.0, lights=[], render=dataclasses.replace(
+        image_scene.render, samples=1, background=[0, 0, 0])), progress=False))[..., 0] > 0
+    inside = hit.copy()
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            inside &= np.roll(np.roll(hit, dr, axis=0), dc, axis=1)
+    return inside
+
+
+@needs_povray
+def test_the_predicted_error_of_a_coloured_highlight_is_what_povray_shows(tmp_path):
+    material = shadelab.Material(color=[0.3, 0.5, 0.8], specular_color=[1.0, 0.3, 0.1], ka=0.3, kd=0.5, ks=0.6, n=15)
+    the_scene = reference_scene(shadelab.PointLight(position=[3, 3, 4], intensity=0.9), material)
+    (term,) = [t for t in shadelab.export(the_scene, tmp_path / "check.pov").terms if t.term == "Os"]
+    assert term.status == APPROXIMATE and term.error > 5
+    difference = np.abs(povray_image(tmp_path, the_scene) - shadelab_image(the_scene))
+    assert term.error - 1 <= difference.max() <= term.error + HALF_LEVEL
+
+
+@needs_povray
+def test_the_predicted_error_of_redrawn_area_samples_is_what_povray_shows(tmp_path):
+    # POV-Ray's lights are the sample points of pass 0; shadelab draws new ones for each of its samples
+    light = shadelab.SphereLight(position=[2, 2, 3], radius=1.5, samples=4, intensity=0.9)
+    material = shadelab.Material(color=[0.8, 0.8, 0.8], ka=0.2, kd=0.6, ks=0.5, n=40)
+    the_scene = reference_scene(light, material, samples=16)
+    (term,) = [t for t in shadelab.export(the_scene, tmp_path / "check.pov").terms if t.term == "area samples"]
+    assert term.status == APPROXIMATE and term.error > 5
+    difference = np.abs(povray_image(tmp_path, the_scene) - shadelab_image(the_scene)).max(axis=-1)
+    # inside the sphere's outline, where the samples' jitter in the pixel moves no edge
+    assert term.error - 2 <= difference[interior(the_scene)].max() <= term.error + 1

@@ -214,8 +214,8 @@ def _lights(scene, packed, materials):
         rows = packed.lights[packed.lights[:, pk.OWNER] == j]
         if isinstance(light, SpotLight):
             target = dataclasses.replace(light, exponent=0.0)
-            terms.append(Term(name, "spot", "spot emitter, cutoff_angle = cutoff: its own smooth falloff instead "
-                              "of (-L.D)^p (measured as p = 0)", APPROXIMATE,
+            terms.append(Term(name, "spot", "spot emitter, cutoff_angle = beam_width = cutoff: uniform inside the "
+                              "cone, (-L.D)^0 instead of (-L.D)^p", APPROXIMATE,
                               worst(scene.camera, reference, [light], [target], scene.ambient)))
             emitters[f"light_{j}"] = {"type": "spot", "intensity": _rgb(math.pi * scale * light.intensity),
                                       "cutoff_angle": float(light.cutoff), "beam_width": float(light.cutoff),
