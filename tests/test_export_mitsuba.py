@@ -44,7 +44,17 @@ def mitsuba_image(tmp_path, scene):
     return np.array(mi.render(loaded, spp=SPP, seed=1), dtype=np.float64), written.files
 
 
+def with_mirror(scene):
+    """The scene with a sphere that is half a mirror (kr 0.5) on a diffuse kd 0.4."""
+    mirror = shadelab.Material(color=[0.9, 0.9, 0.8], ka=0.0, kd=0.4, ks=0.0, kr=0.5)
+    return dataclasses.replace(scene, materials={**scene.materials, "mirror": mirror},
+                               objects=scene.objects + [shadelab.Sphere(center=[-0.3, 0.35, 0.2], radius=0.3,
+                                                                        material="mirror")])
+
+
 SCENES = {"Cornell box": lambda root: shadelab.load_scene(root / "examples" / "cornell_box.toml"),
+          "Cornell box with a mirror sphere": lambda root: with_mirror(
+              shadelab.load_scene(root / "examples" / "cornell_box.toml")),
           "point-lit room with a mesh": lambda root: point_lit_room()}
 
 

@@ -5,6 +5,8 @@ The path tracer's contract (model.py, "Inter-reflection") maps onto Mitsuba's pl
 ``area``, ``point``, ``directional``, ``constant``, ``path``):
 
     kd Od                   -> ``diffuse`` reflectance kd Od (its BRDF kd Od / pi), two-sided
+    kr                      -> a ``blendbsdf`` of weight kr: ``diffuse`` kd Od / (1 - kr) and a
+                               perfect mirror (``conductor``, material none), where kd Od <= 1 - kr
     ki Od                   -> ``area`` emitter radiance ki Od, on the side the normal faces
     point IL, fatt = 1/d^2  -> ``point`` intensity pi IL (exact where d >= 1, below which the
                                lecture's min(1, ...) binds)
@@ -78,9 +80,14 @@ def description(scene, width=None, height=None, spp=None, seed=None, emitters=Tr
     table = packed.materials
 
     def appearance(m):
-        """The BSDF and emitter entries of material row m."""
-        entries = {"bsdf": {"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": _rgb(
-            table[m, pk.KD] * table[m, pk.OD:pk.OD + 3])}}}
+        """The BSDF and emitter entries of material row m: kd Od / pi, plus kr times a perfect
+        mirror as (1 - kr) (kd Od / (1 - kr)) / pi + kr mirror, a ``blendbsdf`` of weight kr."""
+        albedo, kr = table[m, pk.KD] * table[m, pk.OD:pk.OD + 3], table[m, pk.KR]
+        surface = {"type": "diffuse", "reflectance": _rgb(albedo / (1 - kr) if _mirror_exact(table[m]) else albedo)}
+        if _mirror_exact(table[m]) and kr > 0:
+            surface = {"type": "blendbsdf", "weight": float(kr), "bsdf_0": surface,
+                       "bsdf_1": {"type": "conductor", "material": "none"}}
+        entries = {"bsdf": {"type": "twosided", "bsdf": surface}}
         if emitters and table[m, pk.KI] > 0:
             entries["emitter"] = {"type": "area", "radiance": _rgb(table[m, pk.KI] * table[m, pk.OD:pk.OD + 3])}
         return entries
@@ -152,8 +159,10 @@ _TAGS = ("integrator", "sensor", "sampler", "film", "rfilter", "bsdf", "emitter"
 def _element(key, value, depth, top=False):
     pad = "    " * depth
     if isinstance(value, dict) and "type" in value and value["type"] != "rgb":
-        tag = key if key in _TAGS else ("emitter" if value["type"] in _EMITTERS else "shape")
-        named = "" if key in _TAGS else f" id={quoteattr(key)}" if top else f" name={quoteattr(key)}"
+        nested = key in _TAGS or key.startswith("bsdf_")
+        tag = "bsdf" if key.startswith("bsdf_") else key if key in _TAGS else (
+            "emitter" if value["type"] in _EMITTERS else "shape")
+        named = "" if nested else f" id={quoteattr(key)}" if top else f" name={quoteattr(key)}"
         lines = [f"{pad}<{tag} type={quoteattr(value['type'])}{named}>"]
         for k, v in value.items():
             if k != "type":
@@ -250,11 +259,22 @@ def _material_terms(name, material):
     if material.ka > 0:
         terms.append(Term(name, "ka", "not written: the paths bring the environment's light Ia themselves, as "
                           "the path tracer's do", EXACT))
+    if material.kr > 0 and _mirror_exact(pk.material_row(material)):
+        terms.append(Term(name, "kr", "blendbsdf of weight kr: diffuse kd Od / (1 - kr) and a perfect mirror "
+                          "(conductor, material none)", EXACT))
+    elif material.kr > 0:
+        terms.append(Term(name, "kr", "not written: kd Od / (1 - kr) would exceed 1", DROPPED))
     for term, value, what in (("ks, n", material.ks, "the lecture's highlight (Mitsuba 3 has no Phong BSDF)"),
-                              ("kr", material.kr, "the mirror lobe"), ("kt, ior", material.kt, "refraction")):
+                              ("kt, ior", material.kt, "refraction")):
         if value > 0:
             terms.append(Term(name, term, f"not written: {what}", DROPPED))
     return terms
+
+
+def _mirror_exact(row):
+    """Whether material row's kr can be a blend weight: kd Od / (1 - kr) at most 1 (kr < 1)."""
+    kr = row[pk.KR]
+    return kr < 1 and np.all(row[pk.KD] * row[pk.OD:pk.OD + 3] <= 1 - kr)
 
 
 def _perpendicular(v):
