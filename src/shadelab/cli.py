@@ -314,14 +314,12 @@ def _figures(args):
 
 
 def _export(args):
-    from .convention import export, target
+    from .convention import export
     from .convention.terms import explanation
-    from .scene.file import load_scene
 
-    target(args.output)            # a bad output path, before the scene is read
-    written = export(load_scene(args.scene), args.output)
+    written = export(args.scene, args.output)
     if args.explain:
-        print(explanation(written.terms, target(args.output)[1].TARGET))
+        print(explanation(written.terms, written.target))
     if not args.quiet:
         for path in written.files:
             print(path)

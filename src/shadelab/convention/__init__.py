@@ -15,8 +15,11 @@ TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj"}
 
 
 class Export(NamedTuple):
+    """What ``export`` did: the paths written, the [Term] of ``--explain`` and the target's name."""
+
     files: list
     terms: list
+    target: str
 
 
 def target(path):
@@ -30,7 +33,8 @@ def target(path):
 def export(scene, path):
     """Write ``scene`` (a Scene or a scene file) for the target ``path``'s suffix names; files
     beside it where the target needs them (the .mtl of an .obj, a Mitsuba scene's meshes).
-    Returns an Export: the paths written and the [Term] of ``--explain``."""
+    The output path is checked before the scene is read, and every file's before any is
+    written. Returns an Export."""
     from ..image import check_output, replace_file
     from ..scene.file import load_scene
     from ..scene.scene import Scene
@@ -38,17 +42,8 @@ def export(scene, path):
     path, module = target(path)
     scene = scene if isinstance(scene, Scene) else load_scene(scene)
     files, terms = module.convert(scene, path.stem)
-    # every file's path checked before any is written
     written = [check_output(path.with_name(name), [Path(name).suffix.lower()], "an export format") for name in files]
     for beside, content in zip(written, files.values()):
         replace_file(beside, lambda stream, content=content: stream.write(content))
-    return Export(written, terms)
+    return Export(written, terms, module.TARGET)
 
-
-def explain(scene, path):
-    """The ``--explain`` text of exporting ``scene`` to ``path`` (nothing written)."""
-    from .terms import explanation
-
-    path, module = target(path)
-    _, terms = module.convert(scene, path.stem)
-    return explanation(terms, module.TARGET)

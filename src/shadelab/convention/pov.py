@@ -131,13 +131,14 @@ def _light(scene, j, light, rows, materials):
     name = light_name(j, light)
     if isinstance(light, DirectionalLight):
         row = rows[0]
-        far = 1e4 * (1 + float(np.max(np.abs(scene.camera.position))))
+        # the light's plane beyond everything: a parallel light casts no shadow of what is behind it
+        far = 1e4 * (1 + _extent(scene))
         return ([f"light_source {{ {_vec(-far * row[pk.DIR:pk.DIR + 3])} color {_rgb(row[pk.IL:pk.IL + 3])} "
                  f"parallel point_at <0, 0, 0> }}"],
                 [Term(name, "L", "parallel light_source, point_at - location = direction", EXACT),
                  Term(name, "IL", "color IL", EXACT)])
     candidates, exact = fade(light.attenuation)
-    if exact or len(candidates) == 1:
+    if exact:
         s, fd, p = candidates[0]
         error = None
     else:
@@ -170,6 +171,13 @@ def _light(scene, j, light, rows, materials):
     if not isinstance(light, (PointLight, SpotLight, SphereLight, LineLight)):
         terms.append(Term(name, "kind", "no mapping", DROPPED))
     return lines, terms
+
+
+def _extent(scene):
+    """The largest coordinate, in size, of the camera and of every object's tessellation."""
+    sizes = [np.max(np.abs(scene.camera.position))]
+    sizes += [np.max(np.abs(obj.world_mesh().vertices), initial=0.0) for obj in scene.objects]
+    return float(max(sizes))
 
 
 def _texture(m, row):
