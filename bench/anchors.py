@@ -251,7 +251,7 @@ def povray_scene(scene_or_path, width=None, height=None, path=None):
     scene = scene_or_path if isinstance(scene_or_path, shadelab.Scene) else shadelab.load_scene(scene_or_path)
     scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, width=width or scene.render.width,
                                                                   height=height or scene.render.height))
-    text = pov.convert(scene, "scene")[0]["scene.pov"]
+    text = pov.convert(scene, "scene.pov")[0]["scene.pov"]
     if path is not None:
         Path(path).write_bytes(text)
     return text.decode()

@@ -123,5 +123,5 @@ def test_ka_that_is_a_multiple_of_kd_is_silent():
 
 
 def test_obj_holds_no_lights_and_says_so():
-    _, terms = obj.convert(blinn_scene(), "x")
+    _, terms = obj.convert(blinn_scene(), "x.obj")
     assert [t.status for t in terms if t.part.startswith("lights")] == ["dropped"]

@@ -137,8 +137,9 @@ def reference_scene(light, material, samples=1):
 
 def interior(image_scene):
     """(H, W) bool: the pixels whose 3 x 3 neighbourhood is all on the sphere (jitter moves no edge there)."""
-    hit = np.asarray(shadelab.render(dataclasses.replace(image_scene, ambient=1.0, lights=[], render=dataclasses.replace(
-        image_scene.render, samples=1, background=[0, 0, 0])), progress=False))[..., 0] > 0
+    alone = dataclasses.replace(image_scene, ambient=1.0, lights=[], render=dataclasses.replace(
+        image_scene.render, samples=1, background=[0, 0, 0]))
+    hit = np.asarray(shadelab.render(alone, progress=False))[..., 0] > 0
     inside = hit.copy()
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):

@@ -1,9 +1,9 @@
-"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba or as OBJ/MTL,
+"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba, as OBJ/MTL or glTF,
 every term of the lecture's model marked exact, approximate (with its error) or dropped.
 
-    shadelab.export(scene, "out.pov")        # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL
+    shadelab.export(scene, "out.pov")   # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL, .gltf / .glb
 
-One module per target (``pov``, ``mitsuba``, ``obj``), each with ``convert``; ``terms`` holds
+One module per target (``pov``, ``mitsuba``, ``obj``, ``gltf``), each with ``convert``; ``terms`` holds
 the records and the reference sphere on which approximate terms are measured.
 """
 
@@ -11,7 +11,7 @@ import importlib
 from pathlib import Path
 from typing import NamedTuple
 
-TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj"}
+TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj", ".gltf": "gltf", ".glb": "gltf"}
 
 
 class Export(NamedTuple):
@@ -41,7 +41,7 @@ def export(scene, path):
 
     path, module = target(path)
     scene = scene if isinstance(scene, Scene) else load_scene(scene)
-    files, terms = module.convert(scene, path.stem)
+    files, terms = module.convert(scene, path.name)
     written = [check_output(path.with_name(name), [Path(name).suffix.lower()], "an export format") for name in files]
     for beside, content in zip(written, files.values()):
         replace_file(beside, lambda stream, content=content: stream.write(content))

@@ -24,7 +24,6 @@ as {"look_at": ...} or {"matrix": ...}, meshes as arrays), which ``xml`` writes 
 and bench/mitsuba_anchor.py hands to Mitsuba itself.
 """
 
-import dataclasses
 import math
 from xml.sax.saxutils import quoteattr
 
@@ -32,11 +31,11 @@ import numpy as np
 
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
-from .terms import APPROXIMATE, DROPPED, EXACT, Term, light_name, sample_points_term, used_materials, worst
+from .terms import (DROPPED, EXACT, Term, inverse_square, light_name, sample_points_term, uniform_cone,
+                    used_materials)
 
 TARGET = "Mitsuba 3"
 RR_DEPTH = 5        # Mitsuba's default: Russian roulette from the fifth bounce on
-INVERSE_SQUARE = (0.0, 0.0, 1.0)
 
 
 def description(scene, width=None, height=None, spp=None, seed=None, emitters=True, sampler="independent"):
@@ -114,9 +113,10 @@ def description(scene, width=None, height=None, spp=None, seed=None, emitters=Tr
     return result, terms
 
 
-def convert(scene, stem):
-    """({file name: bytes}, terms): the Mitsuba XML scene ``stem``.xml and a binary PLY file
-    ``stem``_mesh_M.ply beside it for each mesh."""
+def convert(scene, file_name):
+    """({file name: bytes}, terms): the Mitsuba XML scene ``file_name`` (STEM.xml) and a binary PLY
+    file STEM_mesh_M.ply beside it for each mesh."""
+    stem = file_name.rsplit(".", 1)[0]
     scene_dict, terms = description(scene)
     files = {}
     for key, value in scene_dict.items():
@@ -125,7 +125,7 @@ def convert(scene, stem):
             files[name] = ply(value["positions"], value["normals"])
             scene_dict[key] = {"type": "ply", "filename": name, "face_normals": False,
                                **{k: v for k, v in value.items() if k in ("bsdf", "emitter")}}
-    return {f"{stem}.xml": xml(scene_dict).encode(), **files}, terms
+    return {file_name: xml(scene_dict).encode(), **files}, terms
 
 
 def xml(scene_dict):
@@ -197,8 +197,6 @@ def _numbers(values):
 def _lights(scene, packed, materials):
     """({name: emitter dict}, terms) of the scene's lights and Ia."""
     emitters, terms = {}, []
-    reference = [m for _, m in materials]
-    d0 = float(np.linalg.norm(scene.camera.look_at - scene.camera.position))
     for j, light in enumerate(scene.lights):
         name = light_name(j, light)
         if isinstance(light, DirectionalLight):
@@ -206,26 +204,12 @@ def _lights(scene, packed, materials):
                 light.direction)).tolist(), "irradiance": _rgb(math.pi * light.intensity)}
             terms.append(Term(name, "IL", "directional irradiance pi IL", EXACT))
             continue
-        exact = np.array_equal(light.attenuation, INVERSE_SQUARE)
-        if exact:
-            scale = 1.0
-            terms.append(Term(name, "fatt", "1/d^2 of a point emitter (exact where d >= 1)", EXACT))
-        else:
-            # the inverse square law, matched to fatt at the distance d0 from the light to the camera's look_at
-            distance = float(np.linalg.norm(scene.camera.look_at - getattr(light, "position", scene.camera.look_at)))
-            distance = distance if distance > 0 else d0
-            c1, c2, c3 = light.attenuation
-            scale = min(1.0, 1.0 / (c1 + c2 * distance + c3 * distance ** 2)) * distance ** 2
-            target = dataclasses.replace(light, intensity=scale * light.intensity, attenuation=INVERSE_SQUARE)
-            terms.append(Term(name, "fatt", f"1/d^2 of a point emitter, intensity x fatt(d0) d0^2 = {scale:.6g} "
-                              f"(d0 = {distance:.6g}, the light's distance to look_at)", APPROXIMATE,
-                              worst(scene.camera, reference, [light], [target], scene.ambient)))
+        scale, fatt = inverse_square(scene, j, light, materials, "point emitter")
+        terms.append(fatt)
         rows = packed.lights[packed.lights[:, pk.OWNER] == j]
         if isinstance(light, SpotLight):
-            target = dataclasses.replace(light, exponent=0.0)
-            terms.append(Term(name, "spot", "spot emitter, cutoff_angle = beam_width = cutoff: uniform inside the "
-                              "cone, (-L.D)^0 instead of (-L.D)^p", APPROXIMATE,
-                              worst(scene.camera, reference, [light], [target], scene.ambient)))
+            terms.append(uniform_cone(scene, j, light, materials,
+                                      "spot emitter, cutoff_angle = beam_width = cutoff: uniform inside the cone"))
             emitters[f"light_{j}"] = {"type": "spot", "intensity": _rgb(math.pi * scale * light.intensity),
                                       "cutoff_angle": float(light.cutoff), "beam_width": float(light.cutoff),
                                       "to_world": {"look_at": (light.position.tolist(),

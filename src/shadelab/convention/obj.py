@@ -21,9 +21,10 @@ TARGET = "Wavefront OBJ/MTL"
 PHONG_TO_BLINN = 4.0      # (N.H)^(4n) is close to (R.V)^n: the angle between N and H is half that of R and V
 
 
-def convert(scene, stem):
-    """({file name: bytes}, terms): ``stem``.obj (the triangles with their vertex normals, one
-    ``usemtl`` group per material) and ``stem``.mtl."""
+def convert(scene, file_name):
+    """({file name: bytes}, terms): ``file_name`` (STEM.obj: the triangles with their vertex normals,
+    one ``usemtl`` group per material) and STEM.mtl."""
+    stem = file_name.rsplit(".", 1)[0]
     from ..packed import pack
 
     packed = pack(scene, "raster")
@@ -44,7 +45,7 @@ def convert(scene, stem):
     for j, light in enumerate(scene.lights):
         terms.append(Term(light_name(j, light), "light", "not written: OBJ holds no lights", DROPPED))
     terms.append(Term("scene", "Ia, camera", "not written: OBJ holds neither", DROPPED))
-    return {f"{stem}.obj": ("\n".join(lines) + "\n").encode(), f"{stem}.mtl": ("\n".join(mtl) + "\n").encode()}, terms
+    return {file_name: ("\n".join(lines) + "\n").encode(), f"{stem}.mtl": ("\n".join(mtl) + "\n").encode()}, terms
 
 
 def blinn_exponent(material):

@@ -34,8 +34,8 @@ from .terms import APPROXIMATE, DROPPED, EXACT, Term, light_name, sample_points_
 TARGET = "POV-Ray 3.7"
 
 
-def convert(scene, stem):
-    """({``stem``.pov: bytes}, terms): the POV-Ray source of ``scene`` and its [Term]."""
+def convert(scene, file_name):
+    """({``file_name``: bytes}, terms): the POV-Ray source of ``scene`` and its [Term]."""
     from ..packed import pack
 
     settings = scene.render
@@ -88,7 +88,7 @@ def convert(scene, stem):
         lines.append(f"polygon {{ 5, {', '.join(_vec(c) for c in corners)} texture {{ M{m} }}{shadowless} }}")
     if len(packed.triangles):
         lines.append(_mesh2(packed, shadowless))
-    return {f"{stem}.pov": ("\n".join(lines) + "\n").encode()}, terms
+    return {file_name: ("\n".join(lines) + "\n").encode()}, terms
 
 
 def povray_command(pov_file, out_png, width, height, threads=None):

@@ -150,6 +150,41 @@ def sample_points_term(scene, j, light, materials, target):
                 f"{passes} samples per pixel)", APPROXIMATE, max(errors, default=0.0))
 
 
+INVERSE_SQUARE = (0.0, 0.0, 1.0)
+
+
+def inverse_square(scene, j, light, materials, emitter):
+    """(scale, Term): a light with a position as a physical ``emitter`` of intensity scale IL
+    and fatt = 1/d^2: exact (scale 1) for attenuation [0, 0, 1], where d >= 1 (below, the
+    lecture's min(1, ...) binds); else matched to fatt at d0, the light's distance to look_at,
+    scale = fatt(d0) d0^2."""
+    import dataclasses
+
+    name = light_name(j, light)
+    if np.array_equal(light.attenuation, INVERSE_SQUARE):
+        return 1.0, Term(name, "fatt", f"1/d^2 of a {emitter} (exact where d >= 1)", EXACT)
+    position = light.position if hasattr(light, "position") else (light.start + light.end) / 2
+    distance = float(np.linalg.norm(scene.camera.look_at - position)) or 1.0
+    c1, c2, c3 = light.attenuation
+    scale = min(1.0, 1.0 / (c1 + c2 * distance + c3 * distance ** 2)) * distance ** 2
+    target = dataclasses.replace(light, intensity=scale * light.intensity, attenuation=INVERSE_SQUARE)
+    return scale, Term(name, "fatt", f"1/d^2 of a {emitter}, intensity x fatt(d0) d0^2 = {scale:.6g} "
+                       f"(d0 = {distance:.6g}, the light's distance to look_at)", APPROXIMATE,
+                       worst(scene.camera, [m for _, m in materials], [light], [target], scene.ambient))
+
+
+def uniform_cone(scene, j, light, materials, mapping):
+    """The Term of a spot written as a cone of uniform intensity: exact for exponent 0, else
+    the difference of (-L.D)^0 from (-L.D)^p."""
+    import dataclasses
+
+    if light.exponent == 0:
+        return Term(light_name(j, light), "spot", mapping, EXACT)
+    target = dataclasses.replace(light, exponent=0.0)
+    return Term(light_name(j, light), "spot", mapping + ", (-L.D)^0 for (-L.D)^p", APPROXIMATE,
+                worst(scene.camera, [m for _, m in materials], [light], [target], scene.ambient))
+
+
 def _rows_of(light, seed, s, owner):
     rows = pk.light_rows(light, (seed, s, owner))
     rows[:, pk.OWNER] = owner
