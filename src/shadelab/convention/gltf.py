@@ -37,7 +37,7 @@ def document(scene):
     from ..packed import pack
 
     packed = pack(scene, "raster")
-    materials = used_materials(scene, packed)
+    materials = used_materials(packed)
     rows = np.unique(packed.material_ids)
     blob, views, accessors = bytearray(), [], []
 

@@ -28,7 +28,7 @@ def convert(scene, file_name):
     from ..packed import pack
 
     packed = pack(scene, "raster")
-    materials = used_materials(scene, packed)
+    materials = used_materials(packed)
     ids, first = np.unique(packed.vertex_ids.ravel(), return_index=True)
     index = np.searchsorted(ids, packed.vertex_ids) + 1
     points = packed.triangles.reshape(-1, 3)[first]

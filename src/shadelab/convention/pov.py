@@ -41,7 +41,7 @@ def convert(scene, file_name):
     settings = scene.render
     packed = pack(scene, renderer="raytrace")
     camera = scene.camera
-    materials = used_materials(scene, packed)
+    materials = used_materials(packed)
     terms = []
     aspect = settings.width / settings.height
     lines = [

@@ -101,7 +101,7 @@ def worst(camera, materials, lecture_lights, target_lights, ambient):
                default=0.0)
 
 
-def used_materials(scene, packed):
+def used_materials(packed):
     """[(name, Material)] of the materials some object of ``packed`` uses, in table order."""
     from ..scene.material import Material
 
