@@ -1,0 +1,49 @@
+"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba, as OBJ/MTL or glTF,
+every term of the lecture's model marked exact, approximate (with its error) or dropped.
+
+    shadelab.export(scene, "out.pov")   # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL, .gltf / .glb
+
+One module per target (``pov``, ``mitsuba``, ``obj``, ``gltf``), each with ``convert``; ``terms`` holds
+the records and the reference sphere on which approximate terms are measured.
+"""
+
+import importlib
+from pathlib import Path
+from typing import NamedTuple
+
+TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj", ".gltf": "gltf", ".glb": "gltf"}
+
+
+class Export(NamedTuple):
+    """What ``export`` did: the paths written, the [Term] of ``--explain`` and the target's name."""
+
+    files: list
+    terms: list
+    target: str
+
+
+def target(path):
+    """The target module for ``path``'s suffix, or the SceneError (field "output") naming it."""
+    from ..image import check_output
+
+    path = check_output(path, TARGETS, "an export format")
+    return path, importlib.import_module(f".{TARGETS[path.suffix.lower()]}", __name__)
+
+
+def export(scene, path):
+    """Write ``scene`` (a Scene or a scene file) for the target ``path``'s suffix names; files
+    beside it where the target needs them (the .mtl of an .obj, a Mitsuba scene's meshes).
+    The output path is checked before the scene is read, and every file's before any is
+    written. Returns an Export."""
+    from ..image import check_output, replace_file
+    from ..scene.file import load_scene
+    from ..scene.scene import Scene
+
+    path, module = target(path)
+    scene = scene if isinstance(scene, Scene) else load_scene(scene)
+    files, terms = module.convert(scene, path.name)
+    written = [check_output(path.with_name(name), [Path(name).suffix.lower()], "an export format") for name in files]
+    for beside, content in zip(written, files.values()):
+        replace_file(beside, lambda stream, content=content: stream.write(content))
+    return Export(written, terms, module.TARGET)
+
