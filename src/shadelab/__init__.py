@@ -31,6 +31,7 @@ _HOMES = {
     "PackedScene": "packed", "pack": "packed",
     "Image": "image", "save_image": "image",
     "render": "rendering",
+    "fit": "fitting",
     "sweep": "scale.sweep", "Sweep": "scale.sweep", "animate": "scale.animate",
 }
 _SUBPACKAGES = ("explore",)

@@ -1,5 +1,5 @@
 """The command line: ``shadelab render``, ``shadelab figures``, ``shadelab explore``,
-``shadelab sweep``, ``shadelab animate``. A thin layer over the API.
+``shadelab sweep``, ``shadelab animate``, ``shadelab fit``. A thin layer over the API.
 
 Bad input never ends in a traceback: the one-line SceneError goes to stderr and the exit
 status is 2.
@@ -105,6 +105,19 @@ def main(argv=None):
     _cluster_arguments(animate, "the frames")
     animate.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
     animate.set_defaults(run=_animate)
+
+    fitting = commands.add_parser("fit", help="fit named fields of a scene so that its rendering reproduces a "
+                                  "target image: the fitted scene file, a report and a target | fit | difference figure")
+    fitting.add_argument("scene", help="the scene file (TOML): geometry, camera and lights known")
+    fitting.add_argument("target", help="the target image: .exr (linear) or a picture (decoded through [render] gamma)")
+    fitting.add_argument("--fit", default=None, metavar="FIELDS", help="comma-separated fields to fit: "
+                         "materials.NAME.ka, kd, ks, ki, n, color, specular_color; ambient.intensity; "
+                         "lights[J].intensity, attenuation, exponent, cutoff (default: ka, kd, ks and n of every "
+                         "material)")
+    fitting.add_argument("-o", "--output", default=None, help="the fitted scene file to write (default: the scene "
+                         "file's name with _fitted.toml, in the current folder); the figure goes beside it as .png")
+    fitting.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+    fitting.set_defaults(run=_fit)
 
     args = parser.parse_args(argv)
     warnings.showwarning = _warning_line
@@ -301,6 +314,36 @@ def _figures(args):
         for path in write_figures(output_folder(args.output), only or None):
             if not args.quiet:
                 print(path)
+
+
+def _fit(args):
+    _tune_process()
+    from .fitting import fit, fit_figure, read_target
+    from .image import replace_file
+    from .rendering import render
+    from .scene.file import dump_scene, load_scene
+
+    scene = load_scene(args.scene)
+    if args.fit is None:
+        fields = [f"materials.{name}.{key}" for name in scene.materials for key in ("ka", "kd", "ks", "n")]
+    else:
+        fields = [f.strip() for f in args.fit.split(",") if f.strip()]
+    output = Path(args.output or Path(args.scene).stem + "_fitted.toml")
+    figure = output.with_suffix(".png")
+    target = read_target(args.target, scene.render.gamma)
+    try:
+        fitted, report = fit(scene, target, fields, source=args.target)
+    except SceneError as error:       # a field's error names the scene file; the target's names itself
+        raise (error if error.source else error.in_file(args.scene)) from None
+    text = dump_scene(fitted)
+    image = render(fitted, renderer="raster", shadows=scene.render.casts_shadows(), progress=False)
+    sheet = fit_figure(target, image, scene.render.gamma)
+    replace_file(output, lambda stream: stream.write(text.encode("utf-8")))
+    replace_file(figure, lambda stream: sheet.save(stream, format="PNG"))
+    if not args.quiet:
+        print(report)
+        print(output)
+        print(figure)
 
 
 def _explore(args):

@@ -71,11 +71,31 @@ def encode(image, gamma="linear"):
     """(H, W, 3) float intensities -> (H, W, 3) uint8 pixel values (NaN counts as 0)."""
     values = np.fmax(np.asarray(image, dtype=np.float32), 0.0)     # fmax takes 0 over NaN: NaN, -inf -> 0
     np.fmin(values, 1.0, out=values)                                # +inf -> 1
-    if gamma == "srgb":
-        values = np.where(values <= 0.0031308, 12.92 * values, 1.055 * values ** (1 / 2.4) - 0.055)
+    values = _transfer(values, gamma)
     values *= 255
     values += 0.5
     return values.astype(np.uint8)
+
+
+def _transfer(values, gamma):
+    """Clamped intensities in [0, 1] -> encoded values in [0, 1]: themselves, or the sRGB curve."""
+    if gamma == "srgb":
+        return np.where(values <= 0.0031308, 12.92 * values, 1.055 * values ** (1 / 2.4) - 0.055)
+    return values
+
+
+def decode(pixels, gamma="linear"):
+    """(H, W, 3) uint8 pixel values -> float64 intensities in [0, 1]: ``encode``'s inverse, each
+    value v the intensity I with transfer(I) * 255 = v (the transfer curve inverted by bisection)."""
+    codes = np.arange(256) / 255.0
+    low, high = np.zeros(256), np.ones(256)
+    for _ in range(60):
+        middle = (low + high) / 2
+        below = _transfer(middle, gamma) < codes
+        low, high = np.where(below, middle, low), np.where(below, high, middle)
+    levels = (low + high) / 2
+    levels[0] = 0.0                         # both curves start at 0
+    return levels[np.asarray(pixels, dtype=np.uint8)]
 
 
 def aov_picture(values, name):
