@@ -50,8 +50,9 @@ LIGHT_SEARCHED = {"exponent": (0.0, EXPONENT), "cutoff": (0.0, 90.0), "attenuati
 FITTED = ("materials.NAME.ka, kd, ks, ki, color, specular_color, n; ambient.intensity; "
           "lights[J].intensity, attenuation; a spot's exponent and cutoff")
 GRID = 10             # values of a searched field tried before its minimum is refined
+STEP = 1e-7           # a Levenberg-Marquardt step this small (relative) ends the fit
 COARSE = 8192         # pixels of each material that the search uses (the final steps use all)
-RANK = 1e-9           # a singular value below RANK times the largest: a combination the image does not show
+RANK = 1e-6           # a singular value below RANK times the largest: a combination the image does not show
 DIFFERENCE_GAIN = 10  # the figure's difference panel: |target - fit| times this
 
 
@@ -206,11 +207,10 @@ def _as_value(param, numbers):
 
 
 class _Problem:
-    """The target's fitted pixels and the terms of the scene there, as functions of the fields;
-    with ``most``, an evenly spaced share of the pixels, at most ``most`` of each material."""
+    """The target's fitted pixels and the terms of the scene there, as functions of the fields."""
 
-    def __init__(self, scene, target, params, source, most=None):
-        from .raster import SHADERS, sample_points
+    def __init__(self, scene, target, params, source):
+        from .raster import SHADERS
         from .rendering import visibility
 
         settings = scene.render
@@ -242,25 +242,40 @@ class _Problem:
             groups.append((None, (ids >= 0) & ~shown))
             shown = ids >= 0
         self.background = int((ids < 0).sum())
+        self.clipped = int((shown & clipped).sum())
+        self.other = int(((ids >= 0) & ~shown).sum())
+        self.groups = [(name, np.flatnonzero(where & ~clipped)) for name, where in groups]
+        if not sum(len(pixels) for _, pixels in self.groups):
+            named = ", ".join(f"materials.{m}" for m in fitted_materials) or "the scene's surfaces"
+            raise SceneError(f"no pixel left to fit: {named} show in none that is not clipped", source=source)
+        self.whole_target, self.mode = target.reshape(-1, 3), settings.shading
+        self.shader, self.background_color = SHADERS[self.mode], settings.background
+        self.shadows = settings.casts_shadows() and len(self.packed.lights)
+        self._choose(None)
+
+    def share(self, most):
+        """This problem on an evenly spaced share of its pixels: at most ``most`` of each group."""
+        import copy
+
+        shared = copy.copy(self)
+        shared._choose(most)
+        return shared
+
+    def _choose(self, most):
+        """Fit the pixels of each group, every stride-th of them where there are more than ``most``."""
+        from .raster import sample_points
+
         chosen, self.slices, start = [], [], 0
-        for name, where in groups:
-            pixels = np.flatnonzero(where & ~clipped)
-            if most is not None and where.sum() > most:       # every stride-th pixel, at most ``most`` in all
-                pixels = pixels[::-(-int(where.sum()) // most)]
+        for name, pixels in self.groups:
+            if most is not None and len(pixels) > most:
+                pixels = pixels[::-(-len(pixels) // most)]
             chosen.append(pixels)
             self.slices.append((name, start, start + len(pixels)))
             start += len(pixels)
-        self.pixels = np.concatenate(chosen) if chosen else np.zeros(0, np.int64)
-        self.clipped = int((shown & clipped).sum())
-        self.other = int(((ids >= 0) & ~shown).sum())
-        if not len(self.pixels):
-            named = ", ".join(f"materials.{m}" for m in fitted_materials) or "the scene's surfaces"
-            raise SceneError(f"no pixel left to fit: {named} show in none that is not clipped", source=source)
-        self.target = target.reshape(-1, 3)[self.pixels]
-        self.mode = settings.shading
-        self.shader, self.background_color = SHADERS[self.mode], settings.background
+        self.pixels = np.concatenate(chosen)
+        self.target = self.whole_target[self.pixels]
         self.vis = None
-        if settings.casts_shadows() and len(self.packed.lights):
+        if self.shadows:
             from .raster.shadows import visibility_at
 
             self.vis = visibility_at(self.packed, *sample_points(self.buffer, self.packed, self.mode,
@@ -398,16 +413,18 @@ def bounded_least_squares(G, h, low, high):
 
 def _null_groups(J, sizes, names):
     """Groups of param names whose columns of J (N, sum(sizes)) only a combination of shows:
-    the supports of J's null space, column scales taken out."""
+    the supports of J's null space (the eigenvectors of the column-scaled J^T J whose
+    eigenvalue is below RANK^2 of the largest); a param whose columns are zero is a group alone."""
     norms = np.linalg.norm(J, axis=0)
     groups = [[names[k]] for k in range(len(sizes)) if not norms[sum(sizes[:k]):sum(sizes[:k + 1])].any()]
     live = norms > 0
     if live.sum() == 0:
         return groups
-    _, s, vt = np.linalg.svd(J[:, live] / norms[live], full_matrices=False)
+    scaled = J[:, live] / norms[live]
+    eigenvalues, vectors = np.linalg.eigh(scaled.T @ scaled)
     owner = np.repeat(np.arange(len(sizes)), sizes)[live]
-    for row in vt[s < RANK * s[0]]:
-        support = sorted({int(owner[i]) for i in np.flatnonzero(np.abs(row) > 1e-6)})
+    for row in vectors.T[eigenvalues < RANK ** 2 * eigenvalues[-1]]:
+        support = sorted({int(owner[i]) for i in np.flatnonzero(np.abs(row) > 1e-4)})
         group = [names[k] for k in support]
         if group and group not in groups:
             groups.append(group)
@@ -430,8 +447,7 @@ def fit(scene, target, fields, source=None):
         raise SceneError(f"expected an (H, W, 3) image, got an array of shape {target.shape}", source=source)
     params = _params(scene, list(fields))
     problem = _Problem(scene, target, params, source or "target")
-    coarse = _Problem(scene, target, params, source or "target", most=COARSE) if len(problem.pixels) > COARSE \
-        else problem
+    coarse = problem.share(COARSE) if len(problem.pixels) > COARSE else problem
     linear, searched = problem.linear, problem.searched
     given = [np.broadcast_to(np.asarray(field_value(scene, p.field), dtype=float), (p.size,)).copy()
              for p in linear]
@@ -535,8 +551,8 @@ def _polish(problem, objective, numbers, free, iterations=30):
         moved = np.abs(trial - numbers)
         numbers, rss, values, terms = trial, cost, trial_values, trial_terms
         damping = max(damping / 10, 1e-12)
-        if np.all(moved <= 1e-8 * np.maximum(np.abs(numbers), 1.0)):
-            break       # the Jacobian of the step before serves: the numbers moved by less than 1e-8
+        if np.all(moved <= STEP * np.maximum(np.abs(numbers), 1.0)):
+            break       # the Jacobian of the step before serves: the numbers moved by less than STEP
     return numbers, values, terms, J
 
 
@@ -596,7 +612,7 @@ def _search(f, low, high, start, logarithmic=True):
     return back(_brent(lambda u: f(back(u)), a, b, points[best], costs[best]))
 
 
-def _brent(f, a, b, x, fx, tolerance=1e-7, iterations=100):
+def _brent(f, a, b, x, fx, tolerance=1e-9, iterations=100):
     """Brent's minimization of f on [a, b] from x (f(x) = fx), to ``tolerance`` relative."""
     golden = 0.3819660112501051
     w = v = x
