@@ -121,8 +121,8 @@ def test_ka_and_ia_on_one_material_are_reported_as_one_product():
     fitted, report = fit(start, target_of(scene), ["materials.ball.ka", "ambient.intensity"])
     assert report.held == {"ambient.intensity": ["materials.ball.ka"]}
     assert report.errors["ambient.intensity"] is None
-    assert "ambient.intensity = [0.5, 0.5, 0.5]  held at its given value: cannot be told apart from materials.ball.ka" in str(
-        report)
+    assert ("ambient.intensity = [0.5, 0.5, 0.5]  held at its given value: cannot be told apart from "
+            "materials.ball.ka") in str(report).splitlines()
     # the product Ia ka is what the image shows: recovered exactly
     assert fitted.materials["ball"].ka * fitted.ambient[0] == pytest.approx(0.3 * 0.5, rel=1e-6)
 
@@ -139,6 +139,18 @@ def test_kd_and_il_with_one_light_cannot_be_told_apart():
                          ["materials.ball.kd", "lights[0].intensity"])
     assert report.held == {"lights[0].intensity": ["materials.ball.kd"]}
     assert fitted.materials["ball"].kd * fitted.lights[0].intensity == pytest.approx([0.45, 0.4, 0.35], rel=1e-6)
+
+
+def test_an_exponent_without_a_highlight_is_undetermined():
+    scene = with_field(ball(), "materials.ball.ks", 0.0)
+    fitted, report = fit(moved(scene, {"materials.ball.kd": 0.2}), target_of(scene),
+                         ["materials.ball.kd", "materials.ball.n"])
+    assert report.undetermined == [["materials.ball.n"]]
+    assert report.errors["materials.ball.n"] is None and report.errors["materials.ball.kd"] is not None
+    lines = str(report).splitlines()
+    assert "materials.ball.n = 25  undetermined" in lines
+    assert "not shown by the image (kept at its given value): materials.ball.n" in lines
+    assert fitted.materials["ball"].kd == pytest.approx(0.5, rel=1e-6)
 
 
 def test_decode_inverts_encode_on_every_pixel_value():

@@ -109,7 +109,8 @@ def main(argv=None):
     fitting = commands.add_parser("fit", help="fit named fields of a scene so that its rendering reproduces a "
                                   "target image: the fitted scene file, a report and a target | fit | difference figure")
     fitting.add_argument("scene", help="the scene file (TOML): geometry, camera and lights known")
-    fitting.add_argument("target", help="the target image: .exr (linear) or a picture (decoded through [render] gamma)")
+    fitting.add_argument("target", help="the target image: .exr (linear) or a picture (decoded through "
+                         "[render] gamma)")
     fitting.add_argument("--fit", default=None, metavar="FIELDS", help="comma-separated fields to fit: "
                          "materials.NAME.ka, kd, ks, ki, n, color, specular_color; ambient.intensity; "
                          "lights[J].intensity, attenuation, exponent, cutoff (default: ka, kd, ks and n of every "

@@ -88,7 +88,8 @@ class FitReport:
     values : field -> fitted value (float, or (3,) array for a colour or intensity).
     errors : field -> standard error (same shape), None where the field is held or undetermined.
     held : field -> the fields it cannot be told apart from (it keeps its given value).
-    undetermined : groups of fields that only a combination of shows in the image.
+    undetermined : groups of fields that only a combination of shows in the image; a group of
+    one, a field the image does not show at all (it keeps its given value).
     rmse : 255 times the root mean square difference of the linear intensities (8-bit units).
     pixels, clipped, background, other : pixels fitted; left out as clipped in the target, as
     background, as showing no fitted material.
@@ -116,7 +117,10 @@ class FitReport:
             else:
                 lines.append(f"{field} = {_text(value)} ± {_text(error)}")
         for group in self.undetermined:
-            lines.append(f"cannot be told apart (only a combination shows in the image): {', '.join(group)}")
+            if len(group) == 1:
+                lines.append(f"not shown by the image (kept at its given value): {group[0]}")
+            else:
+                lines.append(f"cannot be told apart (only a combination shows in the image): {', '.join(group)}")
         lines.append(f"RMSE {self.rmse:.4g} (8-bit units) over {self.pixels} pixels; left out: {self.clipped} "
                      f"clipped, {self.background} background, {self.other} of materials not fitted")
         return "\n".join(lines)
@@ -321,7 +325,7 @@ class _Problem:
                     if not any(q in which for q in scaling):
                         C[start:end] += term * scale
                 elif self.linear[k].size == 1:
-                    A[offsets[position - 1]] [start:end] += term * scale
+                    A[offsets[position - 1], start:end] += term * scale
                 else:
                     for c in range(3):
                         A[offsets[position - 1] + c, start:end, c] += term[:, c] * scale[c]
@@ -360,7 +364,6 @@ class _Problem:
                 break
         residual = b - self.model(terms, values)
         return values, float(residual @ residual)
-
 
     def bounds(self, block):
         """(low, high): the bounds of the numbers of the linear params ``block``."""
@@ -454,6 +457,7 @@ def fit(scene, target, fields, source=None):
     theta = [np.broadcast_to(np.asarray(field_value(scene, p.field), dtype=float), (p.size,)).copy()
              for p in searched]
     numbers = np.concatenate(theta) if theta else np.zeros(0)
+    theta_given = list(theta)
 
     # fields only a combination of shows keep their given values: all but one of each group
     held, values, free = {}, [np.ones(p.size) for p in linear], list(range(len(linear)))
@@ -496,6 +500,14 @@ def fit(scene, target, fields, source=None):
     residual = problem.target.ravel() - problem.model(terms, values)
     undetermined = _null_groups(J, sizes, names) if len(names) else []
     lost = {name for group in undetermined for name in group}
+    for group in undetermined:      # a field the image does not show at all keeps its given value
+        if len(group) == 1:
+            for k, p in enumerate(linear):
+                if p.field == group[0]:
+                    values[k] = given[k]
+            for k, p in enumerate(searched):
+                if p.field == group[0]:
+                    theta[k] = theta_given[k]
     errors = {}
     if len(names):
         keep = np.repeat([name not in lost for name in names], sizes)
