@@ -115,6 +115,18 @@ def test_standard_errors_measure_the_spread_of_fits_to_noisy_targets():
     assert 0.3 < np.std(misses) < 2
 
 
+def test_a_path_traced_target_gives_the_parameters_within_three_percent():
+    # a lone ball under a point light: the path tracer's direct light is the model's diffuse and
+    # specular terms, and the environment Ia reaches every point of the convex ball, reflected with
+    # its albedo kd Od: the fitted ka stands for kd (9.2's ambient term is an estimate of just that)
+    scene = ball()
+    target = np.asarray(shadelab.render(scene, renderer="pathtrace", samples=256, progress=False), dtype=np.float64)
+    fitted, report = fit(moved(scene, FOUR), target, list(FOUR))
+    for field in ("materials.ball.kd", "materials.ball.ks", "materials.ball.n"):
+        assert field_value(fitted, field) == pytest.approx(field_value(scene, field), rel=0.03)
+    assert fitted.materials["ball"].ka == pytest.approx(scene.materials["ball"].kd, rel=0.03)
+
+
 def test_ka_and_ia_on_one_material_are_reported_as_one_product():
     scene = ball()
     start = moved(scene, {"materials.ball.ka": 0.8})
