@@ -263,6 +263,7 @@ def files(tmp_path):
     ("target.png", "materials.unused.kd", "{dir}/target.png: no pixel left to fit: materials.unused show in none "
      "that is not clipped"),
     ("missing.png", "materials.ball.kd", "{dir}/missing.png: file not found"),
+    ("target.png", " , ", "--fit: expected comma-separated field paths, as materials.NAME.ks"),
 ])
 def test_bad_input_exits_2_with_one_line(capsys, files, target, fields, message):
     folder, scene_file = files

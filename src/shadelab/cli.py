@@ -329,6 +329,8 @@ def _fit(args):
         fields = [f"materials.{name}.{key}" for name in scene.materials for key in ("ka", "kd", "ks", "n")]
     else:
         fields = [f.strip() for f in args.fit.split(",") if f.strip()]
+        if not fields:
+            raise SceneError("expected comma-separated field paths, as materials.NAME.ks", "--fit")
     output = Path(args.output or Path(args.scene).stem + "_fitted.toml")
     figure = output.with_suffix(".png")
     target = read_target(args.target, scene.render.gamma)

@@ -200,7 +200,7 @@ def _params(scene, fields):
         seen = [p.field for p in params]
         raise SceneError("named twice", next(f for f in seen if seen.count(f) > 1))
     if not params:
-        raise SceneError("no field to fit", "--fit")
+        raise SceneError("no field to fit")
     return params
 
 
@@ -436,8 +436,9 @@ def _null_groups(J, sizes, names):
 
 def fit(scene, target, fields, source=None):
     """``scene`` with ``fields`` (paths, as ``edit`` writes them: ``materials.X.ks``,
-    ``lights[0].intensity``, ``ambient.intensity``) fitted to ``target`` (a path, or an
-    (H, W, 3) array of linear intensities); returns (fitted Scene, FitReport).
+    ``lights[0].intensity``, ``ambient.intensity``; a list, or one string of them separated by
+    commas) fitted to ``target`` (a path, or an (H, W, 3) array of linear intensities); returns
+    (fitted Scene, FitReport).
 
     The terms are the rasterizer's, with the scene's shading and shadows. ``source`` names the
     target in errors (default: its path). Raises SceneError naming the field or the target.
@@ -448,6 +449,8 @@ def fit(scene, target, fields, source=None):
     target = np.asarray(target, dtype=np.float64)
     if target.ndim != 3 or target.shape[2] != 3:
         raise SceneError(f"expected an (H, W, 3) image, got an array of shape {target.shape}", source=source)
+    if isinstance(fields, str):
+        fields = [field.strip() for field in fields.split(",")]
     params = _params(scene, list(fields))
     problem = _Problem(scene, target, params, source or "target")
     coarse = problem.share(COARSE) if len(problem.pixels) > COARSE else problem
