@@ -93,6 +93,24 @@ def test_colours_intensities_and_light_shapes_are_recovered_exactly(light, field
         assert np.allclose(field_value(fitted, field), field_value(scene, field), rtol=rtol, atol=1e-9), field
 
 
+@pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
+def test_every_shading_mode_with_shadows_and_two_materials_is_recovered_exactly(shading):
+    # the ball casts its shadow on a floor: a light's intensity scales both, the floor's kd only the floor
+    floor = ('\n[materials.floor]\ncolor = 0.8\nkd = 0.7\n\n[[objects]]\ntype = "plane"\n'
+             'point = [0, -0.9, 0]\nsize = 6\nsubdivisions = 8\nmaterial = "floor"\n')
+    text = BALL.format(gamma="linear", light=LIGHTS["point"]) + floor
+    scene = parse_scene(text.replace('gamma = "linear"', f'gamma = "linear"\nshading = "{shading}"\nshadows = true'))
+    fields = {"materials.ball.ks": 0.1, "materials.ball.n": 60.0, "materials.floor.kd": 0.2,
+              "lights[0].intensity": [0.4, 0.4, 0.4]}
+    target = target_of(scene)
+    unshadowed = np.asarray(shadelab.render(scene, shadows=False, progress=False))
+    assert (np.abs(target - unshadowed).max(axis=2) > 0.05).sum() > 100       # the shadow shows
+    fitted, report = fit(moved(scene, fields), target, list(fields))
+    for field in fields:
+        assert np.allclose(field_value(fitted, field), field_value(scene, field), rtol=1e-6), field
+    assert report.other == 0 and report.pixels + report.clipped + report.background == 96 * 72
+
+
 def test_one_percent_noise_leaves_the_fit_within_two_percent():
     scene = ball()
     target = target_of(scene)
