@@ -50,7 +50,7 @@ LIGHT_SEARCHED = {"exponent": (0.0, EXPONENT), "cutoff": (0.0, 90.0), "attenuati
 FITTED = ("materials.NAME.ka, kd, ks, ki, color, specular_color, n; ambient.intensity; "
           "lights[J].intensity, attenuation; a spot's exponent and cutoff")
 GRID = 10             # values of a searched field tried before its minimum is refined
-STEP = 1e-7           # a Levenberg-Marquardt step this small (relative) ends the fit
+STEP = 1e-7           # a Levenberg-Marquardt step this small (relative) ends the fit untaken
 COARSE = 8192         # pixels of each material that the search uses (the final steps use all)
 RANK = 1e-6           # a singular value below RANK times the largest: a combination the image does not show
 DIFFERENCE_GAIN = 10  # the figure's difference panel: |target - fit| times this
@@ -540,8 +540,8 @@ def fit(scene, target, fields, source=None):
 
 def _polish(problem, objective, numbers, free, iterations=30):
     """Levenberg-Marquardt steps on the searched numbers and the free linear ones together (the
-    linear ones solved again after each step), from ``numbers``; returns the searched numbers,
-    the linear values, the terms there and the Jacobian (``_jacobian``) at the last step."""
+    linear ones solved again after each step), from ``numbers``, until a step is below STEP;
+    returns the searched numbers, the linear values, the terms there and the Jacobian there."""
     low = np.array([_low(problem.searched[_owner(problem.searched, i)]) for i in range(len(numbers))])
     high = np.array([problem.searched[_owner(problem.searched, i)].high for i in range(len(numbers))])
     rss, values, terms = objective(numbers)
@@ -549,26 +549,26 @@ def _polish(problem, objective, numbers, free, iterations=30):
     for _ in range(iterations):
         J = _jacobian(problem, terms, values, numbers, free)
         if not len(numbers):
-            break
+            return numbers, values, terms, J
         residual = problem.target.ravel() - problem.model(terms, values)
         G, g = J.T @ J, J.T @ residual
         diagonal = np.diag(G).copy()
         diagonal[diagonal == 0] = 1.0
+        small = STEP * np.maximum(np.abs(numbers), 1.0)
         while damping < 1e12:
             step = np.linalg.lstsq(G + damping * np.diag(diagonal), g, rcond=None)[0][-len(numbers):]
             trial = np.clip(numbers + step, low, high)
+            if np.all(np.abs(trial - numbers) <= small):
+                return numbers, values, terms, J      # converged: a step this small is not worth taking
             cost, trial_values, trial_terms = objective(trial)
             if cost < rss:
                 break
             damping *= 10
         else:
             break
-        moved = np.abs(trial - numbers)
         numbers, rss, values, terms = trial, cost, trial_values, trial_terms
         damping = max(damping / 10, 1e-12)
-        if np.all(moved <= STEP * np.maximum(np.abs(numbers), 1.0)):
-            break       # the Jacobian of the step before serves: the numbers moved by less than STEP
-    return numbers, values, terms, J
+    return numbers, values, terms, _jacobian(problem, terms, values, numbers, free)
 
 
 def _low(param):
