@@ -151,10 +151,19 @@ def test_ka_and_ia_on_one_material_are_reported_as_one_product():
     fitted, report = fit(start, target_of(scene), ["materials.ball.ka", "ambient.intensity"])
     assert report.held == {"ambient.intensity": ["materials.ball.ka"]}
     assert report.errors["ambient.intensity"] is None
-    assert ("ambient.intensity = [0.5, 0.5, 0.5]  held at its given value: cannot be told apart from "
+    assert ("ambient.intensity = [0.5, 0.5, 0.5]  held: cannot be told apart from "
             "materials.ball.ka") in str(report).splitlines()
     # the product Ia ka is what the image shows: recovered exactly
     assert fitted.materials["ball"].ka * fitted.ambient[0] == pytest.approx(0.3 * 0.5, rel=1e-6)
+
+
+def test_of_two_fields_told_apart_by_none_the_one_given_as_zero_is_fitted():
+    scene = ball()
+    start = moved(scene, {"ambient.intensity": 0.0, "materials.ball.ka": 0.6})
+    fitted, report = fit(start, target_of(scene), ["materials.ball.ka", "ambient.intensity"])
+    assert report.held == {"materials.ball.ka": ["ambient.intensity"]}
+    assert fitted.materials["ball"].ka == 0.6
+    assert fitted.ambient == pytest.approx([0.25, 0.25, 0.25], rel=1e-6)     # 0.6 Ia = 0.3 x 0.5
 
 
 def test_kd_and_il_with_one_light_cannot_be_told_apart():

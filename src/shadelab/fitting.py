@@ -87,7 +87,8 @@ class FitReport:
 
     values : field -> fitted value (float, or (3,) array for a colour or intensity).
     errors : field -> standard error (same shape), None where the field is held or undetermined.
-    held : field -> the fields it cannot be told apart from (it keeps its given value).
+    held : field -> the fields it cannot be told apart from (it keeps its given value, or 1
+    where that is 0).
     undetermined : groups of fields that only a combination of shows in the image; a group of
     one, a field the image does not show at all (it keeps its given value).
     rmse : 255 times the root mean square difference of the linear intensities (8-bit units).
@@ -110,7 +111,7 @@ class FitReport:
         for field, value in self.values.items():
             error = self.errors.get(field)
             if field in self.held:
-                lines.append(f"{field} = {_text(value)}  held at its given value: cannot be told apart from "
+                lines.append(f"{field} = {_text(value)}  held: cannot be told apart from "
                              f"{', '.join(self.held[field])}")
             elif error is None:
                 lines.append(f"{field} = {_text(value)}  undetermined")
@@ -471,8 +472,9 @@ def fit(scene, target, fields, source=None):
         if not groups:
             break
         group = groups[0]
+        # held: a light's or the ambient intensity before a material's field, one given as 0 last
         order = sorted((k for k in free if linear[k].field in group),
-                       key=lambda k: (linear[k].material is None, linear[k].size, k))
+                       key=lambda k: (bool(given[k].any()), linear[k].material is None, linear[k].size, k))
         k = order[-1]
         held[linear[k].field] = [f for f in group if f != linear[k].field]
         values[k] = given[k] if given[k].any() else np.ones(linear[k].size)
