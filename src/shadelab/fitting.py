@@ -18,8 +18,10 @@ the fields that scale it, and of the rest:
 With the terms shaded once with each of these fields at 1, the image is a polynomial in them,
 linear in each: they are solved by bounded least squares (non-negative, within the fields'
 upper bounds), in turns where two of them scale one term. The other fields (n, a light's
-attenuation c1 c2 c3, a spot's exponent and cutoff) change the terms themselves: they are
-searched within their bounds, the rasterizer shading the fitted pixels again for each value.
+attenuation c1 c2 c3, a spot's exponent and cutoff) change the terms themselves: each is
+searched within its bounds on an evenly spaced share of the pixels (the rasterizer shading those
+again for each value tried), then all fields are finished together by Levenberg-Marquardt steps
+on every pixel.
 
 Fields that only a combination of shows in the image (ka and Ia on one material; kd and IL with
 one light) are found from the Jacobian's null space: all but one of each such group keep their
@@ -463,22 +465,7 @@ def fit(scene, target, fields, source=None):
     numbers = np.concatenate(theta) if theta else np.zeros(0)
     theta_given = list(theta)
 
-    # fields only a combination of shows keep their given values: all but one of each group
-    held, values, free = {}, [np.ones(p.size) for p in linear], list(range(len(linear)))
-    terms = coarse.terms(theta)
-    while free:
-        A, _ = coarse.derivatives(terms, values, free)
-        groups = _null_groups(A.T, [linear[k].size for k in free], [linear[k].field for k in free])
-        if not groups:
-            break
-        group = groups[0]
-        # held: a light's or the ambient intensity before a material's field, one given as 0 last
-        order = sorted((k for k in free if linear[k].field in group),
-                       key=lambda k: (bool(given[k].any()), linear[k].material is None, linear[k].size, k))
-        k = order[-1]
-        held[linear[k].field] = [f for f in group if f != linear[k].field]
-        values[k] = given[k] if given[k].any() else np.ones(linear[k].size)
-        free.remove(k)
+    held, values, free = _held(coarse, coarse.terms(theta), given)
 
     def objective(on, numbers):
         """(residual sum of squares, linear values, terms) of problem ``on`` at searched ``numbers``."""
@@ -513,15 +500,7 @@ def fit(scene, target, fields, source=None):
             for k, p in enumerate(searched):
                 if p.field == group[0]:
                     theta[k] = theta_given[k]
-    errors = {}
-    if len(names):
-        keep = np.repeat([name not in lost for name in names], sizes)
-        dof = max(len(residual) - int(keep.sum()), 1)
-        sigma2 = float(residual @ residual) / dof
-        covariance = np.linalg.pinv(J[:, keep].T @ J[:, keep]) * sigma2
-        deviations = iter(np.sqrt(np.maximum(np.diag(covariance), 0.0)))
-        for name, size in zip(names, sizes):
-            errors[name] = None if name in lost else np.array([next(deviations) for _ in range(size)])
+    errors = _standard_errors(J, residual, sizes, names, lost)
     fitted = scene
     report_values = {}
     for k, p in enumerate(linear):
@@ -538,6 +517,41 @@ def fit(scene, target, fields, source=None):
     report = FitReport(report_values, {p.field: errors[p.field] for p in params}, held, undetermined, rmse,
                        len(problem.pixels), problem.clipped, problem.background, problem.other)
     return fitted, report
+
+
+def _held(problem, terms, given):
+    """Of each group of linear fields that only a combination of shows, all but one keep their
+    given values (1 where that is 0): the one fitted is a material's field before a light's or
+    the ambient intensity, and one given as 0 before others. Returns (held: field -> the
+    fields it cannot be told apart from, values of all, indices of the free ones)."""
+    linear = problem.linear
+    held, values, free = {}, [np.ones(p.size) for p in linear], list(range(len(linear)))
+    while free:
+        A, _ = problem.derivatives(terms, values, free)
+        groups = _null_groups(A.T, [linear[k].size for k in free], [linear[k].field for k in free])
+        if not groups:
+            break
+        order = sorted((k for k in free if linear[k].field in groups[0]),
+                       key=lambda k: (bool(given[k].any()), linear[k].material is None, linear[k].size, k))
+        k = order[-1]
+        held[linear[k].field] = [f for f in groups[0] if f != linear[k].field]
+        values[k] = given[k] if given[k].any() else np.ones(linear[k].size)
+        free.remove(k)
+    return held, values, free
+
+
+def _standard_errors(J, residual, sizes, names, lost):
+    """field -> the standard errors of its numbers, sqrt(diag(sigma^2 (J^T J)^-1)) with sigma^2
+    the residual variance, over the fields not in ``lost`` (those get None)."""
+    errors = {}
+    if len(names):
+        keep = np.repeat([name not in lost for name in names], sizes)
+        sigma2 = float(residual @ residual) / max(len(residual) - int(keep.sum()), 1)
+        covariance = np.linalg.pinv(J[:, keep].T @ J[:, keep]) * sigma2
+        deviations = iter(np.sqrt(np.maximum(np.diag(covariance), 0.0)))
+        for name, size in zip(names, sizes):
+            errors[name] = None if name in lost else np.array([next(deviations) for _ in range(size)])
+    return errors
 
 
 def _polish(problem, objective, numbers, free, iterations=30):
