@@ -32,6 +32,7 @@ _HOMES = {
     "Image": "image", "save_image": "image",
     "render": "rendering",
     "export": "convention",
+    "fit": "fitting",
     "sweep": "scale.sweep", "Sweep": "scale.sweep", "animate": "scale.animate",
 }
 _SUBPACKAGES = ("explore",)
