@@ -107,7 +107,7 @@ BAD_SETS = [
     (["materials.left.ks=0.2:0.8"],
      'materials.left.ks: malformed range "0.2:0.8" (expected a:b:k, k evenly spaced values from a to b)'),
     (["materials.left.ks=0.2:0.8:1"],
-     'materials.left.ks: malformed range "0.2:0.8:1" (k, the number of values, must be a whole number of at least 2)'),
+     'materials.left.ks: malformed range "0.2:0.8:1" (k, the number of values, must be a whole number from 2 to 1,000,000)'),
     (["materials.left.ks=low:high:3"],
      'materials.left.ks: malformed range "low:high:3" (expected a:b:k, k evenly spaced values from a to b)'),
     (["camera.position=[0, 0, 6]:4:3"],

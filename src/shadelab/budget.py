@@ -55,13 +55,67 @@ def refuse(total, largest, field, what, limit=None):
                          f"the {limit / MIB:,.0f} MiB {allowed} (--max-memory to allow more)", field)
 
 
+def out_of_memory(scene, renderer, width, height, aovs=False):
+    """The SceneError of a render that ran out of memory all the same, naming the field of its
+    largest holding."""
+    largest, field, what = estimate(scene, renderer, width, height, aovs)[0]
+    return SceneError(f"the render ran out of memory ({what}: about {largest / MIB:,.0f} MiB)", field)
+
+
 def available_memory():
-    """Bytes of memory free for a new allocation (Linux's MemAvailable), or None where unknown."""
+    """Bytes this process may still allocate, or None where unknown: the least of Linux's
+    MemAvailable, the address-space and data limits (RLIMIT_AS, RLIMIT_DATA) less what the
+    process holds of each (VmSize, VmData), and its cgroup's memory.max less memory.current."""
+    meminfo = _fields("/proc/meminfo")
+    status = _fields("/proc/self/status")
+    room = [meminfo.get("MemAvailable")]
+    for limit, used in (("RLIMIT_AS", "VmSize"), ("RLIMIT_DATA", "VmData")):
+        soft = _rlimit(limit)
+        if soft is not None:
+            room.append(max(0, soft - status.get(used, 0)))
+    room.append(_cgroup_room())
+    room = [r for r in room if r is not None]
+    return min(room) if room else None
+
+
+def _fields(path):
+    """{name: bytes} of a /proc file of ``name:  N kB`` lines ({} where unreadable)."""
+    values = {}
     try:
-        with open("/proc/meminfo", encoding="ascii") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
+        with open(path, encoding="ascii", errors="replace") as lines:
+            for line in lines:
+                name, _, rest = line.partition(":")
+                parts = rest.split()
+                if len(parts) == 2 and parts[1] == "kB" and parts[0].isdigit():
+                    values[name] = int(parts[0]) * 1024
     except OSError:
         pass
-    return None
+    return values
+
+
+def _rlimit(name):
+    """The soft limit ``resource.NAME`` in bytes, or None where there is none."""
+    try:
+        import resource
+    except ImportError:
+        return None
+    soft = resource.getrlimit(getattr(resource, name))[0]
+    return None if soft == resource.RLIM_INFINITY else soft
+
+
+def _cgroup_room():
+    """memory.max less memory.current of this process's cgroup (v2), or None where it has no limit."""
+    try:
+        with open("/proc/self/cgroup", encoding="ascii", errors="replace") as lines:
+            path = next((line.split(":", 2)[2].strip() for line in lines if line.startswith("0::")), None)
+        if path is None:
+            return None
+        folder = "/sys/fs/cgroup" + path.rstrip("/")
+        with open(f"{folder}/memory.max", encoding="ascii") as limit:
+            text = limit.read().strip()
+        if text == "max":
+            return None
+        with open(f"{folder}/memory.current", encoding="ascii") as current:
+            return max(0, int(text) - int(current.read().strip()))
+    except (OSError, ValueError, IndexError):
+        return None

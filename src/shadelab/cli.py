@@ -7,6 +7,7 @@ status is 2.
 
 import argparse
 import os
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -17,7 +18,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from . import __version__  # noqa: E402 (after the environment it reads)
 from .process import tune_process as _tune_process  # noqa: E402
-from .scene.fields import SceneError  # noqa: E402
+from .scene.fields import SceneError, quoted  # noqa: E402
 from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX (their float values in .exr "
@@ -33,7 +34,7 @@ CLUSTER_FIELDS = ("workers", "scheduler")      # errors of where the work runs, 
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="shadelab", description="Render the classical lighting "
+    parser = _Parser(prog="shadelab", description="Render the classical lighting "
                                      "and shading models of computer graphics.")
     parser.add_argument("--version", action="version", version=f"shadelab {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -43,11 +44,11 @@ def main(argv=None):
     render.add_argument("-o", "--output", default=None, help="the image to write (default: the scene file's name "
                         "with .png, in the current folder)")
     render.add_argument("--shading", choices=SHADING_MODES, help="override [render] shading")
-    render.add_argument("--width", type=int, help="override [render] width")
-    render.add_argument("--height", type=int, help="override [render] height")
+    render.add_argument("--width", type=_whole, help="override [render] width")
+    render.add_argument("--height", type=_whole, help="override [render] height")
     render.add_argument("--renderer", choices=RENDERERS, help="override [render] renderer")
-    render.add_argument("--samples", type=int, help="override [render] samples (rays or paths per pixel)")
-    render.add_argument("--max-depth", type=int, help="override [render] max_depth (bounces)")
+    render.add_argument("--samples", type=_whole, help="override [render] samples (rays or paths per pixel)")
+    render.add_argument("--max-depth", type=_whole, help="override [render] max_depth (bounces)")
     render.add_argument("--shadows", action=argparse.BooleanOptionalAction, default=None,
                         help="cast shadows or not (default: [render] shadows, else on when ray tracing)")
     render.add_argument("--denoise", action=argparse.BooleanOptionalAction, default=None,
@@ -55,7 +56,7 @@ def main(argv=None):
     render.add_argument("--max-memory", type=_bytes, default=None, metavar="SIZE",
                         help="allow a render this much memory, e.g. 8G or 512M (default: what the machine has free)")
     render.add_argument("--aov", default="", help=AOV_HELP)
-    render.add_argument("--tiles", type=int, default=None, metavar="N", help="render the image as N bands of rows "
+    render.add_argument("--tiles", type=_whole, default=None, metavar="N", help="render the image as N bands of rows "
                         "at once and put them together (the same image, bit for bit)")
     _cluster_arguments(render, "the tiles")
     render.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
@@ -72,7 +73,7 @@ def main(argv=None):
     explore.add_argument("scene", nargs="?", help="the scene file (TOML; default: the lecture's slide-14 spheres)")
     explore.add_argument("--host", default="127.0.0.1", help="the address to listen on (default: 127.0.0.1, "
                          "this machine only)")
-    explore.add_argument("--port", type=int, default=0, help="the port (default: a free one)")
+    explore.add_argument("--port", type=_whole, default=0, help="the port (default: a free one)")
     explore.add_argument("--no-browser", action="store_true", help="print the address, do not open a browser")
     explore.set_defaults(run=_explore)
 
@@ -91,13 +92,13 @@ def main(argv=None):
     animate = commands.add_parser("animate", help="render frames of a scene whose --set fields go from a to b, "
                                   "the camera turning by --orbit, to a video or a folder of frames")
     animate.add_argument("scene", help="the scene file (TOML)")
-    animate.add_argument("--frames", type=int, default=60, help="how many frames (default: 60)")
+    animate.add_argument("--frames", type=_whole, default=60, help="how many frames (default: 60)")
     animate.add_argument("--set", action="append", default=[], dest="settings", metavar="KEY=VALUE",
                          help="KEY=a..b: the field goes from a at the first frame to b at the last, linearly "
                          "(vectors component by component); KEY=VALUE: every frame has it")
-    animate.add_argument("--orbit", type=float, default=0.0, metavar="DEG", help="turn the camera DEG degrees about "
+    animate.add_argument("--orbit", type=_real, default=0.0, metavar="DEG", help="turn the camera DEG degrees about "
                          "its look_at around its up over the animation (360: a turntable that loops)")
-    animate.add_argument("--fps", type=float, default=30.0, help="frames a second of the video (default: 30)")
+    animate.add_argument("--fps", type=_real, default=30.0, help="frames a second of the video (default: 30)")
     animate.add_argument("-o", "--output", default=None, help="a .mp4, .webm or .gif file, or a folder (a name "
                          "without a suffix) of PNG frames (default: the scene file's name with .mp4, in the "
                          "current folder)")
@@ -123,15 +124,41 @@ def main(argv=None):
 
 class _Parser(argparse.ArgumentParser):
     """A command's parser; ``listing``, if given, returns text that its --help ends with (made
-    only when help is asked for, so that a command's start imports nothing it does not use)."""
+    only when help is asked for, so that a command's start imports nothing it does not use).
+    An argument it cannot read is one line, as a scene error (``shadelab: --frames: expected a
+    whole number, got '1e9'``), and a word that starts like a negative number (``-1G``,
+    ``-inf``) is a value, not an option."""
 
     def __init__(self, *args, listing=None, **kwargs):
         super().__init__(*args, **kwargs)
         self.listing = listing
+        self._negative_number_matcher = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
 
     def format_help(self):
         text = super().format_help()
         return text + "\n" + self.listing() if self.listing else text
+
+    def error(self, message):
+        where, colon, reason = message.partition(": ")
+        text = (where.removeprefix("argument ").split("/")[-1] + ": " + reason if where.startswith("argument ") and
+                colon else message)
+        self.exit(2, f"shadelab: {SceneError(text)}\n")
+
+
+def _whole(text):
+    """A whole number as an option gives it."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+
+
+def _real(text):
+    """A number as an option gives it (inf and nan too: the command's checks bound it)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
 
 
 def _figure_listing():
@@ -150,7 +177,7 @@ def _figure_listing():
 
 
 def _cluster_arguments(parser, work):
-    parser.add_argument("--workers", type=int, default=None, metavar="K", help=f"render {work} on a Dask cluster of "
+    parser.add_argument("--workers", type=_whole, default=None, metavar="K", help=f"render {work} on a Dask cluster of "
                         "K worker processes of this machine (default, and 1: in this process, on all the cores)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS", help=f"render {work} on the workers of the "
                         "Dask cluster at ADDRESS, as tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS, if set)")
@@ -164,19 +191,20 @@ def _warning_line(message, category, filename, lineno, file=None, line=None):
 def _bytes(text):
     """A size as a person writes it, 512M, 8G, 1.5T or a number of bytes, in bytes."""
     units = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
-    text = text.strip().upper().removesuffix("B").removesuffix("I")
-    scale = units.get(text[-1:], 1)
+    size = text.strip().upper().removesuffix("B").removesuffix("I")
+    scale = units.get(size[-1:], 1)
     try:
-        value = float(text[:-1] if text[-1:] in units else text) * scale
+        value = float(size[:-1] if size[-1:] in units else size) * scale
     except ValueError:
-        raise argparse.ArgumentTypeError("expected a size such as 512M or 8G") from None
+        raise argparse.ArgumentTypeError(f"expected a size such as 512M or 8G, got {text!r}") from None
     if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError("expected a size greater than 0, such as 512M or 8G")
+        raise argparse.ArgumentTypeError(f"expected a size greater than 0, such as 512M or 8G, got {text!r}")
     return int(value)
 
 
 def _render(args):
     _tune_process()
+    from .budget import out_of_memory
     from .image import check_output, save_aov, save_image
     from .rendering import render
     from .scene.fields import integer
@@ -197,6 +225,8 @@ def _render(args):
     _check_cluster(args)
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
     for name in [] if names == ["all"] else names:     # the files beside too, before any work
+        if not re.fullmatch(r"\w+", name):
+            raise SceneError(f"unknown term {quoted(name)} (a term is a word such as diffuse or fatt_0)", "--aov")
         check_output(_beside(output, name))
     options = dict(shading=args.shading, width=args.width, height=args.height, renderer=args.renderer,
                    samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, denoise=args.denoise,
@@ -211,6 +241,11 @@ def _render(args):
             return render_tiled(scene, args.tiles, workers=args.workers, scheduler=args.scheduler, **options, **more)
         except SceneError as error:      # a scene that cannot be rendered: its file named
             raise (error if error.source or error.field in CLUSTER_FIELDS else error.in_file(args.scene)) from None
+        except MemoryError:
+            settings = scene.render
+            raise out_of_memory(scene, args.renderer or settings.renderer, args.width or settings.width,
+                                args.height or settings.height, bool(more) or bool(args.denoise)).in_file(
+                                    args.scene) from None
 
     if not names:
         save_image(rendered(), output)
@@ -272,14 +307,14 @@ def _sweep(args):
 
 def _animate(args):
     _tune_process()
-    from .scale.animate import MAX_FPS, MAX_FRAMES, animate
-    from .scale.params import animation_values
+    from .scale.animate import MAX_FPS, MAX_ORBIT, MIN_FPS, animate
+    from .scale.params import MAX_FRAMES, animation_values
     from .scene.fields import integer, number
 
     _check_cluster(args)
     integer(args.frames, "--frames", 1, MAX_FRAMES)
-    number(args.orbit, "--orbit")
-    number(args.fps, "--fps", 0, MAX_FPS, low_open=True)
+    number(args.orbit, "--orbit", -MAX_ORBIT, MAX_ORBIT)
+    number(args.fps, "--fps", MIN_FPS, MAX_FPS)
     output = args.output or Path(Path(args.scene).stem + ".mp4")
     animate(args.scene, _set_values(args, animation_values), frames=args.frames, orbit=args.orbit, fps=args.fps,
             output=output, workers=args.workers, scheduler=args.scheduler, force=args.force, progress=not args.quiet)

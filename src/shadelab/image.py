@@ -239,6 +239,29 @@ def replace_file(path, write):
         raise
 
 
+def append_file(path, data):
+    """Append the bytes ``data`` to the file ``path`` (made where missing) in one write; on
+    any failure cut the file back to its length before, so that it holds all of ``data`` or
+    none of it."""
+    try:
+        handle = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    except OSError as error:
+        raise _cannot(path, error) from None
+    try:
+        length = os.fstat(handle).st_size
+        try:
+            if os.write(handle, data) != len(data):
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.ftruncate(handle, length)
+            raise
+    except OSError as error:
+        raise _cannot(path, error) from None
+    finally:
+        os.close(handle)
+
+
 def _create_beside(path):
     """(fd, path) of a new empty file in ``path``'s folder, ``.NAME.XXXXXXXX.part`` with NAME
     the first 16 characters of ``path``'s (so that any name that fits leaves room for it),

@@ -23,12 +23,13 @@ from ..scene.edit import field_value, with_field
 from ..scene.fields import SceneError, integer, number
 from .cluster import check
 from .folder import FrameFolder
-from .params import Span, is_whole, plain, span
+from .params import MAX_FRAMES, Span, is_whole, plain, span
 from .sweep import SIZE_KEYS, Frames, Sweep, in_file, opened
 
 VIDEOS = {".mp4": "libx264", ".webm": "libvpx-vp9", ".gif": None}
-MAX_FRAMES = 1_000_000
 MAX_FPS = 1000
+MIN_FPS = 0.01      # a frame every 100 s (ffmpeg takes fps to 6 decimals, a GIF a frame's 655.35 s at most)
+MAX_ORBIT = 360 * MAX_FRAMES    # degrees: a turn a frame at the most frames (f x orbit stays finite)
 ORBIT = "orbit"     # the key of the camera's turn, in degrees, in a frame's values
 
 
@@ -40,15 +41,16 @@ def animate(scene, values=None, *, frames=60, orbit=0.0, fps=30, output=None, cl
     degrees over them. Returns a Sweep (its one axis "frame"; with an orbit each frame's values
     include "orbit", the degrees the camera has turned at it).
 
-    ``output``: a .mp4, .webm or .gif file (at ``fps`` frames a second), or a folder of PNG
+    ``output``: a .mp4, .webm or .gif file (at ``fps`` frames a second, MIN_FPS to MAX_FPS),
+    ``orbit`` at most MAX_ORBIT degrees either way, or a folder of PNG
     frames with frames.csv (run again, the frames there for the same scene and values are
     kept, unless ``force``); None keeps the frames in the Sweep only. ``client``, ``workers``
     and ``scheduler`` say where the frames render, as for ``sweep``.
     """
     scene, base, source = opened(scene)
     count = integer(frames, "frames", 1, MAX_FRAMES)
-    orbit = number(orbit, "orbit")
-    fps = number(fps, "fps", 0, MAX_FPS, low_open=True)
+    orbit = number(orbit, "orbit", -MAX_ORBIT, MAX_ORBIT)
+    fps = number(fps, "fps", MIN_FPS, MAX_FPS)
     video = _video(output)
     spans, params, scenes, edits = {}, [], [], []
     try:
@@ -112,13 +114,17 @@ def save_video(pixels, path, fps):
     height, width = pixels[0].shape[:2]
     with tempfile.TemporaryDirectory(prefix="shadelab-") as folder:
         encoded = Path(folder, "video" + suffix)
-        writer = imageio_ffmpeg.write_frames(str(encoded), (width, height), fps=fps, codec=VIDEOS[suffix],
-                                             quality=8, macro_block_size=2, ffmpeg_log_level="error")
-        writer.send(None)
-        for frame in pixels:
-            writer.send(frame)
-        writer.close()
-        with open(encoded, "rb") as source:
+        try:
+            writer = imageio_ffmpeg.write_frames(str(encoded), (width, height), fps=fps, codec=VIDEOS[suffix],
+                                                 quality=8, macro_block_size=2, ffmpeg_log_level="quiet")
+            writer.send(None)
+            for frame in pixels:
+                writer.send(frame)
+            writer.close()
+            source = open(encoded, "rb")
+        except (OSError, RuntimeError) as error:
+            raise SceneError(f'ffmpeg could not write "{path}": {error}', "output") from None
+        with source:
             replace_file(path, lambda stream: shutil.copyfileobj(source, stream))
     return path
 

@@ -3,8 +3,9 @@ the frame's number, then one column per key), and ``frames.jsonl``, the record o
 written: one line per frame once its file is in place (its file, the hash of its scene, its
 values, the version of shadelab that rendered it).
 
-Each file is written beside its name and renamed over it, so the folder holds only complete
-frames whatever stops the run. Run again, the frames whose file is there and whose record
+Each file is written beside its name and renamed over it, and each record appended whole or
+not at all, so the folder holds only complete frames and records whatever stops the run (a
+full disk too: a frame without its record is rendered again). Run again, the frames whose file is there and whose record
 names the same scene, values and version are kept; the others are rendered. Before the first
 frame is written, the records that no longer hold are dropped, so a record never speaks for a
 file that another run has replaced.
@@ -16,7 +17,7 @@ import json
 from pathlib import Path
 
 from .. import __version__
-from ..image import output_folder, replace_file
+from ..image import append_file, output_folder, replace_file
 from .params import label
 
 RECORDS = "frames.jsonl"
@@ -68,8 +69,7 @@ class FrameFolder:
         self.flush()
         path = self.path(index)
         replace_file(path, lambda stream: stream.write(png))
-        with open(self.folder / RECORDS, "a", encoding="utf-8") as records:
-            records.write(_record(path.name, digest, params))
+        append_file(self.folder / RECORDS, _record(path.name, digest, params).encode())
 
     def _records(self):
         """The record lines on disk, complete ones only (a line cut short by a stop is not one)."""

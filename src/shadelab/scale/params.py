@@ -17,9 +17,11 @@ from dataclasses import dataclass
 from numbers import Real
 
 from ..scene.fields import SceneError, quoted
+from ..scene.file import _check_nesting
 
 RANGE = "a:b:k, k evenly spaced values from a to b"
 DIGITS = 12      # significant digits of a range's values
+MAX_FRAMES = 1_000_000      # the most frames of a sweep (values combined) or an animation
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,8 @@ def parse_setting(text):
     values = []
     for item in items:
         values.extend(_range(item, key) if _split(item, ":")[1:] else [_value(item, key)])
+        if len(values) > MAX_FRAMES:
+            raise SceneError(f"more than {MAX_FRAMES:,} values", key)
     return Setting(key, values=values)
 
 
@@ -141,12 +145,25 @@ def _split(text, separator):
     return parts + [text[start:]]
 
 
+def _toml(text, key):
+    """The TOML value ``text``, its nesting bounded as a scene file's is (tomllib recurses
+    once per level); a SceneError naming ``key`` where it nests too deep."""
+    try:
+        _check_nesting(f"value = {text}")
+    except SceneError as error:
+        raise SceneError(error.reason, key) from None
+    return tomllib.loads(f"value = {text}")["value"]
+
+
+
 def _value(text, key):
     """One value: TOML's, else a bare word (a string)."""
     text = text.strip()
     try:
-        return tomllib.loads(f"value = {text}")["value"]
-    except tomllib.TOMLDecodeError:
+        return _toml(text, key)
+    except SceneError:
+        raise
+    except ValueError:       # TOMLDecodeError, or an integer of more digits than Python converts
         if text[:1] in "[{\"'":
             raise SceneError(f"malformed value {quoted(text)} (expected a value as a scene file writes it)",
                              key) from None
@@ -169,9 +186,9 @@ def _range(text, key):
     start, end, count = (_value(part, key) for part in parts)
     if not (_numeric(start) and _numeric(end) and _same_shape(start, end)):
         raise malformed
-    if isinstance(count, bool) or not isinstance(count, int) or count < 2:
+    if isinstance(count, bool) or not isinstance(count, int) or not 2 <= count <= MAX_FRAMES:
         raise SceneError(f"malformed range {quoted(text.strip())} (k, the number of values, must be a whole number "
-                         f"of at least 2)", key)
+                         f"from 2 to {MAX_FRAMES:,})", key)
     return [_map(lambda a, b, i=i: _even(a, b, i, count), start, end) for i in range(count)]
 
 
@@ -187,10 +204,10 @@ def _span(text, key):
     parts = _split(text, "..")
     if len(parts) == 1:
         return None
-    first = _quiet_value(parts[0])
+    first = _quiet_value(parts[0], key)
     if not _numeric(first):
         return None
-    return span(first, _quiet_value("..".join(parts[1:])) if len(parts) == 2 else None, key, text.strip())
+    return span(first, _quiet_value("..".join(parts[1:]), key) if len(parts) == 2 else None, key, text.strip())
 
 
 def span(start, end, key, text=None):
@@ -203,10 +220,12 @@ def span(start, end, key, text=None):
     return Span(start, end)
 
 
-def _quiet_value(text):
+def _quiet_value(text, key):
     try:
-        return tomllib.loads(f"value = {text.strip()}")["value"]
-    except tomllib.TOMLDecodeError:
+        return _toml(text.strip(), key)
+    except SceneError:
+        raise
+    except ValueError:       # TOMLDecodeError, or an integer of more digits than Python converts
         return None
 
 

@@ -29,7 +29,7 @@ from ..scene.file import load_scene
 from . import jobs
 from .cluster import Lost, check, connect, on_dask, results
 from .folder import FrameFolder
-from .params import label, plain
+from .params import MAX_FRAMES, label, plain
 from .sheet import columns_for, frame_width, labelled_grid, shrunk
 
 SIZE_KEYS = ("render.width", "render.height")      # one value each: the frames share one size
@@ -149,6 +149,12 @@ def sweep(scene, values, *, client=None, workers=None, scheduler=None, output=No
             raise in_file(SceneError("no values given", key), source)
         if key in SIZE_KEYS and len(options) > 1:
             raise in_file(SceneError("the frames of a sweep share one size: give it one value", key), source)
+    count = 1
+    for key, options in zip(keys, lists):
+        count *= len(options)
+        if count > MAX_FRAMES:
+            raise in_file(SceneError(f"the values combined make at least {count:,} frames, more than the "
+                                     f"{MAX_FRAMES:,} a sweep renders", key), source)
     scenes = [scene]
     try:
         for key, options in zip(keys, lists):

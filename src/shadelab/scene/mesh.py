@@ -139,6 +139,8 @@ def load_mesh(path):
         raise SceneError(f"cannot read mesh file {quoted(path)}: {error}", "path") from None
     if not found:
         raise SceneError(f"mesh file {quoted(path)} does not exist", "path")
+    if path.suffix.lower() == ".stl":
+        _check_stl(path)
     try:
         with np.errstate(all="ignore"):     # what it computes from bad numbers is checked below
             loaded = trimesh.load(str(path), process=False, force="scene")
@@ -177,6 +179,33 @@ def load_mesh(path):
     group_array = np.concatenate(groups)
     return Mesh(vertices, faces, normals, _is_closed(vertices, faces),
                 group_array if materials else None, tuple(materials))
+
+
+STL_HEADER = 84        # a binary STL: 80 bytes, the triangle count (uint32), then 50 bytes a triangle
+STL_TRIANGLE = 50
+
+
+def _check_stl(path):
+    """SceneError naming the STL file ``path`` where it is neither a binary STL whose size
+    is 84 + 50 n for its count n, nor text (an ASCII STL starts with ``solid``, and has no NUL
+    byte)."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as stream:
+            start = stream.read(4096)
+    except OSError as error:
+        raise SceneError(f"cannot read mesh file {quoted(path)}: {(error.strerror or 'unreadable').lower()}",
+                         "path") from None
+    count = int.from_bytes(start[80:84], "little") if size >= STL_HEADER else None
+    if count is not None and size == STL_HEADER + STL_TRIANGLE * count:
+        return
+    if start.lstrip().startswith(b"solid") and b"\0" not in start:
+        return
+    if count is None:
+        raise SceneError(f"mesh file {quoted(path)} is not an STL: {size} bytes, shorter than a binary STL's "
+                         f"{STL_HEADER}-byte header, and not text", "path")
+    raise SceneError(f"mesh file {quoted(path)} is not a whole binary STL: its header counts {count:,} triangles, "
+                     f"{STL_HEADER + STL_TRIANGLE * count:,} bytes, but it has {size:,}", "path")
 
 
 def _file_material(geometry):
