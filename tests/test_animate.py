@@ -79,8 +79,8 @@ def test_a_folder_of_frames_with_their_values(capsys, tmp_path, spheres):
                                        "one value"),
     (["--frames", "0"], "--frames: must be between 1 and 1000000, got 0"),
     (["--orbit", "inf"], "--orbit: expected a finite number, got inf"),
-    (["--fps", "-5"], "--fps: must be greater than 0 and at most 1000, got -5"),
-    (["--fps", "0"], "--fps: must be greater than 0 and at most 1000, got 0"),
+    (["--fps", "-5"], "--fps: must be between 0.01 and 1000, got -5"),
+    (["--fps", "0"], "--fps: must be between 0.01 and 1000, got 0"),
     (["-o", "{tmp}/n.avi"], 'output: cannot write "{tmp}/n.avi": an animation is written as .mp4, .webm, .gif or to a '
                             "folder (a name without a suffix) of PNG frames"),
 ])

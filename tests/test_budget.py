@@ -64,7 +64,7 @@ def test_the_command_line_refuses_with_one_line_and_takes_max_memory(capsys, tmp
     with pytest.raises(SystemExit) as stopped:
         main(["render", str(scene), "-o", str(output), "--max-memory", "lots"])
     assert stopped.value.code == 2
-    assert "argument --max-memory: expected a size such as 512M or 8G" in capsys.readouterr().err
+    assert capsys.readouterr().err == "shadelab: --max-memory: expected a size such as 512M or 8G, got 'lots'\n"
 
 
 def test_without_a_limit_the_machines_free_memory_is_the_limit(monkeypatch):

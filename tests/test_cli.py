@@ -158,3 +158,153 @@ def test_quiet_writes_nothing_even_a_warning(tmp_path):
     assert loud.returncode == 0 and "warning" in loud.stderr, loud.stderr
     quiet = subprocess.run(command + ["-q"], capture_output=True, text=True)
     assert (quiet.returncode, quiet.stdout, quiet.stderr) == (0, "", "")
+
+
+def _refused(capsys, *arguments):
+    """(exit status, stderr) of ``shadelab ARGUMENTS`` that argparse refuses (it exits)."""
+    with pytest.raises(SystemExit) as stop:
+        main(list(map(str, arguments)))
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    return stop.value.code, captured.err
+
+
+@pytest.mark.parametrize("command, arguments, message", [
+    ("animate", ["--frames", "1e9"], "--frames: expected a whole number, got '1e9'"),
+    ("render", ["--tiles", "1e3"], "--tiles: expected a whole number, got '1e3'"),
+    ("render", ["--samples", "1.5"], "--samples: expected a whole number, got '1.5'"),
+    ("render", ["--max-memory", "0"], "--max-memory: expected a size greater than 0, such as 512M or 8G, got '0'"),
+    ("render", ["--max-memory", "nan"], "--max-memory: expected a size greater than 0, such as 512M or 8G, got 'nan'"),
+    ("render", ["--max-memory", "1e400"], "--max-memory: expected a size greater than 0, such as 512M or 8G, "
+                                          "got '1e400'"),
+    ("render", ["--max-memory", ""], "--max-memory: expected a size such as 512M or 8G, got ''"),
+    ("render", ["--max-memory", "8Q"], "--max-memory: expected a size such as 512M or 8G, got '8Q'"),
+    ("render", ["--max-memory", "-1G"], "--max-memory: expected a size greater than 0, such as 512M or 8G, got '-1G'"),
+    ("animate", ["--orbit", "abc"], "--orbit: expected a number, got 'abc'"),
+    ("render", ["--shading", "toon"], "--shading: invalid choice: 'toon' (choose from 'flat', 'gouraud', 'phong')"),
+    ("render", ["--nope"], "unrecognized arguments: --nope"),
+])
+def test_an_argument_argparse_refuses_is_one_line_and_exit_2(capsys, tmp_path, spheres, command, arguments, message):
+    status, err = _refused(capsys, command, spheres, *arguments, "-o", tmp_path / "x.gif")
+    assert (status, err) == (2, f"shadelab: {message}\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_missing_argument_is_one_line(capsys):
+    assert _refused(capsys, "render") == (2, "shadelab: the following arguments are required: scene\n")
+
+
+@pytest.mark.parametrize("value, message", [
+    ("-inf", "--orbit: expected a finite number, got -inf"),
+    ("1e308", "--orbit: must be between -360000000 and 360000000, got 1e+308"),
+    ("-1e308", "--orbit: must be between -360000000 and 360000000, got -1e+308"),
+])
+def test_an_orbit_too_large_or_negative_infinite_is_a_value_refused_in_one_line(capsys, tmp_path, spheres, value,
+                                                                                 message):
+    status, out, err = run(capsys, "animate", spheres, "--frames", 3, "--orbit", value, "-o", tmp_path / "o.gif")
+    assert (status, out, err) == (2, "", f"shadelab: {message}\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4", ".webm"])
+@pytest.mark.parametrize("fps", ["0.001", "1e-9", "0.0099"])
+def test_a_tiny_fps_is_refused_before_any_frame(capsys, tmp_path, spheres, suffix, fps):
+    status, out, err = run(capsys, "animate", spheres, "--frames", 3, "--fps", fps, "-o", tmp_path / f"f{suffix}")
+    assert (status, out, err) == (2, "", f"shadelab: --fps: must be between 0.01 and 1000, got {float(fps):g}\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_smallest_fps_makes_a_gif_whose_frames_last_100_s(capsys, tmp_path, spheres):
+    output = tmp_path / "slow.gif"
+    status, _, err = run(capsys, "animate", spheres, "--frames", 2, "--fps", "0.01", "--set", "ambient.intensity=0..1",
+                         "--set", "render.width=8",
+                         "--set", "render.height=4", "-o", output, "-q")
+    assert status == 0, err
+    with Image.open(output) as gif:
+        assert [gif.seek(k) or gif.info["duration"] for k in range(gif.n_frames)] == [100_000, 100_000]
+
+
+@pytest.mark.parametrize("name", ["../../x", "a/b", "a\\b", ".", "x y"])
+def test_a_path_in_an_aov_name_is_an_unknown_term(capsys, tmp_path, spheres, name):
+    status, out, err = run(capsys, "render", spheres, "-o", tmp_path / "x.png", "--aov", f"diffuse,{name}")
+    assert (status, out) == (2, "")
+    assert err == f'shadelab: --aov: unknown term "{name.replace(chr(92), chr(92) * 2)}" (a term is a word such as ' \
+                  "diffuse or fatt_0)\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+DEEP = "[" * 496 + "0.5" + "]" * 496
+TABLE = "{a = " * 40 + "1" + "}" * 40
+
+
+@pytest.mark.parametrize("command, value", [
+    ("sweep", DEEP), ("sweep", TABLE), ("sweep", f"{DEEP}:{DEEP}:3"), ("sweep", f"0.1,{DEEP}"),
+    ("animate", f"0..{DEEP}"), ("animate", f"{DEEP}..1"), ("animate", DEEP),
+])
+def test_a_set_value_nested_deeper_than_a_scene_file_may_is_one_line(capsys, tmp_path, spheres, command, value):
+    status, out, err = run(capsys, command, spheres, "--set", f"materials.left.ks={value}", "-o", tmp_path / "o")
+    assert (status, out) == (2, "")
+    assert err == f"shadelab: {spheres}: materials.left.ks: arrays and inline tables nested more than 32 deep\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_set_value_as_deep_as_a_scene_file_may_is_read(capsys, tmp_path, spheres):
+    from shadelab.scale.params import parse_setting
+    from shadelab.scene.file import MAX_NESTING
+
+    assert parse_setting("a.b=" + "[" * MAX_NESTING + "]" * MAX_NESTING).values[0] is not None
+
+
+@pytest.mark.parametrize("settings, message", [
+    (["materials.left.ks=0:1:1000000000"], 'materials.left.ks: malformed range "0:1:1000000000" (k, the number of '
+                                          "values, must be a whole number from 2 to 1,000,000)"),
+    ([f"materials.left.ks=0:1:{2 ** 63 - 1}"], f'materials.left.ks: malformed range "0:1:{2 ** 63 - 1}" (k, the '
+                                              "number of values, must be a whole number from 2 to 1,000,000)"),
+    (["materials.left.ks=" + ",".join(["0:1:600000"] * 2)], "materials.left.ks: more than 1,000,000 values"),
+    (["materials.left.ks=0:1:1000", "materials.left.n=1:100:1001"],
+     "materials.left.n: the values combined make at least 1,001,000 frames, more than the 1,000,000 a sweep renders"),
+])
+def test_a_sweep_of_more_frames_than_the_cap_is_refused_before_any_is_built(capsys, tmp_path, spheres, settings,
+                                                                            message):
+    arguments = [part for setting in settings for part in ("--set", setting)]
+    status, out, err = run(capsys, "sweep", spheres, *arguments, "-o", tmp_path / "s")
+    assert (status, out, err) == (2, "", f"shadelab: {spheres}: {message}\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["sweep", "animate"])
+def test_a_full_disk_while_recording_a_frame_is_one_line_and_leaves_whole_records(capsys, tmp_path, spheres,
+                                                                                 monkeypatch, command):
+    import errno
+    import json
+    import os
+
+    real = os.write
+    written = []
+
+    def write(handle, data):          # the disk fills at the second record, after a part of it
+        if os.readlink(f"/proc/self/fd/{handle}").endswith("frames.jsonl") and b'"file"' in bytes(data):
+            written.append(data)
+            if len(written) == 2:
+                real(handle, bytes(data)[:20])
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(handle, data)
+
+    monkeypatch.setattr(os, "write", write)
+    output = tmp_path / "frames"
+    values = "materials.left.ks=0.1,0.2,0.3" if command == "sweep" else "materials.left.ks=0.1..0.3"
+    status, out, err = run(capsys, command, spheres, "--set", values, "--set", "render.width=8",
+                           "--set", "render.height=4", "--frames" if command == "animate" else "--force",
+                           *(["3"] if command == "animate" else []), "-o", output)
+    assert (status, out) == (2, "")
+    assert err == f'shadelab: output: cannot write "{output / "frames.jsonl"}": no space left on device\n'
+    lines = (output / "frames.jsonl").read_text().splitlines(keepends=True)
+    assert [json.loads(line)["file"] for line in lines] == ["frame_0000.png"]
+    monkeypatch.setattr(os, "write", real)       # room again: the frame without its record is rendered again
+    status, _, err = run(capsys, command, spheres, "--set", values, "--set", "render.width=8",
+                         "--set", "render.height=4", *(["--frames", "3"] if command == "animate" else []),
+                         "-o", output, "-q")
+    assert status == 0, err
+    records = [json.loads(line)["file"] for line in (output / "frames.jsonl").read_text().splitlines()]
+    assert records == ["frame_0000.png", "frame_0001.png", "frame_0002.png"]
+    assert not [p for p in output.iterdir() if p.name.endswith(".part")]
