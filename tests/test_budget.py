@@ -1,5 +1,6 @@
 """A render's memory, estimated before it starts, and the refusal of what does not fit."""
 
+import re
 import tracemalloc
 
 import numpy as np
@@ -107,3 +108,70 @@ def test_the_tracers_exact_spheres_and_planes_hold_no_triangles():
     scene = shadelab.Scene(objects=[shadelab.Sphere(subdivisions=8), shadelab.Plane(subdivisions=1024)])
     assert [part[1] for part in budget.estimate(scene, "raytrace", 64, 48)] == ["render.width", "render.width"]
     assert budget.estimate(scene, "raster", 64, 48)[0][1] == "objects[1]"
+
+
+LIMITED = """
+import resource, sys
+from shadelab.cli import main
+_, hard = resource.getrlimit(resource.RLIMIT_AS)
+resource.setrlimit(resource.RLIMIT_AS, ({limit}, hard))
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def _under_an_address_space_limit(tmp_path, *arguments, room=1 << 30):
+    """``shadelab ARGUMENTS`` in a process whose RLIMIT_AS leaves it ``room`` bytes more than
+    it holds at the start: (exit status, stdout, stderr)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    source = str(Path(shadelab.__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([source, os.environ.get("PYTHONPATH", "")])}
+    start = subprocess.run([sys.executable, "-c", "from shadelab import budget; print(budget._fields("
+                            "'/proc/self/status')['VmSize'])"], capture_output=True, text=True, check=True, env=env)
+    limit = int(start.stdout) * 2 + room      # the command imports more than the probe: room either way
+    done = subprocess.run([sys.executable, "-c", LIMITED.format(limit=limit), *map(str, arguments)],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=300, env=env)
+    return done.returncode, done.stdout, done.stderr
+
+
+def test_an_address_space_limit_is_the_memory_free(tmp_path):
+    scene = tmp_path / "big.toml"
+    scene.write_text('[render]\nwidth = 16384\nheight = 16384\n[[objects]]\ntype = "sphere"\n')
+    status, out, err = _under_an_address_space_limit(tmp_path, "render", scene, "-o", tmp_path / "big.png")
+    assert (status, out) == (2, ""), err
+    assert re.fullmatch(rf"shadelab: {re.escape(str(scene))}: render\.width: the render needs about 12,290 MiB "
+                        r"\(16384 x 16384 pixels: 12,288 MiB\), more than the [\d,]+ MiB free \(--max-memory to "
+                        r"allow more\)\n", err), err
+    free = int(re.search(r"more than the ([\d,]+) MiB free", err).group(1).replace(",", ""))
+    assert free < 4096
+    assert not (tmp_path / "big.png").exists()
+
+
+def test_a_memory_error_all_the_same_is_one_line_naming_the_field(tmp_path):
+    scene = tmp_path / "big.toml"
+    scene.write_text('[render]\nwidth = 16384\nheight = 16384\n[[objects]]\ntype = "sphere"\n')
+    status, out, err = _under_an_address_space_limit(tmp_path, "render", scene, "-o", tmp_path / "big.png",
+                                                     "--max-memory", "1T", "-q")
+    assert (status, out, err) == (2, "", f"shadelab: {scene}: render.width: the render ran out of memory (16384 x "
+                                         "16384 pixels: about 12,288 MiB)\n")
+    assert not (tmp_path / "big.png").exists()
+
+
+def test_the_least_of_the_limits_is_the_memory_free(monkeypatch):
+    import resource
+
+    monkeypatch.setattr(budget, "_fields", lambda path: {"MemAvailable": 8 << 30, "VmSize": 3 << 30,
+                                                          "VmData": 1 << 30})
+    limits = {resource.RLIMIT_AS: (4 << 30, resource.RLIM_INFINITY),
+              resource.RLIMIT_DATA: (resource.RLIM_INFINITY, resource.RLIM_INFINITY)}
+    monkeypatch.setattr(resource, "getrlimit", limits.__getitem__)
+    monkeypatch.setattr(budget, "_cgroup_room", lambda: None)
+    assert budget.available_memory() == 1 << 30                 # RLIMIT_AS less VmSize
+    limits[resource.RLIMIT_DATA] = (1 << 29, resource.RLIM_INFINITY)
+    assert budget.available_memory() == 0                       # RLIMIT_DATA less VmData, at least 0
+    limits[resource.RLIMIT_DATA] = (resource.RLIM_INFINITY, resource.RLIM_INFINITY)
+    monkeypatch.setattr(budget, "_cgroup_room", lambda: 1 << 20)
+    assert budget.available_memory() == 1 << 20                 # memory.max less memory.current
