@@ -199,3 +199,29 @@ def test_a_given_mesh_is_checked_too():
     mesh = shadelab.Mesh(np.array(TRIANGLE, float), np.array([[0, 1, 2 ** 31 - 1]]), np.zeros((3, 3)))
     with pytest.raises(shadelab.SceneError, match=r"^mesh: face 0 indexes vertex 2147483647, but there are 3"):
         shadelab.MeshObject(mesh=mesh)
+
+
+def _binary_stl(count, triangles):
+    """A binary STL whose header counts ``count`` triangles and which holds ``triangles``."""
+    return b"\0" * 80 + count.to_bytes(4, "little") + b"\0" * (50 * triangles)
+
+
+@pytest.mark.parametrize("data, reason", [
+    (_binary_stl(2 ** 32 - 1, 1), "is not a whole binary STL: its header counts 4,294,967,295 triangles, "
+                                  "214,748,364,834 bytes, but it has 134"),
+    (_binary_stl(3, 2), "is not a whole binary STL: its header counts 3 triangles, 234 bytes, but it has 184"),
+    (_binary_stl(1, 1)[:40], "is not an STL: 40 bytes, shorter than a binary STL's 84-byte header, and not text"),
+])
+def test_an_stl_with_a_huge_or_truncated_triangle_count_is_named(tmp_path, data, reason):
+    path = tmp_path / "cut.stl"
+    path.write_bytes(data)
+    with pytest.raises(shadelab.SceneError) as error:
+        load_mesh(path)
+    assert str(error.value) == f'path: mesh file "{path}" {reason}'
+
+
+def test_an_stl_whose_header_starts_with_solid_is_read_as_binary(tmp_path):
+    data = trimesh.creation.box().export(file_type="stl")
+    path = tmp_path / "box.stl"
+    path.write_bytes(b"solid made by a tool".ljust(80, b" ") + data[80:])
+    assert len(load_mesh(path).faces) == 12

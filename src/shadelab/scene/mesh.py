@@ -199,8 +199,8 @@ def _check_stl(path):
     count = int.from_bytes(start[80:84], "little") if size >= STL_HEADER else None
     if count is not None and size == STL_HEADER + STL_TRIANGLE * count:
         return
-    if start.lstrip().startswith(b"solid") and b"\0" not in start:
-        return
+    if not start.strip() or start.lstrip().startswith(b"solid") and b"\0" not in start:
+        return                          # text, or empty: trimesh reads it, or finds no triangles
     if count is None:
         raise SceneError(f"mesh file {quoted(path)} is not an STL: {size} bytes, shorter than a binary STL's "
                          f"{STL_HEADER}-byte header, and not text", "path")
