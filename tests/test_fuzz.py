@@ -264,3 +264,60 @@ def test_a_mutated_mesh_file_is_refused_in_one_line_or_renders_finitely(mesh_fol
             _renders_finitely(scene)
             event("rendered")
     assert not caught, [str(w.message) for w in caught]
+
+
+# --- command-line values: --set, --orbit, --fps, --aov ---------------------------------------------
+
+KEYS = ["materials.left.ks", "materials.left.n", "lights[0].intensity", "camera.position", "render.shading",
+        "objects[0].radius"]
+COUNTS = [2, 3, 0, 1, -1, 1.5, 10 ** 7, 2 ** 63 - 1, "x"]
+numbers = st.sampled_from(EXTREMES).map(_inline)
+set_values = st.one_of(
+    st.builds(_inline, values),
+    st.lists(st.builds(_inline, values), min_size=1, max_size=3).map(",".join),
+    st.tuples(numbers, numbers, st.sampled_from(COUNTS)).map(lambda t: f"{t[0]}:{t[1]}:{t[2]}"),
+    st.tuples(st.builds(_inline, values), st.builds(_inline, values)).map(lambda t: f"{t[0]}..{t[1]}"),
+)
+options = st.one_of(
+    st.tuples(st.just("--set"), st.tuples(st.sampled_from(KEYS), set_values).map("=".join)),
+    st.tuples(st.just("--orbit"), numbers | texts),
+    st.tuples(st.just("--fps"), numbers | texts),
+    st.tuples(st.just("--aov"), texts | st.sampled_from(["diffuse", "../../x", "a/b", "all", "fatt_0,/"])),
+)
+TINY = {"render": ["--width", "4", "--height", "3"],
+        "sweep": ["--set", "render.width=4", "--set", "render.height=3"],
+        "animate": ["--frames", "2", "--set", "render.width=4", "--set", "render.height=3"]}
+TAKES = {"render": {"--aov"}, "sweep": {"--set"}, "animate": {"--set", "--orbit", "--fps"}}
+
+
+@pytest.fixture(scope="module")
+def output_folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("outputs")
+
+
+@settings(FUZZ, max_examples=200)
+@given(command=st.sampled_from(sorted(TINY)), chosen=st.lists(options, min_size=1, max_size=3))
+def test_a_hostile_command_line_value_is_refused_in_one_line_or_renders(output_folder, command, chosen):
+    import contextlib
+    import io
+
+    from shadelab.cli import main
+
+    arguments = [part for option, value in chosen if option in TAKES[command] for part in (option, value)]
+    output = output_folder / ("out.png" if command == "render" else "out.gif" if command == "animate" else "out")
+    where = [] if command == "render" else ["--workers", "1"]
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            status = main([command, str(EXAMPLES / "slide14_specular_n.toml"), *arguments, *TINY[command],
+                           "-o", str(output), *where, "-q"])
+        except SystemExit as stop:          # argparse's own refusals
+            status = stop.code
+    err = err.getvalue()
+    assert status in (0, 2), err
+    if status == 2:
+        assert err.startswith("shadelab: ") and err.count("\n") == 1 and err[:-1].isprintable(), err
+        event("refused")
+    else:
+        assert err == ""
+        event("rendered")
