@@ -308,3 +308,14 @@ def test_a_full_disk_while_recording_a_frame_is_one_line_and_leaves_whole_record
     records = [json.loads(line)["file"] for line in (output / "frames.jsonl").read_text().splitlines()]
     assert records == ["frame_0000.png", "frame_0001.png", "frame_0002.png"]
     assert not [p for p in output.iterdir() if p.name.endswith(".part")]
+
+
+def test_denoise_without_pyoidn_is_refused_before_the_render(capsys, tmp_path, spheres, monkeypatch):
+    import shadelab.rendering
+
+    monkeypatch.setitem(sys.modules, "pyoidn", None)         # not installed
+    monkeypatch.setattr(shadelab.rendering, "render", lambda *a, **k: pytest.fail("rendered before the check"))
+    status, out, err = run(capsys, "render", spheres, "--renderer", "pathtrace", "--denoise", "-o", tmp_path / "d.png")
+    assert (status, out, err) == (2, "", 'shadelab: denoise: denoising needs Intel Open Image Denoise: pip install '
+                                         '"shadelab[denoise]"\n')
+    assert list(tmp_path.iterdir()) == []

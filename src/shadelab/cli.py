@@ -223,6 +223,10 @@ def _render(args):
         raise SceneError("render the image in --tiles to render it on workers", "--workers" if args.workers else
                          "--scheduler")
     _check_cluster(args)
+    if args.denoise or args.denoise is None and scene.render.denoise:     # before a path trace of minutes
+        from .denoise import denoiser
+
+        denoiser()
     names = [n.strip() for n in args.aov.split(",") if n.strip()]
     for name in [] if names == ["all"] else names:     # the files beside too, before any work
         if not re.fullmatch(r"\w+", name):
