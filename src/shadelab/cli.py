@@ -19,6 +19,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from . import __version__  # noqa: E402 (after the environment it reads)
 from .process import tune_process as _tune_process  # noqa: E402
 from .scene.fields import SceneError, quoted  # noqa: E402
+from .scale.params import MAX_FRAMES  # noqa: E402
 from .scene.scene import MAX_SIZE, RENDERERS, SHADING_MODES  # noqa: E402
 
 AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX (their float values in .exr "
@@ -28,7 +29,8 @@ AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX 
             "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all")
 SET_HELP = ("KEY=VALUES: a field by its path (materials.NAME.ks, lights[0].intensity, camera.position, "
             "render.shading, ...) and its values: a,b,c, or a:b:k for k evenly spaced values from a to b (vectors "
-            "component by component); each value as a scene file writes it, or a bare word; repeat for more keys")
+            "component by component); each value as a scene file writes it, or a bare word; repeat for more keys "
+            f"(at most {MAX_FRAMES:,} frames in all)")
 QUIET_HELP = "print nothing (no progress, paths or warnings), only an error that stops the command"
 CLUSTER_FIELDS = ("workers", "scheduler")      # errors of where the work runs, not of the scene file
 
@@ -312,7 +314,7 @@ def _sweep(args):
 def _animate(args):
     _tune_process()
     from .scale.animate import MAX_FPS, MAX_ORBIT, MIN_FPS, animate
-    from .scale.params import MAX_FRAMES, animation_values
+    from .scale.params import animation_values
     from .scene.fields import integer, number
 
     _check_cluster(args)
