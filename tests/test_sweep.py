@@ -588,3 +588,33 @@ def test_a_sweep_of_one_key_captions_each_frame_and_shows_in_a_notebook(spheres)
     assert (layout.columns, layout.captions, layout.title) == (3, ["n = 1", "n = 5", "n = 40"], "materials.left.n")
     png = result._repr_png_()
     assert png.startswith(b"\x89PNG") and Image.open(__import__("io").BytesIO(png)).size == result.contact_sheet().size
+
+
+class _Started(Exception):
+    """Raised where the frames would start to render."""
+
+
+@pytest.mark.parametrize("command", ["sweep", "animate"])
+def test_the_frames_take_no_memory_before_they_render(spheres, monkeypatch, command):
+    import tracemalloc
+
+    from shadelab.scale import sweep as sweeping
+
+    def started(frames, *args):
+        assert frames.params[-1] is not None
+        raise _Started(tracemalloc.get_traced_memory()[1])
+
+    monkeypatch.setattr(sweeping.Frames, "render", started)
+    peaks = []
+    for count in (100, 2_000):
+        tracemalloc.start()
+        with pytest.raises(_Started) as stop:
+            if command == "sweep":
+                shadelab.sweep(spheres, {"materials.left.ks": [k / count for k in range(count)]}, progress=False)
+            else:
+                shadelab.animate(spheres, {"materials.left.ks": (0, 1)}, frames=count, orbit=360, progress=False)
+        tracemalloc.stop()
+        peaks.append(stop.value.args[0])
+    # each frame's Scene (about 1 KB of its own) is made, checked and dropped; what stays per frame
+    # is the value the caller gave and its copy in a list
+    assert (peaks[1] - peaks[0]) / (2_000 - 100) < 400, peaks

@@ -13,7 +13,6 @@ frames render as a sweep's do (``sweep.Frames``), then go to a video by the outp
 folder of PNG frames (resumable, as a sweep's).
 """
 
-import dataclasses
 import shutil
 import tempfile
 from pathlib import Path
@@ -24,7 +23,7 @@ from ..scene.fields import SceneError, integer, number
 from .cluster import check
 from .folder import FrameFolder
 from .params import MAX_FRAMES, Span, is_whole, plain, span
-from .sweep import SIZE_KEYS, Frames, Sweep, in_file, opened
+from .sweep import SIZE_KEYS, Frames, Lazy, Sweep, in_file, opened
 
 VIDEOS = {".mp4": "libx264", ".webm": "libvpx-vp9", ".gif": None}
 MAX_FPS = 1000
@@ -52,7 +51,7 @@ def animate(scene, values=None, *, frames=60, orbit=0.0, fps=30, output=None, cl
     orbit = number(orbit, "orbit", -MAX_ORBIT, MAX_ORBIT)
     fps = number(fps, "fps", MIN_FPS, MAX_FPS)
     video = _video(output)
-    spans, params, scenes, edits = {}, [], [], []
+    spans = {}
     try:
         for key, value in (values or {}).items():
             if isinstance(value, tuple):
@@ -66,31 +65,37 @@ def animate(scene, values=None, *, frames=60, orbit=0.0, fps=30, output=None, cl
                 spans[key] = (value, is_whole(field_value(scene, key)))
             else:
                 scene = with_field(scene, key, plain(value), base)
-        for f in range(count):
-            t = f / (count - 1) if count > 1 else 0.0
-            changes = [(key, span.at(t, whole)) for key, (span, whole) in spans.items()]
-            frame = scene
-            for key, value in changes:
-                frame = with_field(frame, key, value, base)
-            yaw = orbit * f / count
-            if orbit:
-                frame = dataclasses.replace(frame, camera=frame.camera.orbit(yaw))
-                changes.append(("camera.position", frame.camera.position.tolist()))
-            params.append({**dict(changes[:len(spans)]), **({ORBIT: yaw} if orbit else {})})
-            scenes.append(frame)
-            edits.append(changes)
     except SceneError as error:
         raise in_file(error, source) from None
+
+    def changes(f):                 # frame f's values of the spanned fields, and its yaw
+        t = f / (count - 1) if count > 1 else 0.0
+        return [(key, span.at(t, whole)) for key, (span, whole) in spans.items()], orbit * f / count
+
+    def params(f):
+        values, yaw = changes(f)
+        return {**dict(values), **({ORBIT: yaw} if orbit else {})}
+
+    def edits(f):
+        values, yaw = changes(f)
+        if orbit:
+            frame = scene
+            for key, value in values:
+                frame = with_field(frame, key, value, base)
+            values.append(("camera.position", frame.camera.orbit(yaw).position.tolist()))
+        return values
+
+    frames = Frames(scene, base, source, Lazy(count, edits), Lazy(count, params))
+    frames.check()
     check(client, workers, scheduler)
     keys = [*spans, *([ORBIT] if orbit else [])]
     folder = FrameFolder(output, count, keys, table="frames.csv") if output is not None and not video else None
     if video:
         output_folder(Path(output).parent)
     kind = "pixels" if video else "png" if folder is not None else "image"
-    stored, _, rendered = Frames(scene, base, source, edits, params, scenes).render(
-        kind, client, workers, scheduler, folder, force, progress, "animation")
+    stored, _, rendered = frames.render(kind, client, workers, scheduler, folder, force, progress, "animation")
     files = [save_video(stored, output, fps)] if video else [folder.folder / folder.table] if folder else []
-    return Sweep(params, [("frame", list(range(count)))], stored, rendered, files)
+    return Sweep(frames.params, [("frame", list(range(count)))], stored, rendered, files)
 
 
 def save_video(pixels, path, fps):

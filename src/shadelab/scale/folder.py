@@ -14,6 +14,7 @@ file that another run has replaced.
 import csv
 import io
 import json
+import re
 from pathlib import Path
 
 from .. import __version__
@@ -28,7 +29,7 @@ class FrameFolder:
     name) lists each frame's value of ``keys``."""
 
     def __init__(self, folder, count, keys, table="sweep.csv"):
-        self.folder, self.keys, self.table = Path(folder), list(keys), table
+        self.folder, self.keys, self.table, self.count = Path(folder), list(keys), table, count
         self.width = max(4, len(str(count - 1)))
         self._started = None            # the table's text and the records kept, until ``flush`` writes them
 
@@ -39,28 +40,40 @@ class FrameFolder:
         """Make the folder, keep the records that still hold for the scenes' ``digests`` (one per
         frame) unless ``force``, and return the frames to render: those without one. The table
         of the frames' ``params`` (dicts) and the records kept are written by ``flush``, which
-        the first ``write`` calls (so that, in this process, while the first frame renders)."""
+        the first ``write`` calls (so that, in this process, while the first frame renders).
+        ``digests`` and ``params`` are sequences, read one item at a time."""
         output_folder(self.folder)
-        text = io.StringIO()
-        writer = csv.writer(text, lineterminator="\n")
-        writer.writerow(["frame", *self.keys])
-        writer.writerows([index, *(label(values[key]) for key in self.keys)] for index, values in enumerate(params))
-        wanted = {self.path(i).name: _record(self.path(i).name, digest, values)
-                  for i, (digest, values) in enumerate(zip(digests, params))}
-        kept = []
+        kept, done = [], set()
         for line in [] if force else self._records():
             name = json.loads(line)["file"]
-            if wanted.get(name) == line and (self.folder / name).is_file():
+            index = self._index(name)
+            if (index is not None and line == _record(name, digests[index], params[index])
+                    and (self.folder / name).is_file()):
                 kept.append(line)
-        self._started = text.getvalue(), "".join(kept)
-        done = {json.loads(line)["file"] for line in kept}
-        return [index for index in range(len(params)) if self.path(index).name not in done]
+                done.add(index)
+        self._started = params, "".join(kept)
+        return [index for index in range(len(params)) if index not in done]
+
+    def _index(self, name):
+        """The frame whose file is called ``name``, or None."""
+        match = re.fullmatch(rf"frame_(\d{{{self.width}}})\.png", name)
+        return int(match.group(1)) if match and int(match.group(1)) < self.count else None
 
     def flush(self):
         """Write the table and the records that ``start`` kept, where not written yet."""
         if self._started is not None:
-            table, records = self._started
-            replace_file(self.folder / self.table, lambda stream: stream.write(table.encode()))
+            params, records = self._started
+
+            def table(stream):
+                text = io.TextIOWrapper(stream, encoding="utf-8", newline="")
+                writer = csv.writer(text, lineterminator="\n")
+                writer.writerow(["frame", *self.keys])
+                writer.writerows([index, *(label(values[key]) for key in self.keys)]
+                                 for index, values in enumerate(params))
+                text.flush()
+                text.detach()
+
+            replace_file(self.folder / self.table, table)
             replace_file(self.folder / RECORDS, lambda stream: stream.write(records.encode()))
             self._started = None
 

@@ -16,6 +16,7 @@ cluster's workers); with ``output`` they are written to a folder as they come
 import io
 import itertools
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -155,18 +156,12 @@ def sweep(scene, values, *, client=None, workers=None, scheduler=None, output=No
         if count > MAX_FRAMES:
             raise in_file(SceneError(f"the values combined make at least {count:,} frames, more than the "
                                      f"{MAX_FRAMES:,} a sweep renders", key), source)
-    scenes = [scene]
-    try:
-        for key, options in zip(keys, lists):
-            scenes = [with_field(s, key, value, base) for s in scenes for value in options]
-    except SceneError as error:
-        raise in_file(error, source) from None
+    frames = Frames(scene, base, source, Lazy(count, lambda i: list(zip(keys, _nth(lists, i)))),
+                    Lazy(count, lambda i: dict(zip(keys, _nth(lists, i)))))
+    frames.check()
     check(client, workers, scheduler)
-    combinations = list(itertools.product(*lists))
-    frames = Frames(scene, base, source, [list(zip(keys, c)) for c in combinations],
-                    [dict(zip(keys, c)) for c in combinations], scenes)
     axes = [(key, options) for key, options in zip(keys, lists) if len(options) > 1]
-    folder = FrameFolder(output, len(scenes), keys) if output is not None else None
+    folder = FrameFolder(output, count, keys) if output is not None else None
     stored, thumbnails, rendered = frames.render("image" if folder is None else "png", client, workers, scheduler,
                                                  folder, force, progress, "sweep", sheet_width(axes) if axes else None)
     result = Sweep(frames.params, axes, stored, rendered, thumbnails=thumbnails)
@@ -178,14 +173,65 @@ def sweep(scene, values, *, client=None, workers=None, scheduler=None, output=No
     return result
 
 
-class Frames:
-    """The frames of a sweep or an animation, every one's scene built and checked: the scene
-    they start from (read from ``source``, its mesh paths relative to ``base``), and per frame
-    its ``edits`` ((field, value) made in order), its ``params`` (a dict) and its Scene."""
+class Lazy(Sequence):
+    """``count`` items, item i made by ``make(i)`` each time it is asked for (so that a sweep's
+    or an animation's frames take no memory before they render)."""
 
-    def __init__(self, scene, base, source, edits, params, scenes):
+    def __init__(self, count, make):
+        self.count, self.make = count, make
+
+    def __len__(self):
+        return self.count
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self.make(i) for i in range(*index.indices(self.count))]
+        if not -self.count <= index < self.count:
+            raise IndexError(index)
+        return self.make(index % self.count)
+
+    def __eq__(self, other):
+        return isinstance(other, Sequence) and len(self) == len(other) and all(a == b for a, b in zip(self, other))
+
+    def __repr__(self):
+        return repr(list(self[:3]))[:-1] + (", ...]" if self.count > 3 else "]")
+
+
+def _nth(lists, index):
+    """The ``index``-th combination of one value of each of ``lists``, the last changing fastest
+    (as ``itertools.product``)."""
+    values = []
+    for options in reversed(lists):
+        index, k = divmod(index, len(options))
+        values.append(options[k])
+    return values[::-1]
+
+
+class Frames:
+    """The frames of a sweep or an animation: the scene they start from (read from ``source``,
+    its mesh paths relative to ``base``), and per frame its ``edits`` ((field, value) made in
+    order) and its ``params`` (a dict), sequences (a Lazy) of one item per frame. A frame's
+    Scene is made when it renders (``scene_of``), after ``check`` has made each once."""
+
+    def __init__(self, scene, base, source, edits, params):
         self.scene, self.base, self.source = scene, base, source
-        self.edits, self.params, self.scenes = edits, params, scenes
+        self.edits, self.params, self.count = edits, params, len(params)
+
+    def scene_of(self, index):
+        """Frame ``index``'s Scene, through the parts' own constructors."""
+        frame = self.scene
+        for field, value in self.edits[index]:
+            frame = with_field(frame, field, value, self.base)
+        return frame
+
+    def check(self):
+        """Make every frame's Scene once, keeping none: a bad value stops the work before any
+        frame renders, with the line a scene file would get."""
+        try:
+            for index in range(self.count):
+                self.scene_of(index)
+        except SceneError as error:
+            raise in_file(error, self.source) from None
 
     def render(self, kind, client, workers, scheduler, folder, force, progress, description, thumbnail=None):
         """Render the frames (see ``jobs.finished`` for ``kind`` and ``thumbnail``), into ``folder``
@@ -196,12 +242,12 @@ class Frames:
             work = self._jobs() if on_dask(client, workers, scheduler) or folder is not None else None
         except SceneError as error:
             raise in_file(error, self.source) from None
-        stored = [folder.path(i) if folder is not None else None for i in range(len(self.scenes))]
-        thumbnails, seen = [None] * len(self.scenes), set()
+        stored = Lazy(self.count, folder.path) if folder is not None else [None] * self.count
+        thumbnails, seen = [None] * self.count, set()
         with connect(client, workers, scheduler, announce=progress) as cluster:
-            todo = range(len(self.scenes))
+            todo = range(self.count)
             if folder is not None:
-                todo = folder.start([job.digest for job, _ in work], self.params, force)
+                todo = folder.start(Lazy(self.count, lambda i: work[i][0].digest), self.params, force)
 
             def kept(k, rendered):          # frame todo[k] rendered: written where there is a folder
                 if folder is not None:
@@ -213,7 +259,7 @@ class Frames:
 
             if cluster is None:
                 base = jobs.Base(self.scene)
-                items, function, finish = [(base, self.scenes[i]) for i in todo], jobs.rendered, encoded
+                items, function, finish = ((base, self.scene_of(i)) for i in todo), jobs.rendered, encoded
             else:
                 items, function, finish = [(*work[i], kind, thumbnail) for i in todo], jobs.render_frame, kept
             count = 0
@@ -227,25 +273,34 @@ class Frames:
                         count += 1
                         bar.update(1)
                 except Lost as lost:
-                    raise SceneError(_lost(lost, len(self.scenes) - len(todo) + count, len(self.scenes), folder),
+                    raise SceneError(_lost(lost, self.count - len(todo) + count, self.count, folder),
                                      "scheduler") from None
             if folder is not None:
                 folder.flush()              # where no frame was rendered
         return stored, thumbnails, list(todo)
 
     def _jobs(self):
-        """Per frame, (its Job, its edits besides mesh paths): the frames with the same mesh
-        files share one Job, which carries those files."""
-        made, work = {}, []
-        for edits in self.edits:
-            paths = tuple((field, value) for field, value in edits if _MESH_PATH.fullmatch(field))
+        """Per frame, (its Job, its edits besides mesh paths), a Lazy: the frames with the same
+        mesh files share one Job, which carries those files (every Job made here, so that a mesh
+        file that cannot be read stops the work before it starts)."""
+        def paths_of(edits):
+            return tuple((field, value) for field, value in edits if _MESH_PATH.fullmatch(field))
+
+        made = {}
+        varied = self.count and paths_of(self.edits[0])     # every frame edits the same fields
+        for edits in self.edits if varied else self.edits[:1]:
+            paths = paths_of(edits)
             if paths not in made:
                 scene = self.scene
                 for field, value in paths:
                     scene = with_field(scene, field, value, self.base)
                 made[paths] = jobs.job_of(scene)
-            work.append((made[paths], [(field, value) for field, value in edits if not _MESH_PATH.fullmatch(field)]))
-        return work
+
+        def job(index):
+            edits = self.edits[index]
+            return made[paths_of(edits)], [(field, value) for field, value in edits if not _MESH_PATH.fullmatch(field)]
+
+        return Lazy(self.count, job)
 
 
 def _lost(lost, done, count, folder):
