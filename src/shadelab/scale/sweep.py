@@ -7,7 +7,8 @@ lecture's tables vary ks or n across a row of spheres::
     result.contact_sheet()   # n down the rows, ks across the columns
 
 Every combination's scene is built, through the parts' own constructors, before any frame is
-rendered, so a bad value stops the sweep at once with the line a scene file would get. The
+rendered, so a bad value stops the sweep at once with the line a scene file would get; none is
+kept (a frame's scene is built again when it renders), so memory does not grow with the frames. The
 frames render where ``cluster.connect`` says (in this process, on a LocalCluster, or on a
 cluster's workers); with ``output`` they are written to a folder as they come
 (``folder.FrameFolder``: frame_0000.png ..., sweep.csv, and resumable), with the contact sheets.
