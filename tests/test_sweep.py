@@ -618,3 +618,25 @@ def test_the_frames_take_no_memory_before_they_render(spheres, monkeypatch, comm
     # each frame's Scene (about 1 KB of its own) is made, checked and dropped; what stays per frame
     # is the value the caller gave and its copy in a list
     assert (peaks[1] - peaks[0]) / (2_000 - 100) < 400, peaks
+
+
+def _forever():
+    """A task that never ends by itself (as a frame of hours)."""
+    import threading
+
+    threading.Event().wait()
+
+
+def test_ctrl_c_kills_the_workers_of_a_local_cluster_rendering_a_frame_that_does_not_end(client):
+    from shadelab.scale.cluster import _stop_workers
+
+    cluster = client.cluster
+    pids = [nanny.process.process.pid for nanny in cluster.workers.values()]
+    busy = [client.submit(_forever, pure=False) for _ in pids]
+    client.wait_for_workers(len(pids))
+    _stop_workers(cluster)              # returns: it does not wait for the task, which never ends
+    for pid in pids:
+        with pytest.raises(ChildProcessError):
+            os.waitpid(pid, os.WNOHANG)     # reaped: the worker process is gone
+    assert all(nanny.status.name == "closed" for nanny in cluster.workers.values())
+    assert not any(future.done() and future.status == "finished" for future in busy)

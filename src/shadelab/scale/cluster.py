@@ -39,6 +39,7 @@ ADDRESS = "DASK_SCHEDULER_ADDRESS"
 WAIT = "distributed.comm.timeouts.connect"      # Dask's setting (30 s): the wait for a scheduler, and for a worker
 DASHBOARD_WAIT = 2.0                            # seconds the dashboard has to answer before its link is printed
 LOST = "scheduler-connection-lost"              # why Dask cancels the futures of a client whose scheduler went
+STOP = 0.2                                      # seconds a LocalCluster's worker has to stop on Ctrl-C, then killed
 
 
 class Lost(Exception):
@@ -113,11 +114,27 @@ def connect(client=None, workers=None, scheduler=None, announce=False):
             able = ready(client)
             _show_dashboard(client, announce)
             yield Cluster(client, able)
+        except KeyboardInterrupt:
+            if cluster is not None:
+                _stop_workers(cluster)
+            raise
         finally:
             if own:
                 client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _stop_workers(cluster):
+    """Stop the worker processes of a LocalCluster made here now, not once the frames they are
+    rendering are done: each is asked to stop, and killed STOP seconds later."""
+    import asyncio
+
+    async def stop():
+        await asyncio.gather(*(nanny.close(timeout=STOP, reason="interrupted") for nanny in cluster.workers.values()),
+                             return_exceptions=True)
+
+    cluster.sync(stop)
 
 
 def wait():
