@@ -36,8 +36,8 @@ CLUSTER_FIELDS = ("workers", "scheduler")      # errors of where the work runs, 
 
 
 def main(argv=None):
-    parser = _Parser(prog="shadelab", description="Render the classical lighting "
-                                     "and shading models of computer graphics.")
+    parser = _Parser(prog="shadelab", description="Render the classical lighting and shading models of computer "
+                     "graphics.")
     parser.add_argument("--version", action="version", version=f"shadelab {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -141,6 +141,7 @@ class _Parser(argparse.ArgumentParser):
         return text + "\n" + self.listing() if self.listing else text
 
     def error(self, message):
+        """``shadelab: --option: reason`` (argparse's ``argument -o/--option: reason``), exit 2."""
         where, colon, reason = message.partition(": ")
         text = (where.removeprefix("argument ").split("/")[-1] + ": " + reason if where.startswith("argument ") and
                 colon else message)
