@@ -107,7 +107,7 @@ BAD_SETS = [
     (["materials.left.ks=0.2:0.8"],
      'materials.left.ks: malformed range "0.2:0.8" (expected a:b:k, k evenly spaced values from a to b)'),
     (["materials.left.ks=0.2:0.8:1"],
-     'materials.left.ks: malformed range "0.2:0.8:1" (k, the number of values, must be a whole number of at least 2)'),
+     'materials.left.ks: malformed range "0.2:0.8:1" (k, the number of values, must be a whole number from 2 to 1,000,000)'),
     (["materials.left.ks=low:high:3"],
      'materials.left.ks: malformed range "low:high:3" (expected a:b:k, k evenly spaced values from a to b)'),
     (["camera.position=[0, 0, 6]:4:3"],
@@ -588,3 +588,55 @@ def test_a_sweep_of_one_key_captions_each_frame_and_shows_in_a_notebook(spheres)
     assert (layout.columns, layout.captions, layout.title) == (3, ["n = 1", "n = 5", "n = 40"], "materials.left.n")
     png = result._repr_png_()
     assert png.startswith(b"\x89PNG") and Image.open(__import__("io").BytesIO(png)).size == result.contact_sheet().size
+
+
+class _Started(Exception):
+    """Raised where the frames would start to render."""
+
+
+@pytest.mark.parametrize("command", ["sweep", "animate"])
+def test_the_frames_take_no_memory_before_they_render(spheres, monkeypatch, command):
+    import tracemalloc
+
+    from shadelab.scale import sweep as sweeping
+
+    def started(frames, *args):
+        assert frames.params[-1] is not None
+        raise _Started(tracemalloc.get_traced_memory()[1])
+
+    monkeypatch.setattr(sweeping.Frames, "render", started)
+    peaks = []
+    for count in (100, 2_000):
+        tracemalloc.start()
+        with pytest.raises(_Started) as stop:
+            if command == "sweep":
+                shadelab.sweep(spheres, {"materials.left.ks": [k / count for k in range(count)]}, progress=False)
+            else:
+                shadelab.animate(spheres, {"materials.left.ks": (0, 1)}, frames=count, orbit=360, progress=False)
+        tracemalloc.stop()
+        peaks.append(stop.value.args[0])
+    # each frame's Scene (about 1 KB of its own) is made, checked and dropped; what stays per frame
+    # is the value the caller gave and its copy in a list
+    assert (peaks[1] - peaks[0]) / (2_000 - 100) < 400, peaks
+
+
+def _forever():
+    """A task that never ends by itself (as a frame of hours)."""
+    import threading
+
+    threading.Event().wait()
+
+
+def test_ctrl_c_kills_the_workers_of_a_local_cluster_rendering_a_frame_that_does_not_end(client):
+    from shadelab.scale.cluster import _stop_workers
+
+    cluster = client.cluster
+    pids = [nanny.process.process.pid for nanny in cluster.workers.values()]
+    busy = [client.submit(_forever, pure=False) for _ in pids]
+    client.wait_for_workers(len(pids))
+    _stop_workers(cluster)              # returns: it does not wait for the task, which never ends
+    for pid in pids:
+        with pytest.raises(ChildProcessError):
+            os.waitpid(pid, os.WNOHANG)     # reaped: the worker process is gone
+    assert all(nanny.status.name == "closed" for nanny in cluster.workers.values())
+    assert not any(future.done() and future.status == "finished" for future in busy)
