@@ -33,18 +33,23 @@ def embreex_hits(vertices, faces, origins, dirs):
     return scene.run(origins.astype(np.float32), dirs.astype(np.float32), output=1)
 
 
+def random_rays(seed, count, spread):
+    """The meshes' packing, rays from around them (towards points within ``spread``), and
+    embreex's hits of those rays."""
+    mesh = meshes()
+    rng = np.random.default_rng(seed)
+    origins = rng.uniform(-3, 3, (count, 3))
+    dirs = vec.unit(rng.uniform(-spread, spread, (count, 3)) - origins)
+    return mesh_packing(mesh), origins, dirs, embreex_hits(mesh.vertices, mesh.faces, origins, dirs)
+
+
 def test_the_library_is_the_one_the_embreex_wheel_ships():
     assert "embree4" in library_path().name and library_path().is_file()
 
 
 def test_closest_hits_are_embreex_hits_on_random_rays():
-    mesh = meshes()
-    packed = mesh_packing(mesh)
-    rng = np.random.default_rng(4)
-    origins = rng.uniform(-3, 3, (20000, 3))
-    dirs = vec.unit(rng.uniform(-2.5, 2.5, (20000, 3)) - origins)
+    packed, origins, dirs, found = random_rays(4, 20000, 2.5)
     hit = Geometry(packed).closest_hit(origins, dirs)
-    found = embreex_hits(mesh.vertices, mesh.faces, origins, dirs)
     reference_prim = np.where(found["geomID"] >= 0, found["primID"], -1)
     assert 0.2 < np.mean(reference_prim >= 0) < 0.9
     same = hit.prim == reference_prim
@@ -59,14 +64,9 @@ def test_closest_hits_are_embreex_hits_on_random_rays():
 
 
 def test_any_hit_is_embreex_any_hit_within_a_distance():
-    mesh = meshes()
-    packed = mesh_packing(mesh)
-    rng = np.random.default_rng(5)
-    origins = rng.uniform(-3, 3, (5000, 3))
-    dirs = vec.unit(rng.uniform(-1, 1, (5000, 3)) - origins)
-    t_max = rng.uniform(0.1, 6, 5000)
+    packed, origins, dirs, found = random_rays(5, 5000, 1.0)
+    t_max = np.random.default_rng(6).uniform(0.1, 6, 5000)
     blocked = Geometry(packed).blocked(origins, dirs, t_max)
-    found = embreex_hits(mesh.vertices, mesh.faces, origins, dirs)
     # away from the segment's end, where float32 t and float64 t_max may disagree
     clear = np.abs(found["tfar"] - t_max) > 1e-5 * t_max
     expected = (found["geomID"] >= 0) & (found["tfar"] < t_max)
