@@ -53,27 +53,43 @@ class Panel:
             return Image(0.5 + self.gain * difference, "linear")
         if self.term is None:
             return renders.image(self.scene, shading=self.shading, packed=packed, buffer=buffer)
-        _, terms = render(self.scene, shading=self.shading, aovs=True, packed=packed, buffer=buffer, progress=False)
+        terms = renders.terms(self.scene, shading=self.shading, packed=packed, buffer=buffer)
         picture = aov_picture(terms[self.term], self.term)
         return picture if self.term in GEOMETRIC_AOVS else Image(picture, self.scene.render.gamma)
 
 
 class Renders:
     """Each scene's image rendered once, however many panels (of however many figures) show
-    it, the scene known by its file's text; safe to share between threads (a second asker
-    waits for the first one's render)."""
+    it or its terms, the scene known by its file's text; safe to share between threads (a
+    second asker waits for the first one's render). ``with_terms``: the panels that show a
+    term, whose scenes are rendered with their AOVs the first time, for every panel of them."""
 
-    def __init__(self):
+    def __init__(self, with_terms=()):
         self._images, self._lock = {}, threading.Lock()
+        self._with_terms = {_render_key(panel.scene, panel.shading) for panel in with_terms}
 
     def image(self, scene, shading=None, **options):
-        key = (dump_scene(scene), shading)
+        return self._rendered(scene, shading, options)["image"]
+
+    def terms(self, scene, shading=None, **options):
+        """The AOVs of ``scene`` (its terms, as ``render(..., aovs=True)`` gives them)."""
+        return self._rendered(scene, shading, options, terms=True)["terms"]
+
+    def _rendered(self, scene, shading, options, terms=False):
+        key = _render_key(scene, shading)
         with self._lock:
             entry = self._images.setdefault(key, {"lock": threading.Lock()})
         with entry["lock"]:
-            if "image" not in entry:
+            if "terms" not in entry and (terms or key in self._with_terms):
+                entry["image"], entry["terms"] = render(scene, shading=shading, aovs=True, progress=False,
+                                                        **options)
+            elif "image" not in entry:
                 entry["image"] = render(scene, shading=shading, progress=False, **options)
-        return entry["image"]
+        return entry
+
+
+def _render_key(scene, shading):
+    return dump_scene(scene), shading
 
 
 @dataclass
@@ -457,7 +473,7 @@ FIGURES = {
 }
 
 
-PANEL_THREADS = os.cpu_count() or 1      # panels rendered at once, each on one core
+PANEL_THREADS = os.cpu_count() or 1      # panels rendered at once
 
 
 def write_figures(folder, names=None):
@@ -465,15 +481,16 @@ def write_figures(folder, names=None):
     NAME_R_C.png, and a captioned contact sheet NAME.png per figure. Returns the paths.
 
     The panels are rendered several at a time, one per core, each render's compiled loops on
-    its own core, so that one panel's Python work (packing, PNG encoding) overlaps another's
-    kernels; panels of the same geometry, camera and size share one packing and visibility
+    every core (a long path-traced panel is not left to one core at the end), so that one
+    panel's Python work (packing, PNG encoding) overlaps another's kernels; panels of the same geometry, camera and size share one packing and visibility
     buffer (``Geometries``). The files, and the order of the paths returned, are those of
     rendering the panels one by one.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     figures = [(name, FIGURES[name]()) for name in names or FIGURES]
-    geometries, renders = Geometries(), Renders()
+    geometries = Geometries()
+    renders = Renders([panel for _, figure in figures for row in figure.rows for panel in row if panel.term])
 
     def panel_file(panel, path):
         image = panel.image(*geometries.packing(panel.scene), renders=renders)
@@ -485,7 +502,7 @@ def write_figures(folder, names=None):
     # the traced panels first, the most paths first: they take longest, and the others then even
     # out the cores' ends
     panels.sort(key=lambda job: -_cost(job[3].scene))
-    pool = ThreadPoolExecutor(PANEL_THREADS, initializer=set_threads, initargs=(1,),
+    pool = ThreadPoolExecutor(PANEL_THREADS, initializer=set_threads,
                               thread_name_prefix="shadelab-figures")
     try:
         jobs = {(name, r, c): pool.submit(panel_file, panel, folder / f"{name}_{r + 1}_{c + 1}.png")
