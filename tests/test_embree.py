@@ -9,7 +9,7 @@ from embreex.mesh_construction import TriangleMesh
 import shadelab
 from shadelab import vec
 from shadelab.trace import Geometry
-from shadelab.trace.embree import Surfaces, library_path
+from shadelab.trace.embree import Triangles, library_path
 
 
 def mesh_packing(mesh):
@@ -93,26 +93,7 @@ def test_rays_at_shared_edges_and_vertices_of_a_closed_mesh_never_pass_through()
 
 def test_a_geometry_keeps_one_engine_scene_for_other_materials():
     packed = mesh_packing(trimesh.creation.icosphere(2))
-    assert Surfaces(packed).address != 0
-    empty = shadelab.pack(shadelab.Scene(objects=[shadelab.Sphere()]), renderer="raytrace")
-    assert len(empty.triangles) == 0 and Surfaces(empty).address == 0
+    assert Triangles(packed.triangles).address != 0
+    assert Triangles(np.zeros((0, 3, 3))).address == 0
     geometry = Geometry(packed)
     assert geometry.with_materials(packed).engine is geometry.engine
-
-
-def test_rectangles_are_found_in_one_query_with_the_triangles_their_t_in_double_precision():
-    scene = shadelab.Scene(objects=[shadelab.Plane(point=[0, 0, 0], normal=[0, 0, 1], size=2),
-                                    shadelab.Box(center=[0.5, 0.5, 0.5], size=[0.2, 0.2, 0.2]),
-                                    shadelab.Sphere(center=[-0.5, -0.5, 0.3], radius=0.2)])
-    packed = shadelab.pack(scene, renderer="raytrace")
-    assert len(packed.planes) == 1 and len(packed.spheres) == 1 and len(packed.triangles) == 12
-    rng = np.random.default_rng(6)
-    targets = np.c_[rng.uniform(-0.99, 0.99, (2000, 2)), np.zeros(2000)]
-    origins = np.c_[targets[:, :2] * 0.5, np.full(2000, 3.0)] + rng.normal(0, 0.1, (2000, 3))
-    dirs = vec.unit(targets - origins)
-    hit = Geometry(packed).closest_hit(origins, dirs)
-    plane_id = len(packed.triangles) + len(packed.spheres)
-    on_plane = hit.prim == plane_id
-    assert 0.5 < on_plane.mean() < 1 and np.any(hit.prim == len(packed.triangles))
-    expected = np.linalg.norm(targets - origins, axis=1)
-    np.testing.assert_allclose(hit.t[on_plane], expected[on_plane], rtol=1e-12)

@@ -128,8 +128,8 @@ def test_the_penumbra_widens_with_the_lights_radius():
 
 
 def test_passing_over_the_shapes_that_cannot_shadow_a_point_changes_nothing():
-    """Shadow rays skip the spheres that lie outside the hull of a point and an area light's
-    samples; the visibility is the same as testing every sphere on every ray."""
+    """Shadow rays skip the spheres and planes that lie outside the hull of a point and an area
+    light's samples; the visibility is the same as testing every shape on every ray."""
     rng = np.random.default_rng(3)
     spheres = [shadelab.Sphere(center=c, radius=r, material=shadelab.Material(kt=kt))
                for c, r, kt in zip(rng.uniform(-2, 2, (6, 3)) + [0, 2, 0], rng.uniform(0.2, 0.6, 6), [0, 0, 0.5, 0, 0.8, 0])]
@@ -145,8 +145,8 @@ def test_passing_over_the_shapes_that_cannot_shadow_a_point_changes_nothing():
     culled = geometry.visibility(points, normals, normals, packed.lights)
     every = np.empty_like(culled)
     queries.visibility(geometry.engine.address, points, normals, normals, packed.lights,
-                       np.full((len(packed.lights), 4), -1.0), packed.spheres, geometry.sphere_kt, geometry.surface_kt,
-                       geometry.transparent, geometry.surface_normals, every)
+                       np.full((len(packed.lights), 4), -1.0), packed.spheres, geometry.sphere_kt, packed.planes,
+                       geometry.plane_kt, geometry.triangle_kt, geometry.transparent, packed.face_normals, every)
     assert 0.05 < np.mean(culled == 0) < 0.95
     assert np.array_equal(culled, every)
 

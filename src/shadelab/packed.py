@@ -230,15 +230,6 @@ def camera_frame(camera, width, height):
     return np.array([camera.position, right, up, forward, [half * width / height, half, 0.0]], dtype=np.float64)
 
 
-def rectangle_edges(planes):
-    """(corner, e1, e2), each (Q, 3): the rectangles of a planes table as a corner and the two
-    edges from it, the points corner + a e1 + b e2 for a, b in [0, 1]; the edges back from the
-    dual axes, e1 = A (f2 x n) and e2 = A (n x f1), A = 1 / |f1 x f2| the rectangle's area."""
-    normal, f1, f2 = (planes[:, c:c + 3] for c in (NORMAL, AXIS_A, AXIS_B))
-    area = 1.0 / np.linalg.norm(np.cross(f1, f2), axis=1)
-    return planes[:, CORNER:CORNER + 3], area[:, None] * np.cross(f2, normal), area[:, None] * np.cross(normal, f1)
-
-
 def _row(kind, intensity, position=(0, 0, 0), direction=(0, 0, -1), attenuation=(1, 0, 0),
          cos_cutoff=-1.0, exponent=0.0):
     row = np.zeros(LIGHT_COLUMNS)

@@ -30,11 +30,9 @@ cdef extern from *:
 
     #define SL_RTC_INVALID_ID 0xFFFFFFFFu
     #define SL_RTC_GEOMETRY_TYPE_TRIANGLE 0
-    #define SL_RTC_GEOMETRY_TYPE_QUAD 1
     #define SL_RTC_BUFFER_TYPE_INDEX 0
     #define SL_RTC_BUFFER_TYPE_VERTEX 1
     #define SL_RTC_FORMAT_UINT3 0x5003
-    #define SL_RTC_FORMAT_UINT4 0x5004
     #define SL_RTC_FORMAT_FLOAT3 0x9003
     #define SL_RTC_SCENE_FLAG_ROBUST 4
     #define SL_RTC_BUILD_QUALITY_MEDIUM 1
@@ -42,11 +40,8 @@ cdef extern from *:
     typedef void (*sl_rtc_intersect1)(void *scene, sl_rtc_rayhit *rayhit, void *arguments);
     typedef void (*sl_rtc_occluded1)(void *scene, sl_rtc_ray *ray, void *arguments);
 
-    /* What a compiled loop needs to query one committed scene: geometry 0 the triangles,
-       geometry 1 the rectangles, and the hit-record id of each one's first primitive. */
-    typedef struct {
-        void *scene; sl_rtc_intersect1 intersect1; sl_rtc_occluded1 occluded1; unsigned int first[2];
-    } sl_surfaces;
+    /* What a compiled loop needs to query one committed scene of triangles. */
+    typedef struct { void *scene; sl_rtc_intersect1 intersect1; sl_rtc_occluded1 occluded1; } sl_triangles;
 
     typedef struct {
         void *(*newDevice)(const char *config);
@@ -60,7 +55,7 @@ cdef extern from *:
         void (*setSharedGeometryBuffer)(void *geometry, int type, unsigned int slot, int format, const void *ptr,
                                         size_t byte_offset, size_t byte_stride, size_t item_count);
         void (*commitGeometry)(void *geometry);
-        void (*attachGeometryByID)(void *scene, void *geometry, unsigned int id);
+        unsigned int (*attachGeometry)(void *scene, void *geometry);
         void (*releaseGeometry)(void *geometry);
         sl_rtc_intersect1 intersect1;
         sl_rtc_occluded1 occluded1;
@@ -72,7 +67,7 @@ cdef extern from *:
     static const char *sl_rtc_load(const char *path) {
         static const char *names[] = {"rtcNewDevice", "rtcGetDeviceError", "rtcNewScene", "rtcSetSceneFlags",
             "rtcSetSceneBuildQuality", "rtcCommitScene", "rtcReleaseScene", "rtcNewGeometry",
-            "rtcSetSharedGeometryBuffer", "rtcCommitGeometry", "rtcAttachGeometryByID", "rtcReleaseGeometry",
+            "rtcSetSharedGeometryBuffer", "rtcCommitGeometry", "rtcAttachGeometry", "rtcReleaseGeometry",
             "rtcIntersect1", "rtcOccluded1"};
         void *found[sizeof(names) / sizeof(names[0])];
         size_t i;
@@ -92,13 +87,12 @@ cdef extern from *:
     }
 
     /* A query handle for a committed scene, with the functions the library gave sl_rtc_load. */
-    static void sl_surfaces_init(sl_surfaces *e, void *scene, unsigned int first_rectangle) {
+    static void sl_triangles_init(sl_triangles *e, void *scene) {
         e->scene = scene; e->intersect1 = sl_rtc.intersect1; e->occluded1 = sl_rtc.occluded1;
-        e->first[0] = 0; e->first[1] = first_rectangle;
     }
 
-    /* The nearest surface along o + t d, 0 <= t <= t_max: 1 and (t, prim, u, v), or 0. */
-    static inline int sl_surfaces_hit(const sl_surfaces *e, double ox, double oy, double oz, double dx,
+    /* The nearest triangle along o + t d, 0 <= t <= t_max: 1 and (t, prim, u, v), or 0. */
+    static inline int sl_triangles_hit(const sl_triangles *e, double ox, double oy, double oz, double dx,
                                        double dy, double dz, double t_max, float *t, unsigned int *prim,
                                        float *u, float *v) {
         sl_rtc_rayhit q;
@@ -108,12 +102,12 @@ cdef extern from *:
         q.hit.geomID = SL_RTC_INVALID_ID; q.hit.primID = SL_RTC_INVALID_ID; q.hit.inst[0] = SL_RTC_INVALID_ID;
         e->intersect1(e->scene, &q, NULL);
         if (q.hit.geomID == SL_RTC_INVALID_ID) return 0;
-        *t = q.ray.tfar; *prim = e->first[q.hit.geomID & 1] + q.hit.primID; *u = q.hit.u; *v = q.hit.v;
+        *t = q.ray.tfar; *prim = q.hit.primID; *u = q.hit.u; *v = q.hit.v;
         return 1;
     }
 
-    /* Whether any surface lies on o + t d, 0 <= t <= t_max. */
-    static inline int sl_surfaces_blocked(const sl_surfaces *e, double ox, double oy, double oz, double dx,
+    /* Whether any triangle lies on o + t d, 0 <= t <= t_max. */
+    static inline int sl_triangles_blocked(const sl_triangles *e, double ox, double oy, double oz, double dx,
                                            double dy, double dz, double t_max) {
         sl_rtc_ray q;
         q.org_x = (float)ox; q.org_y = (float)oy; q.org_z = (float)oz; q.tnear = 0.0f;
@@ -123,7 +117,7 @@ cdef extern from *:
         return q.tfar < 0.0f;
     }
     """
-    ctypedef struct sl_surfaces:
+    ctypedef struct sl_triangles:
         void *scene
     const char *sl_rtc_load(const char *path)
     void *sl_rtc_new_device "sl_rtc.newDevice"(const char *config)
@@ -138,22 +132,21 @@ cdef extern from *:
                                                                       int format, const void *ptr, size_t offset,
                                                                       size_t stride, size_t count)
     void sl_rtc_commit_geometry "sl_rtc.commitGeometry"(void *geometry)
-    void sl_rtc_attach_geometry "sl_rtc.attachGeometryByID"(void *scene, void *geometry, unsigned int id)
+    unsigned int sl_rtc_attach_geometry "sl_rtc.attachGeometry"(void *scene, void *geometry)
     void sl_rtc_release_geometry "sl_rtc.releaseGeometry"(void *geometry)
-    void sl_surfaces_init(sl_surfaces *e, void *scene, unsigned int first_rectangle)
-    int sl_surfaces_hit(const sl_surfaces *e, double ox, double oy, double oz, double dx, double dy, double dz,
+    void sl_triangles_init(sl_triangles *e, void *scene)
+    int sl_triangles_hit(const sl_triangles *e, double ox, double oy, double oz, double dx, double dy, double dz,
                          double t_max, float *t, unsigned int *prim, float *u, float *v) noexcept nogil
-    int sl_surfaces_blocked(const sl_surfaces *e, double ox, double oy, double oz, double dx, double dy,
+    int sl_triangles_blocked(const sl_triangles *e, double ox, double oy, double oz, double dx, double dy,
                              double dz, double t_max) noexcept nogil
-    int SL_RTC_GEOMETRY_TYPE_TRIANGLE, SL_RTC_GEOMETRY_TYPE_QUAD, SL_RTC_BUFFER_TYPE_INDEX, SL_RTC_BUFFER_TYPE_VERTEX
-    int SL_RTC_FORMAT_UINT3, SL_RTC_FORMAT_UINT4, SL_RTC_FORMAT_FLOAT3, SL_RTC_SCENE_FLAG_ROBUST, SL_RTC_BUILD_QUALITY_MEDIUM
+    int SL_RTC_GEOMETRY_TYPE_TRIANGLE, SL_RTC_BUFFER_TYPE_INDEX, SL_RTC_BUFFER_TYPE_VERTEX
+    int SL_RTC_FORMAT_UINT3, SL_RTC_FORMAT_FLOAT3, SL_RTC_SCENE_FLAG_ROBUST, SL_RTC_BUILD_QUALITY_MEDIUM
 
 ctypedef (double, long long, double, double) hit_t       # t, prim, b1, b2; a miss: (inf, -1, 0, 0)
 
-cdef class Surfaces:
-    cdef sl_surfaces handle
-    cdef object buffers, reference
-    cdef readonly Py_ssize_t first_rectangle
+cdef class Triangles:
+    cdef sl_triangles handle
+    cdef object vertices, indices, reference
 
-cdef hit_t surface_hit(size_t surfaces, vec3 o, vec3 d, double t_max) noexcept nogil
-cdef bint surface_blocked(size_t surfaces, vec3 o, vec3 d, double t_max) noexcept nogil
+cdef hit_t triangle_hit(size_t triangles, vec3 o, vec3 d, double t_max) noexcept nogil
+cdef bint triangle_blocked(size_t triangles, vec3 o, vec3 d, double t_max) noexcept nogil

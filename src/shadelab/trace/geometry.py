@@ -1,12 +1,10 @@
 """What rays can hit in one packed scene: closest hits, surface points, and shadow rays.
 
-Spheres and planes are exact shapes (``pack(scene, renderer="raytrace")`` keeps them out of
-the triangles): spheres are intersected in double precision (``shapes``), the planes'
-rectangles and the triangles found by Embree's bounding-volume hierarchy (``embree``), a
-rectangle's t then taken again in double precision. Every query here is one compiled loop
-over its rays on every core (``queries``), the same functions the path tracer calls ray by
-ray. A shadow ray is filtered by the transparent surfaces it crosses: the light let through
-is the product of their kt.
+Spheres and planes are intersected exactly (``shapes``; ``pack(scene, renderer="raytrace")``
+keeps them out of the triangles); triangles go through Embree's bounding-volume hierarchy
+(``embree``). Every query here is one compiled loop over its rays on every core
+(``queries``), the same functions the path tracer calls ray by ray. A shadow ray is filtered
+by the transparent surfaces it crosses: the light let through is the product of their kt.
 """
 
 import copy
@@ -17,7 +15,7 @@ import numpy as np
 from .. import packed as pk
 from . import queries
 from . import rays as rk
-from .embree import Surfaces
+from .embree import Triangles
 
 TILE = 1 << 17          # rays handled together (one progress step): fewer Python steps per image
 VIS_ENTRIES = 1 << 22   # (ray, light row) visibilities a tile holds at most (32 MB)
@@ -57,15 +55,12 @@ class Surface(NamedTuple):
 
 class Geometry:
     """What rays can hit in one packed scene, ready for closest-hit and shadow queries: its
-    exact spheres, and its triangles and rectangles in an Embree scene (``engine.address``
-    is what the compiled queries take)."""
+    exact spheres and planes, and its triangles in an Embree scene (``engine.address`` is
+    what the compiled queries take)."""
 
     def __init__(self, packed):
-        self.engine = Surfaces(packed)
+        self.engine = Triangles(packed.triangles)
         self.n_triangles = len(packed.triangles)
-        # the geometric normal of each prim, for a shadow ray to move on past a surface it crossed
-        self.surface_normals = np.concatenate([packed.face_normals, np.zeros((len(packed.spheres), 3)),
-                                               packed.planes[:, pk.NORMAL:pk.NORMAL + 3]])
         self._take_materials(packed)
 
     def with_materials(self, packed):
@@ -78,9 +73,10 @@ class Geometry:
     def _take_materials(self, packed):
         self.packed = packed
         kt = packed.materials[:, pk.KT]
+        self.triangle_kt = np.ascontiguousarray(kt[packed.material_ids])
+        self.transparent = bool(np.any(self.triangle_kt > 0.0))
         self.sphere_kt = np.ascontiguousarray(kt[packed.sphere_material_ids])
-        self.surface_kt = np.concatenate([kt[packed.material_ids], self.sphere_kt, kt[packed.plane_material_ids]])
-        self.transparent = bool(np.any(self.surface_kt > 0.0))
+        self.plane_kt = np.ascontiguousarray(kt[packed.plane_material_ids])
         self._bounds = None     # (the lights given, their sample_bounds) of the last visibility query
 
     def closest_hit(self, origins, dirs):
@@ -119,8 +115,8 @@ class Geometry:
         rows = _light_rows(lights)
         vis = np.empty((len(points), len(rows)))
         queries.visibility(self.engine.address, _rows(points), _rows(normals), _rows(geometric), rows, bounds,
-                           packed.spheres, self.sphere_kt, self.surface_kt, self.transparent, self.surface_normals,
-                           vis)
+                           packed.spheres, self.sphere_kt, packed.planes, self.plane_kt, self.triangle_kt,
+                           self.transparent, packed.face_normals, vis)
         return vis
 
     def blocked(self, origins, dirs, t_max):
@@ -128,7 +124,8 @@ class Geometry:
         0 < t < t_max (origins, dirs (n, 3), t_max (n,) float64)."""
         out = np.empty(len(origins), np.uint8)
         queries.blocked_rays(self.engine.address, _rows(origins), _rows(dirs),
-                             np.ascontiguousarray(t_max, dtype=np.float64), self.packed.spheres, out)
+                             np.ascontiguousarray(t_max, dtype=np.float64), self.packed.spheres, self.packed.planes,
+                             out)
         return out.view(bool)
 
 
@@ -142,7 +139,7 @@ def _light_rows(lights):
 
 def sample_bounds(lights):
     """(K, 7): per light row, a capsule holding its light's sample positions (see
-    ``shapes.sphere_visibility``): the ball about their mean, or where it is smaller, the capsule
+    ``shapes.shape_visibility``): the ball about their mean, or where it is smaller, the capsule
     about the segment their principal axis spans (a line light's); radius -1 for a light of
     one row or of other than point rows, whose shadow rays are tested against every shape."""
     bounds = np.full((len(lights), 7), -1.0)

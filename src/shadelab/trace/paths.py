@@ -320,13 +320,13 @@ def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cy
 
 def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cython.Py_ssize_t,
                 frame: cython.double[:, ::1], ortho: cython.bint, seed: cython.ulonglong, sample_index: cython.uint,
-                max_depth: cython.int, shadows: cython.bint, surfaces: cython.size_t,
+                max_depth: cython.int, shadows: cython.bint, triangles: cython.size_t,
                 corners: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
                 face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
                 triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
                 sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
-                plane_materials: cython.longlong[::1], sphere_kt: cython.double[::1], surface_kt: cython.double[::1],
-                transparent: cython.bint, surface_normals: cython.double[:, ::1], materials: cython.double[:, ::1],
+                plane_materials: cython.longlong[::1], triangle_kt: cython.double[::1], transparent: cython.bint,
+                sphere_kt: cython.double[::1], plane_kt: cython.double[::1], materials: cython.double[:, ::1],
                 direct_materials: cython.double[:, ::1], Ia: cython.double[::1], background: cython.double[::1],
                 lights: cython.double[:, ::1], bounds: cython.double[:, ::1], emitters: cython.double[:, ::1],
                 emitter_of: cython.longlong[::1], vis: cython.double[:, ::1], light: cython.double[:, ::1],
@@ -419,7 +419,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             last = vertex > max_depth
             primary = split and vertex == 0
             base = 2 + vertex * _DIMS
-            hit = closest(surfaces, n_triangles, o, d, spheres, planes)
+            hit = closest(triangles, n_triangles, o, d, spheres, planes)
             if hit[1] < 0:
                 if vertex == 0:
                     added = (T[0] * background[0], T[1] * background[1], T[2] * background[2])
@@ -446,8 +446,8 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             # the scene's lights, shaded by the model, shadowed
             if not last and n_rows > 0:
                 if shadows:
-                    point_visibility(surfaces, p, N, G, lights, bounds, spheres, sphere_kt, surface_kt, transparent,
-                                     surface_normals, vis, k)
+                    point_visibility(triangles, p, N, G, lights, bounds, spheres, sphere_kt, planes, plane_kt,
+                                     triangle_kt, transparent, face_normals, vis, k)
                 if primary:
                     I = shade_point(p, N, V, direct_materials, m, zero, lights, vis, k, terms, factors)
                 else:
@@ -492,7 +492,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                     L = (L[0] / distance, L[1] / distance, L[2] / distance)
                     cos_x = dot(N, L)
                     cos_y = fabs(dot(sample[1], L))
-                    if cos_x > 0.0 and cos_y > 0.0 and sees(surfaces, p, G, sample[0], margin, spheres):
+                    if cos_x > 0.0 and cos_y > 0.0 and sees(triangles, p, G, sample[0], margin, spheres, planes):
                         p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
                         p_bounce = w[0] / total * cos_x / _PI
                         Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
@@ -606,11 +606,15 @@ def emitter_table(packed):
         rows.append(part)
     lit = np.flatnonzero(power[packed.plane_material_ids] > 0)
     if lit.size:
-        corner, e1, e2 = pk.rectangle_edges(planes[lit])
+        # the edges back from the dual axes: e1 = A (f2 x n), e2 = A (n x f1), A = 1 / |f1 x f2|
+        normal, f1, f2 = (planes[lit, c:c + 3] for c in (pk.NORMAL, pk.AXIS_A, pk.AXIS_B))
+        area = 1.0 / np.linalg.norm(np.cross(f1, f2), axis=1)
         part = np.zeros((lit.size, EMITTER_COLUMNS))
         part[:, EM_KIND] = RECTANGLE
-        part[:, EM_P:EM_P + 3], part[:, EM_U:EM_U + 3], part[:, EM_V:EM_V + 3] = corner, e1, e2
-        part[:, EM_AREA] = np.linalg.norm(np.cross(e1, e2), axis=1)
+        part[:, EM_P:EM_P + 3] = planes[lit, pk.CORNER:pk.CORNER + 3]
+        part[:, EM_U:EM_U + 3] = area[:, None] * np.cross(f2, normal)
+        part[:, EM_V:EM_V + 3] = area[:, None] * np.cross(normal, f1)
+        part[:, EM_AREA] = area
         part[:, EM_MATERIAL], part[:, EM_PRIM] = packed.plane_material_ids[lit], n_triangles + n_spheres + lit
         rows.append(part)
     table = np.concatenate(rows) if rows else np.zeros((0, EMITTER_COLUMNS))

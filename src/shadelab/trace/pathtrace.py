@@ -150,8 +150,8 @@ class PathTracer:
                           packed.seed, s, self.max_depth, self.shadows, geometry.engine.address,
                           packed.triangles, packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8),
                           packed.material_ids, packed.spheres, packed.sphere_material_ids, packed.planes,
-                          packed.plane_material_ids, geometry.sphere_kt, geometry.surface_kt, geometry.transparent,
-                          geometry.surface_normals, packed.materials, self.direct_materials, self.ambient, self.background,
+                          packed.plane_material_ids, geometry.triangle_kt, geometry.transparent, geometry.sphere_kt,
+                          geometry.plane_kt, packed.materials, self.direct_materials, self.ambient, self.background,
                           lights, geometry.sample_bounds(lights), self.emitters, self.emitter_of, vis, tile.light,
                           tile.terms, tile.parts, self.factors[rows], self.normal[rows], self.albedo[rows],
                           self.depth[rows], self.hits[rows])

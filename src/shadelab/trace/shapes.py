@@ -1,11 +1,10 @@
-"""The exact shapes of the ray tracer, compiled: spheres met by rays, the nearest of them, and
-the light they let through along shadow rays; the distance to a rectangle's (plane's) plane.
+"""The exact shapes of the ray tracer, compiled: spheres and rectangles (planes) met by rays,
+the closest hit among them, and the light they let through along shadow rays.
 
 A ray o + t d (d unit) meets the sphere |x - c| = r where t^2 + 2 b t + c' = 0, b = (o - c).d,
 c' = |o - c|^2 - r^2, and the rectangle (corner q, unit normal n, dual axes f1, f2) at
-t = (q - o).n / d.n where the point's a = (x - q).f1 and b = (x - q).f2 both lie in [0, 1] (that
-test is Embree's: the rectangles are quads of its scene). The tables are those of ``packed``
-(SPHERE_COLUMNS and PLANE_COLUMNS per row).
+t = (q - o).n / d.n where the point's a = (x - q).f1 and b = (x - q).f2 both lie in [0, 1].
+The tables are those of ``packed`` (SPHERE_COLUMNS and PLANE_COLUMNS per row).
 """
 
 from __future__ import annotations
@@ -26,10 +25,12 @@ CENTER = cython.declare(cython.Py_ssize_t, pk.CENTER)
 RADIUS = cython.declare(cython.Py_ssize_t, pk.RADIUS)
 CORNER = cython.declare(cython.Py_ssize_t, pk.CORNER)
 NORMAL = cython.declare(cython.Py_ssize_t, pk.NORMAL)
+AXIS_A = cython.declare(cython.Py_ssize_t, pk.AXIS_A)
+AXIS_B = cython.declare(cython.Py_ssize_t, pk.AXIS_B)
 OWNER = cython.declare(cython.Py_ssize_t, pk.OWNER)
-MASK_BITS = cython.declare(cython.Py_ssize_t, 63)   # spheres a bit mask of _may_block can hold
+MASK_BITS = cython.declare(cython.Py_ssize_t, 63)   # shapes a bit mask of _may_block can hold
 SIDE_MARGIN = cython.declare(cython.double, 1e-9)   # relative margin of _side's verdict
-# columns of a sample bound (see sphere_visibility)
+# columns of a sample bound (see shape_visibility)
 END_A = cython.declare(cython.Py_ssize_t, 0)
 BOUND_RADIUS = cython.declare(cython.Py_ssize_t, 3)
 END_B = cython.declare(cython.Py_ssize_t, 4)
@@ -65,33 +66,68 @@ def sphere_roots(o: vec3, d: vec3, spheres: cython.double[:, ::1],
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def plane_distance(o: vec3, d: vec3, planes: cython.double[:, ::1], q: cython.Py_ssize_t) -> cython.double:
-    """t where the ray meets the plane of rectangle q of the table (the rectangle's own bounds
-    are Embree's to test: ``embree`` holds the rectangles), inf where it runs parallel."""
+def plane_t(o: vec3, d: vec3, planes: cython.double[:, ::1], q: cython.Py_ssize_t) -> cython.double:
+    """t where the ray meets rectangle q of the table, or inf."""
     denominator: cython.double = d[0] * planes[q, NORMAL] + d[1] * planes[q, NORMAL + 1] + d[2] * planes[q, NORMAL + 2]
     if denominator == 0.0:
         return INF
-    return ((planes[q, CORNER] - o[0]) * planes[q, NORMAL] + (planes[q, CORNER + 1] - o[1]) * planes[q, NORMAL + 1]
-            + (planes[q, CORNER + 2] - o[2]) * planes[q, NORMAL + 2]) / denominator
+    qx: cython.double = planes[q, CORNER] - o[0]
+    qy: cython.double = planes[q, CORNER + 1] - o[1]
+    qz: cython.double = planes[q, CORNER + 2] - o[2]
+    numerator: cython.double = qx * planes[q, NORMAL] + qy * planes[q, NORMAL + 1] + qz * planes[q, NORMAL + 2]
+    if (numerator > 0.0) != (denominator > 0.0):     # t <= 0, told without dividing
+        return INF
+    t: cython.double = numerator / denominator
+    if not t > 0.0:
+        return INF
+    # the hit point minus the corner, and its coordinates (a, b) over the rectangle
+    hx: cython.double = t * d[0] - qx
+    hy: cython.double = t * d[1] - qy
+    hz: cython.double = t * d[2] - qz
+    a: cython.double = hx * planes[q, AXIS_A] + hy * planes[q, AXIS_A + 1] + hz * planes[q, AXIS_A + 2]
+    b: cython.double = hx * planes[q, AXIS_B] + hy * planes[q, AXIS_B + 1] + hz * planes[q, AXIS_B + 2]
+    if 0.0 <= a <= 1.0 and 0.0 <= b <= 1.0:
+        return t
+    return INF
 
 
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def nearest_sphere(o: vec3, d: vec3, spheres: cython.double[:, ::1], first_id: cython.Py_ssize_t, t: cython.double,
-                   prim: cython.longlong) -> tuple[cython.double, cython.longlong]:
-    """(t, prim): the nearest sphere along o + t d where nearer than the hit already found
-    (t, prim), else that hit. Sphere s has id first_id + s."""
+def nearest_shape(o: vec3, d: vec3, spheres: cython.double[:, ::1], planes: cython.double[:, ::1],
+                  first_id: cython.Py_ssize_t, t: cython.double,
+                  prim: cython.longlong) -> tuple[cython.double, cython.longlong]:
+    """(t, prim): the nearest exact shape along o + t d where nearer than the hit already
+    found (t, prim), else that hit. Sphere s has id first_id + s, plane q first_id + S + q."""
     s: cython.Py_ssize_t
+    q: cython.Py_ssize_t
     roots: tuple[cython.double, cython.double]
     root: cython.double
-    for s in range(spheres.shape[0]):
+    n_spheres: cython.Py_ssize_t = spheres.shape[0]
+    for s in range(n_spheres):
         roots = sphere_roots(o, d, spheres, s)
         root = roots[0] if roots[0] > 0.0 else roots[1]
         if 0.0 < root < t:
             t, prim = root, first_id + s
+    for q in range(planes.shape[0]):
+        root = plane_t(o, d, planes, q)
+        if root < t:
+            t, prim = root, first_id + n_spheres + q
     return t, prim
+
+
+def intersect_shapes(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], spheres: cython.double[:, ::1],
+                     planes: cython.double[:, ::1], first_id: cython.Py_ssize_t, t: cython.double[::1],
+                     prim: cython.longlong[::1]):
+    """``nearest_shape`` of every ray (P, 3), nearer than the hit already in (t, prim) (the
+    meshes' hit, or inf and -1)."""
+    k: cython.Py_ssize_t
+    nearest: tuple[cython.double, cython.longlong]
+    for k in prange(origins.shape[0], nogil=True):
+        nearest = nearest_shape((origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]),
+                                spheres, planes, first_id, t[k], prim[k])
+        t[k], prim[k] = nearest[0], nearest[1]
 
 
 @cython.cfunc
@@ -159,24 +195,32 @@ def _fan_distance2(x: vec3, p: vec3, bounds: cython.double[:, ::1], i: cython.Py
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t,
-               spheres: cython.double[:, ::1]) -> cython.longlong:
-    """The bit mask of the spheres that may block a shadow ray from p, which
+def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t, spheres: cython.double[:, ::1],
+               planes: cython.double[:, ::1]) -> tuple[cython.longlong, cython.longlong]:
+    """Bit masks of the spheres and the planes that may block a shadow ray from p, which
     starts at o (p moved off its surface, to the side the ray leaves it) and runs parallel to
-    the segment from p to a point of bound i (see ``sphere_visibility``), as far.
+    the segment from p to a point of bound i (see ``shape_visibility``), as far.
 
     Those rays are the segments from p into the bound moved by o - p, and each segment from p
     into the bound lies within its radius of the triangle (p, a, b): a sphere further than
     r + radius from that triangle, moved, misses them all, and so does one wholly behind o
-    (on the side of o - p's plane through o that no ray enters, as the sphere p lies on).
+    (on the side of o - p's plane through o that no ray enters, as the sphere p lies on); a
+    plane with o and the whole bound (moved) clearly on one side is crossed by none of them.
     The margins, far above rounding, keep every ray that the per-ray test could find blocked."""
     radius: cython.double = bounds[i, BOUND_RADIUS]
     one: cython.longlong = 1
     spheres_mask: cython.longlong = 0
+    planes_mask: cython.longlong = 0
     s: cython.Py_ssize_t
+    q: cython.Py_ssize_t
     reach: cython.double
     margin: cython.double
     x: vec3
+    side_o: cython.double
+    low: cython.double
+    high: cython.double
+    side_a: cython.double
+    side_b: cython.double
     sx: cython.double = o[0] - p[0]
     sy: cython.double = o[1] - p[1]
     sz: cython.double = o[2] - p[2]
@@ -194,34 +238,52 @@ def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssi
         reach = spheres[s, RADIUS] + radius + margin
         if _fan_distance2(x, p, bounds, i) <= reach * reach:
             spheres_mask |= one << s
-    return spheres_mask
+    for q in range(min(planes.shape[0], MASK_BITS)):
+        side_o = ((o[0] - planes[q, CORNER]) * planes[q, NORMAL] + (o[1] - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
+                  + (o[2] - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
+        side_a = ((bounds[i, END_A] + sx - planes[q, CORNER]) * planes[q, NORMAL]
+                  + (bounds[i, END_A + 1] + sy - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
+                  + (bounds[i, END_A + 2] + sz - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
+        side_b = ((bounds[i, END_B] + sx - planes[q, CORNER]) * planes[q, NORMAL]
+                  + (bounds[i, END_B + 1] + sy - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
+                  + (bounds[i, END_B + 2] + sz - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
+        margin = SIDE_MARGIN * (scale + fabs(planes[q, CORNER]) + fabs(planes[q, CORNER + 1])
+                                + fabs(planes[q, CORNER + 2]))
+        low, high = min(side_a, side_b) - radius, max(side_a, side_b) + radius
+        if not ((side_o > margin and low > margin) or (side_o < -margin and high < -margin)):
+            planes_mask |= one << q
+    return spheres_mask, planes_mask
 
 
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _light_mask(p: vec3, N: vec3, G: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t,
-                spheres: cython.double[:, ::1]) -> tuple[cython.double, cython.longlong]:
+def _light_masks(p: vec3, N: vec3, G: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t,
+                 spheres: cython.double[:, ::1],
+                 planes: cython.double[:, ::1]) -> tuple[cython.double, cython.longlong, cython.longlong]:
     """For the rows of the light of row i at point p (shading normal N, geometric G): the vis
-    all its rows have where one settles them all (-1 where not), and the mask of the spheres
+    all its rows have where one settles them all (-1 where not), and the masks of the shapes
     their shadow rays must be tested against (all bits for a light without a bound)."""
     if bounds[i, BOUND_RADIUS] < 0.0:
-        return -1.0, -1
+        return -1.0, -1, -1
     side: cython.int = _side(p, N, bounds, i)
     if side < 0:
-        return 0.0, 0                    # every sample behind the surface
-    mask: cython.longlong
+        return 0.0, 0, 0                 # every sample behind the surface
+    masks: tuple[cython.longlong, cython.longlong]
+    other: tuple[cython.longlong, cython.longlong]
     # the rays leave along +G or -G as the sample lies; a bound on both sides takes both
     lean: cython.int = _side(p, G, bounds, i)
     if lean != 0:
-        mask = _may_block(p, offset_origin(p, G, (lean * G[0], lean * G[1], lean * G[2])), bounds, i, spheres)
+        masks = _may_block(p, offset_origin(p, G, (lean * G[0], lean * G[1], lean * G[2])), bounds, i, spheres,
+                           planes)
     else:
-        mask = (_may_block(p, offset_origin(p, G, G), bounds, i, spheres)
-                | _may_block(p, offset_origin(p, G, (-G[0], -G[1], -G[2])), bounds, i, spheres))
-    if side > 0 and mask == 0:
-        return 1.0, 0                    # every sample in front, and no sphere between
-    return -1.0, mask
+        masks = _may_block(p, offset_origin(p, G, G), bounds, i, spheres, planes)
+        other = _may_block(p, offset_origin(p, G, (-G[0], -G[1], -G[2])), bounds, i, spheres, planes)
+        masks = (masks[0] | other[0], masks[1] | other[1])
+    if side > 0 and masks[0] == 0 and masks[1] == 0:
+        return 1.0, 0, 0                 # every sample in front, and no shape between
+    return -1.0, masks[0], masks[1]
 
 
 @cython.cfunc
@@ -258,14 +320,16 @@ def _side(p: vec3, N: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t)
 @cython.inline
 @cython.nogil
 def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.double[:, ::1],
-                   sphere_kt: cython.double[::1], mask: cython.longlong) -> cython.double:
-    """The product of kt over every crossing of a sphere (of those in the mask) along o + t d,
-    0 < t < t_max (0 as soon as an opaque one is crossed)."""
+                   sphere_kt: cython.double[::1], planes: cython.double[:, ::1], plane_kt: cython.double[::1],
+                   spheres_mask: cython.longlong, planes_mask: cython.longlong) -> cython.double:
+    """The product of kt over every crossing of an exact surface (of those in the masks) along
+    o + t d, 0 < t < t_max (0 as soon as an opaque one is crossed)."""
     factor: cython.double = 1.0
     s: cython.Py_ssize_t
+    q: cython.Py_ssize_t
     roots: tuple[cython.double, cython.double]
     for s in range(spheres.shape[0]):
-        if not _tested(mask, s):
+        if not _tested(spheres_mask, s):
             continue
         roots = sphere_roots(o, d, spheres, s)
         if 0.0 < roots[0] < t_max:
@@ -274,6 +338,11 @@ def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.doubl
             factor *= sphere_kt[s]
         if factor == 0.0:
             return 0.0
+    for q in range(planes.shape[0]):
+        if _tested(planes_mask, q) and plane_t(o, d, planes, q) < t_max:
+            factor *= plane_kt[q]
+            if factor == 0.0:
+                return 0.0
     return factor
 
 
@@ -281,28 +350,28 @@ def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.doubl
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def sphere_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], bounds: cython.double[:, ::1],
-                      spheres: cython.double[:, ::1], sphere_kt: cython.double[::1], vis: cython.double[:, ::1],
-                      k: cython.Py_ssize_t) -> cython.void:
-    """vis[k, i] for every light row i: the light let through by the spheres on the shadow ray
-    from p (shading normal N, geometric G) towards the row's position (along -direction for a
-    directional light).
+def shape_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], bounds: cython.double[:, ::1],
+                     spheres: cython.double[:, ::1], sphere_kt: cython.double[::1], planes: cython.double[:, ::1],
+                     plane_kt: cython.double[::1], vis: cython.double[:, ::1], k: cython.Py_ssize_t) -> cython.void:
+    """vis[k, i] for every light row i: the light let through by the exact shapes on the shadow
+    ray from p (shading normal N, geometric G) towards the row's position (along -direction
+    for a directional light).
 
     A row the surface faces away from (N.L <= 0) or outside its spot cone sends no light, so it
     needs no shadow ray: its vis is 0. bounds (K, 7): per row, a capsule holding the samples of
     its light, the points within a radius of the segment from a to b (b = a: a ball), as a (3),
-    radius, b (3); radius -1 for none (and then only columns 0-3 are read). The spheres that
+    radius, b (3); radius -1 for none (and then only columns 0-3 are read). The shapes that
     cannot shadow a point from any point of the capsule are passed over for all the light's
-    rows, and a point with the whole capsule in front of it and no sphere between, or the whole
+    rows, and a point with the whole capsule in front of it and no shape between, or the whole
     capsule behind it, is settled for all of them at once (1 or 0, what each row would give)."""
     i: cython.Py_ssize_t
     light: incident_t
     owner: cython.double = -1.0
-    settled: tuple[cython.double, cython.longlong] = (-1.0, -1)
+    settled: tuple[cython.double, cython.longlong, cython.longlong] = (-1.0, -1, -1)
     for i in range(lights.shape[0]):
         if lights[i, OWNER] != owner:
             owner = lights[i, OWNER]
-            settled = _light_mask(p, N, G, bounds, i, spheres)
+            settled = _light_masks(p, N, G, bounds, i, spheres, planes)
         if settled[0] >= 0.0:
             vis[k, i] = settled[0]
             continue
@@ -310,4 +379,5 @@ def sphere_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], 
         if N[0] * light[0][0] + N[1] * light[0][1] + N[2] * light[0][2] <= 0.0 or light[3] == 0.0:
             vis[k, i] = 0.0
             continue
-        vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], spheres, sphere_kt, settled[1])
+        vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], spheres, sphere_kt,
+                                   planes, plane_kt, settled[1], settled[2])
