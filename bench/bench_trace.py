@@ -54,17 +54,17 @@ def embree_rates(runs):
     from shadelab.packed import camera_frame
     from shadelab.threads import set_threads
     from shadelab.trace import rays
-    from shadelab.trace.embree import Surfaces
+    from shadelab.trace.embree import Triangles
     from shadelab.trace.geometry import Geometry
 
     scene = shadelab.load_scene(EXAMPLES / "raytrace_mesh.toml")
     settings = scene.render
     packed = shadelab.pack(scene, renderer="raytrace")
-    Surfaces(packed)
+    Triangles(packed.triangles)
     builds = []
     for _ in range(runs):
         start = time.perf_counter()
-        Surfaces(packed)
+        Triangles(packed.triangles)
         builds.append(time.perf_counter() - start)
     geometry = Geometry(packed)
     count = settings.width * settings.height
