@@ -5,21 +5,23 @@ Why Embree's own C API: Embree 4 is the best-kept BVH for CPUs (SAH builds, wate
 tests in its robust mode, SIMD traversal), and the embreex wheel already ships its library. What
 embreex's Python API cannot do is answer from inside a ``prange``: it takes arrays from Python,
 holds the GIL and calls ``rtcIntersect1`` one ray after another (a path tracer that went through
-it spent most of its time there). So shadelab declares the twelve functions and two structs it
+it spent most of its time there). So shadelab declares the fourteen functions and two structs it
 calls (embree.pxd), resolves them from that library the first time a scene is built, and the
 compiled loops of the tracers call ``rtcIntersect1`` and ``rtcOccluded1`` directly. Building
 still needs only a C compiler, and installing only PyPI. A BVH of shadelab's own was the other
-route; Embree's is faster than one written here would be, and is already installed.
+route, not taken: it would have to match Embree's SAH builds and SIMD traversal to be worth its
+code, and Embree is already installed. ``bench/bench_trace.py`` gives the compiled queries'
+rate on one and on two cores.
 
 A scene shares its buffers with Embree, copied nowhere else: the corners in float32, three per
 triangle (one conversion of the packing's float64 corners, a tenth of the time that numbering
 shared vertices would take), plus a last row of padding for Embree's 16-byte loads, and their
 indices uint32 (T, 3), so triangle t of the packing is Embree's primitive t and Embree's (u, v)
 are its barycentrics b1, b2. The exact shapes stay out of Embree: for the few spheres and
-planes of a scene, a loop over them costs less than one more Embree query per ray (a scene
-of three spheres and a floor traced twice as long with its floor in Embree). The scene is built in
-robust mode (rays that meet an edge or a vertex shared by two triangles hit one of them) and is
-kept for as long as the geometry is (``Geometry.with_materials``).
+planes of a scene, a loop over them costs less than one more Embree query per ray (a scene of
+three spheres and a floor traced twice as long with its floor in Embree). The scene is built
+in robust mode (rays that meet an edge or a vertex shared by two triangles hit one of them)
+and is kept for as long as the geometry is (``Geometry.with_materials``).
 
 Uncompiled, the same queries go through embreex's Python API one ray at a time: the readable
 reference that the tests compare the compiled queries with.
