@@ -219,17 +219,6 @@ def uniforms(seed, pixel, sample, dims):
     return [_uniform(key, sample, d) for d in range(dims)]
 
 
-def path_keys(seed: cython.ulonglong, sample: cython.uint, pixels: cython.longlong[::1],
-              keys: cython.ulonglong[::1], jitter: cython.double[:, ::1]):
-    """The key of each of ``pixels`` (P,), and the place of its sample ``sample`` in it,
-    jitter (P, 2) in [0, 1)^2 (a box filter)."""
-    k: cython.Py_ssize_t
-    for k in prange(pixels.shape[0], nogil=True):
-        keys[k] = _key(seed, cython.cast(cython.ulonglong, pixels[k]))
-        jitter[k, 0] = _uniform(keys[k], sample, 0)
-        jitter[k, 1] = _uniform(keys[k], sample, 1)
-
-
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline

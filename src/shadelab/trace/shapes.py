@@ -117,19 +117,6 @@ def nearest_shape(o: vec3, d: vec3, spheres: cython.double[:, ::1], planes: cyth
     return t, prim
 
 
-def intersect_shapes(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], spheres: cython.double[:, ::1],
-                     planes: cython.double[:, ::1], first_id: cython.Py_ssize_t, t: cython.double[::1],
-                     prim: cython.longlong[::1]):
-    """``nearest_shape`` of every ray (P, 3), nearer than the hit already in (t, prim) (the
-    meshes' hit, or inf and -1)."""
-    k: cython.Py_ssize_t
-    nearest: tuple[cython.double, cython.longlong]
-    for k in prange(origins.shape[0], nogil=True):
-        nearest = nearest_shape((origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]),
-                                spheres, planes, first_id, t[k], prim[k])
-        t[k], prim[k] = nearest[0], nearest[1]
-
-
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
