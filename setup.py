@@ -16,10 +16,12 @@ from setuptools.command.build_ext import build_ext
 COMPILED = [
     "shadelab.threads",
     "shadelab.vec",
+    "shadelab.pointers",
     "shadelab.model",
     "shadelab.raster.fill",
     "shadelab.raster.modes",
     "shadelab.trace.embree",
+    "shadelab.trace.tables",
     "shadelab.trace.shapes",
     "shadelab.trace.queries",
     "shadelab.trace.rays",

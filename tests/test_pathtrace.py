@@ -359,4 +359,4 @@ def test_sobols_second_component_is_the_direction_numbers_of_its_definition():
         return r
     pure = importlib.import_module(load_pure().__name__ + ".trace.paths")
     for i in [0, 1, 2, 3, 5, 255, 256, 65535, 123456789, 2 ** 31, 2 ** 32 - 1]:
-        assert pure._sobol(i, 1) == by_directions(i), i
+        assert pure._reverse(pure._sobol_bits(i, 1)) == by_directions(i), i

@@ -144,9 +144,8 @@ def test_passing_over_the_shapes_that_cannot_shadow_a_point_changes_nothing():
     normals = np.tile(UP, (len(points), 1))
     culled = geometry.visibility(points, normals, normals, packed.lights)
     every = np.empty_like(culled)
-    queries.visibility(geometry.engine.address, points, normals, normals, packed.lights,
-                       np.full((len(packed.lights), 4), -1.0), packed.spheres, geometry.sphere_kt, packed.planes,
-                       geometry.plane_kt, geometry.triangle_kt, geometry.transparent, packed.face_normals, every)
+    queries.visibility(geometry.tables, points, normals, normals, packed.lights,
+                       np.full((len(packed.lights), 4), -1.0), every)
     assert 0.05 < np.mean(culled == 0) < 0.95
     assert np.array_equal(culled, every)
 

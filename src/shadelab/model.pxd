@@ -5,19 +5,19 @@ ctypedef (vec3, double, double, double) incident_t    # L, d, fatt, spot
 ctypedef (vec3, vec3, vec3) surface_t                  # p, N, V
 
 cdef Py_ssize_t KIND, POS, DIR, IL, ATT, COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT
-cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL
+cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL, MATERIAL_COLUMNS
 cdef int DIRECTIONAL, SPOT
 cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT
 cdef double INF
 
 cpdef Py_ssize_t diffuse_slot(Py_ssize_t j) noexcept nogil
-cpdef vec3 emitted(double[:, ::1] materials, Py_ssize_t m) noexcept nogil
-cpdef vec3 albedo(double[:, ::1] materials, Py_ssize_t m) noexcept nogil
+cdef vec3 emitted(const double *materials, Py_ssize_t m) noexcept nogil
+cdef vec3 albedo(const double *materials, Py_ssize_t m) noexcept nogil
 cdef vec3 reflect(vec3 A, vec3 N) noexcept nogil
 cdef incident_t incident(double[:, ::1] lights, Py_ssize_t i, vec3 p) noexcept nogil
-cdef surface_t surface_point(Py_ssize_t t, double b1, double b2, bint smooth, double[:, :, ::1] triangles,
-                             double[:, :, ::1] vertex_normals, double[:, ::1] face_normals, bint two_sided,
-                             vec3 eye, vec3 forward, bint ortho) noexcept nogil
+cdef surface_t surface_point(Py_ssize_t t, double b1, double b2, bint smooth, const double *triangles,
+                             const double *vertex_normals, const double *face_normals, bint two_sided, vec3 eye,
+                             vec3 forward, bint ortho) noexcept nogil
 cdef vec3 shade_point(vec3 p, vec3 N, vec3 V, double[:, ::1] materials, Py_ssize_t m, double[::1] Ia,
                       double[:, ::1] lights, double[:, ::1] vis, Py_ssize_t k, double[:, :, ::1] terms,
                       double[:, :, ::1] factors) noexcept nogil

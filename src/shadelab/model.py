@@ -44,6 +44,7 @@ import math
 import cython
 import numpy as np
 from cython.cimports.libc.math import floor, pow, sqrt
+from cython.cimports.shadelab.pointers import table, table3
 from cython.parallel import prange
 
 from . import packed as pk
@@ -60,6 +61,7 @@ KIND, POS, DIR, IL, ATT = pk.KIND, pk.POS, pk.DIR, pk.IL, pk.ATT
 COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT = pk.COS_CUTOFF, pk.SPOT_EXP, pk.OWNER, pk.WEIGHT
 DIRECTIONAL, SPOT = pk.DIRECTIONAL, pk.SPOT
 OD, OS, KI, KA, KD, KS, N_EXP, MODEL = pk.OD, pk.OS, pk.KI, pk.KA, pk.KD, pk.KS, pk.N_EXP, pk.MODEL
+MATERIAL_COLUMNS = pk.MATERIAL_COLUMNS
 INF = math.inf
 INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
 
@@ -125,22 +127,27 @@ def reflect_arrays(A, N):
     return R
 
 
-@cython.ccall
+@cython.cfunc
 @cython.exceptval(check=False)
+@cython.inline
 @cython.nogil
-def emitted(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
-    """The radiance that a surface of material row m emits, on both sides: ki Od (RGB)."""
-    ki: cython.double = materials[m, KI]
-    return ki * materials[m, OD], ki * materials[m, OD + 1], ki * materials[m, OD + 2]
+def emitted(materials: cython.p_const_double, m: cython.Py_ssize_t) -> vec3:
+    """The radiance that a surface of material row m emits, on both sides: ki Od (RGB).
+    ``materials``: the material table (``pointers.table``)."""
+    row: cython.Py_ssize_t = m * MATERIAL_COLUMNS
+    ki: cython.double = materials[row + KI]
+    return ki * materials[row + OD], ki * materials[row + OD + 1], ki * materials[row + OD + 2]
 
 
-@cython.ccall
+@cython.cfunc
 @cython.exceptval(check=False)
+@cython.inline
 @cython.nogil
-def albedo(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
+def albedo(materials: cython.p_const_double, m: cython.Py_ssize_t) -> vec3:
     """The diffuse albedo of material row m: kd Od (RGB), its BRDF being kd Od / pi."""
-    kd: cython.double = materials[m, KD]
-    return kd * materials[m, OD], kd * materials[m, OD + 1], kd * materials[m, OD + 2]
+    row: cython.Py_ssize_t = m * MATERIAL_COLUMNS
+    kd: cython.double = materials[row + KD]
+    return kd * materials[row + OD], kd * materials[row + OD + 1], kd * materials[row + OD + 2]
 
 
 def albedo_arrays(materials, ids):
@@ -154,8 +161,9 @@ def albedo_arrays(materials, ids):
 def _albedo_many(materials: cython.double[:, ::1], ids: cython.longlong[::1], out: cython.double[:, ::1]):
     k: cython.Py_ssize_t
     a: vec3
+    rows: cython.p_const_double = table(materials)
     for k in prange(ids.shape[0], nogil=True):
-        a = albedo(materials, ids[k])
+        a = albedo(rows, ids[k])
         out[k, 0], out[k, 1], out[k, 2] = a[0], a[1], a[2]
 
 
@@ -198,23 +206,27 @@ def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> in
 @cython.inline
 @cython.nogil
 def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, smooth: cython.bint,
-                  triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
-                  face_normals: cython.double[:, ::1], two_sided: cython.bint, eye: vec3, forward: vec3,
+                  triangles: cython.p_const_double, vertex_normals: cython.p_const_double,
+                  face_normals: cython.p_const_double, two_sided: cython.bint, eye: vec3, forward: vec3,
                   ortho: cython.bint) -> surface_t:
-    """(p, N, V) for hit (t, b1, b2); see the module docstring. ``two_sided``: triangle t's flag."""
+    """(p, N, V) for hit (t, b1, b2); see the module docstring. The tables (``pointers``): the
+    corners and vertex normals (T, 3, 3) and the face normals (T, 3); ``two_sided``: triangle
+    t's flag."""
     b0: cython.double = 1.0 - b1 - b2
-    p: vec3 = (b0 * triangles[t, 0, 0] + b1 * triangles[t, 1, 0] + b2 * triangles[t, 2, 0],
-               b0 * triangles[t, 0, 1] + b1 * triangles[t, 1, 1] + b2 * triangles[t, 2, 1],
-               b0 * triangles[t, 0, 2] + b1 * triangles[t, 1, 2] + b2 * triangles[t, 2, 2])
+    c: cython.Py_ssize_t = 9 * t
+    f: cython.Py_ssize_t = 3 * t
+    p: vec3 = (b0 * triangles[c] + b1 * triangles[c + 3] + b2 * triangles[c + 6],
+               b0 * triangles[c + 1] + b1 * triangles[c + 4] + b2 * triangles[c + 7],
+               b0 * triangles[c + 2] + b1 * triangles[c + 5] + b2 * triangles[c + 8])
     nx: cython.double
     ny: cython.double
     nz: cython.double
     if smooth:
-        nx = b0 * vertex_normals[t, 0, 0] + b1 * vertex_normals[t, 1, 0] + b2 * vertex_normals[t, 2, 0]
-        ny = b0 * vertex_normals[t, 0, 1] + b1 * vertex_normals[t, 1, 1] + b2 * vertex_normals[t, 2, 1]
-        nz = b0 * vertex_normals[t, 0, 2] + b1 * vertex_normals[t, 1, 2] + b2 * vertex_normals[t, 2, 2]
+        nx = b0 * vertex_normals[c] + b1 * vertex_normals[c + 3] + b2 * vertex_normals[c + 6]
+        ny = b0 * vertex_normals[c + 1] + b1 * vertex_normals[c + 4] + b2 * vertex_normals[c + 7]
+        nz = b0 * vertex_normals[c + 2] + b1 * vertex_normals[c + 5] + b2 * vertex_normals[c + 8]
     else:
-        nx, ny, nz = face_normals[t, 0], face_normals[t, 1], face_normals[t, 2]
+        nx, ny, nz = face_normals[f], face_normals[f + 1], face_normals[f + 2]
     length: cython.double = sqrt(nx * nx + ny * ny + nz * nz)
     if length > 0.0:
         length = 1.0 / length
@@ -229,7 +241,7 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
         if length > 0.0:
             length = 1.0 / length
             V = (vx * length, vy * length, vz * length)
-    if two_sided and face_normals[t, 0] * V[0] + face_normals[t, 1] * V[1] + face_normals[t, 2] * V[2] < 0.0:
+    if two_sided and face_normals[f] * V[0] + face_normals[f + 1] * V[1] + face_normals[f + 2] * V[2] < 0.0:
         nx, ny, nz = -nx, -ny, -nz
     return p, (nx, ny, nz), V
 
@@ -355,12 +367,15 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
     t: cython.Py_ssize_t
     where: surface_t
     I: vec3
+    corners: cython.p_const_double = table3(triangles)
+    smooth_normals: cython.p_const_double = table3(vertex_normals)
+    flat_normals: cython.p_const_double = table(face_normals)
     for k in prange(ids.shape[0], nogil=True, schedule="static", chunksize=4096):
         t = ids[k]
         if t < 0:
             image[k, 0], image[k, 1], image[k, 2] = background[0], background[1], background[2]
             continue
-        where = surface_point(t, b1[k], b2[k], smooth, triangles, vertex_normals, face_normals, two_sided[t],
+        where = surface_point(t, b1[k], b2[k], smooth, corners, smooth_normals, flat_normals, two_sided[t],
                               (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]), ortho)
         I = shade_point(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
                         factors)
@@ -430,10 +445,13 @@ def _surface_many(ids: cython.int[::1], b1: cython.double[::1], b2: cython.doubl
                   normals: cython.double[:, ::1], views: cython.double[:, ::1]):
     k: cython.Py_ssize_t
     where: surface_t
+    corners: cython.p_const_double = table3(triangles)
+    smooth_normals: cython.p_const_double = table3(vertex_normals)
+    flat_normals: cython.p_const_double = table(face_normals)
     for k in prange(ids.shape[0], nogil=True):
         if ids[k] < 0:
             continue
-        where = surface_point(ids[k], b1[k], b2[k], smooth, triangles, vertex_normals, face_normals,
+        where = surface_point(ids[k], b1[k], b2[k], smooth, corners, smooth_normals, flat_normals,
                               two_sided[ids[k]], (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]),
                               ortho)
         points[k, 0], points[k, 1], points[k, 2] = where[0][0], where[0][1], where[0][2]

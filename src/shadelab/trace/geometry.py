@@ -16,6 +16,7 @@ from .. import packed as pk
 from . import queries
 from . import rays as rk
 from .embree import Triangles
+from .tables import Tables
 
 TILE = 1 << 17          # rays handled together (one progress step): fewer Python steps per image
 VIS_ENTRIES = 1 << 22   # (ray, light row) visibilities a tile holds at most (32 MB)
@@ -55,12 +56,11 @@ class Surface(NamedTuple):
 
 class Geometry:
     """What rays can hit in one packed scene, ready for closest-hit and shadow queries: its
-    exact spheres and planes, and its triangles in an Embree scene (``engine.address`` is
-    what the compiled queries take)."""
+    exact spheres and planes, and its triangles in an Embree scene (``engine``), behind the
+    ``tables`` that the compiled queries take."""
 
     def __init__(self, packed):
         self.engine = Triangles(packed.triangles)
-        self.n_triangles = len(packed.triangles)
         self._take_materials(packed)
 
     def with_materials(self, packed):
@@ -73,19 +73,15 @@ class Geometry:
     def _take_materials(self, packed):
         self.packed = packed
         kt = packed.materials[:, pk.KT]
-        self.triangle_kt = np.ascontiguousarray(kt[packed.material_ids])
-        self.transparent = bool(np.any(self.triangle_kt > 0.0))
-        self.sphere_kt = np.ascontiguousarray(kt[packed.sphere_material_ids])
-        self.plane_kt = np.ascontiguousarray(kt[packed.plane_material_ids])
+        self.tables = Tables(packed, self.engine.address, kt[packed.material_ids], kt[packed.sphere_material_ids],
+                             kt[packed.plane_material_ids])
         self._bounds = None     # (the lights given, their sample_bounds) of the last visibility query
 
     def closest_hit(self, origins, dirs):
         """Rays (P, 3) float64 -> their Hit: the nearest triangle or exact shape."""
         count = len(origins)
         t, prim, b1, b2 = np.empty(count), np.empty(count, np.int64), np.empty(count), np.empty(count)
-        packed = self.packed
-        queries.closest_hits(self.engine.address, self.n_triangles, _rows(origins), _rows(dirs), packed.spheres,
-                             packed.planes, t, prim, b1, b2)
+        queries.closest_hits(self.tables, _rows(origins), _rows(dirs), t, prim, b1, b2)
         return Hit(t, prim, b1, b2)
 
     def surfaces(self, rays, hit):
@@ -93,11 +89,8 @@ class Geometry:
         count = len(hit.t)
         points, normals, views, geometric = (np.empty((count, 3)) for _ in range(4))
         open_surface, material_ids = np.empty(count, bool), np.empty(count, np.int64)
-        p = self.packed
-        rk.hit_surfaces(rays.origins, rays.dirs, hit.t, hit.prim, hit.b1, hit.b2, p.triangles, p.vertex_normals,
-                        p.face_normals, p.two_sided.view(np.uint8), p.material_ids, p.spheres,
-                        p.sphere_material_ids, p.planes, p.plane_material_ids,
-                        points, normals, views, geometric, open_surface.view(np.uint8), material_ids)
+        rk.hit_surfaces(self.tables, rays.origins, rays.dirs, hit.t, hit.prim, hit.b1, hit.b2, points, normals, views,
+                        geometric, open_surface.view(np.uint8), material_ids)
         return Surface(points, normals, views, geometric, open_surface, material_ids)
 
     def sample_bounds(self, lights):
@@ -110,21 +103,17 @@ class Geometry:
         """(P, K): how much of each light row reaches each point, 0 (blocked) to 1 (free), the
         product of kt over the transparent surfaces between; 0 where the surface (normal N)
         faces away from the row or lies outside its spot cone, as no light arrives there."""
-        packed = self.packed
         bounds = self.sample_bounds(lights)
         rows = _light_rows(lights)
         vis = np.empty((len(points), len(rows)))
-        queries.visibility(self.engine.address, _rows(points), _rows(normals), _rows(geometric), rows, bounds,
-                           packed.spheres, self.sphere_kt, packed.planes, self.plane_kt, self.triangle_kt,
-                           self.transparent, packed.face_normals, vis)
+        queries.visibility(self.tables, _rows(points), _rows(normals), _rows(geometric), rows, bounds, vis)
         return vis
 
     def blocked(self, origins, dirs, t_max):
         """(n,) bool: whether anything, transparent or not, lies on each segment o + t d,
         0 < t < t_max (origins, dirs (n, 3), t_max (n,) float64)."""
         out = np.empty(len(origins), np.uint8)
-        queries.blocked_rays(self.engine.address, _rows(origins), _rows(dirs),
-                             np.ascontiguousarray(t_max, dtype=np.float64), self.packed.spheres, self.packed.planes,
+        queries.blocked_rays(self.tables, _rows(origins), _rows(dirs), np.ascontiguousarray(t_max, dtype=np.float64),
                              out)
         return out.view(bool)
 

@@ -40,6 +40,7 @@ from cython.cimports.shadelab.model import AMBIENT_SLOT, INTRINSIC_SLOT, albedo,
 from cython.cimports.shadelab.trace.embree import hit_t
 from cython.cimports.shadelab.trace.queries import closest, point_visibility, sees
 from cython.cimports.shadelab.trace.rays import OFFSET, camera_ray, hit_surface_t, offset_origin, refract, surface_at
+from cython.cimports.shadelab.trace.tables import Tables, tables_of, tables_t
 from cython.cimports.shadelab.vec import cross, dot, normalize, vec3
 from cython.parallel import prange
 
@@ -47,6 +48,7 @@ from .. import packed as pk
 
 if not cython.compiled:
     vec3 = hit_t = hit_surface_t = tuple
+    tables_t = object
 
 ROULETTE_FROM = 3       # the first vertex at which Russian roulette may end a path
 DIMENSIONS = 8          # numbers per vertex: direction (2), emitter point (2), lobe, emitter, roulette, spare
@@ -90,6 +92,7 @@ _TRANSMITTED = cython.declare(cython.schar, TRANSMITTED)
 _KR = cython.declare(cython.Py_ssize_t, pk.KR)
 _KT = cython.declare(cython.Py_ssize_t, pk.KT)
 _IOR = cython.declare(cython.Py_ssize_t, pk.IOR)
+_MATERIAL_COLUMNS = cython.declare(cython.Py_ssize_t, pk.MATERIAL_COLUMNS)
 _ROULETTE = cython.declare(cython.int, ROULETTE_FROM)
 _SPHERE = cython.declare(cython.int, SPHERE)
 _RECTANGLE = cython.declare(cython.int, RECTANGLE)
@@ -141,35 +144,47 @@ def _reverse(x: cython.uint) -> cython.uint:
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _owen(x: cython.uint, seed: cython.uint) -> cython.uint:
-    """x's bits scrambled from the top down, each flip depending on the bits above it only
-    (nested uniform scrambling, by Laine and Karras's hash as Burley 2020 gives it)."""
-    x = _reverse(x)
+def _hash(x: cython.uint, seed: cython.uint) -> cython.uint:
+    """Laine and Karras's hash as Burley 2020 gives it: each bit of the result flipped or not by
+    the bits of x below it only (so, on reversed bits, by the bits above it)."""
     x = (x + seed) & _MASK32
     x ^= (x * _LK_A) & _MASK32
     x ^= (x * _LK_B) & _MASK32
     x ^= (x * _LK_C) & _MASK32
     x ^= (x * _LK_D) & _MASK32
-    return _reverse(x)
+    return x
 
 
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _sobol(i: cython.uint, component: cython.int) -> cython.uint:
-    """Point i of Sobol's (0, 2)-sequence: component 0 (van der Corput's radical inverse) or 1.
+def _owen(x: cython.uint, seed: cython.uint) -> cython.uint:
+    """x's bits scrambled from the top down, each flip depending on the bits above it only
+    (nested uniform scrambling)."""
+    return _reverse(_hash(_reverse(x), seed))
 
-    Component 1's generator matrix is Pascal's triangle mod 2: bit j of the radical inverse is
-    the sum mod 2 of the bits k of i with C(k, j) odd, which by Lucas's theorem are the k whose
-    bits hold j's. That sum over supersets takes one step per bit of the bit index (five)."""
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def _sobol_bits(i: cython.uint, component: cython.int) -> cython.uint:
+    """Point i of Sobol's (0, 2)-sequence, component 0 or 1, its bits reversed (bit j the digit
+    of 2^-(j + 1)): component 0 is van der Corput's radical inverse, i's bits reversed, so i
+    itself. Component 1's generator matrix is Pascal's triangle mod 2: bit j is the sum mod 2
+    of the bits k of i with C(k, j) odd, which by Lucas's theorem are the k whose bits hold
+    j's. That sum over supersets takes one step per bit of the bit index (five).
+
+    The scrambled point is then _owen(_reverse(bits)) = _reverse(_hash(bits)): two reversals
+    fewer."""
     if component == 1:
         i ^= (i >> 1) & 0x55555555
         i ^= (i >> 2) & 0x33333333
         i ^= (i >> 4) & 0x0F0F0F0F
         i ^= (i >> 8) & 0x00FF00FF
         i ^= (i >> 16) & 0x0000FFFF
-    return _reverse(i)
+    return i
 
 
 @cython.cfunc
@@ -187,8 +202,8 @@ def _pair(key: cython.ulonglong, sample: cython.uint, dim: cython.int) -> tuple[
         seed = cython.cast(cython.uint, _mix((key + cython.cast(cython.ulonglong, (dim >> 1) + 1) * _GOLDEN) & _MASK)
                            & _MASK32)
         index = _owen(sample, seed)
-        return (_owen(_sobol(index, 0), _scramble(key, dim)) * _UNIT32,
-                _owen(_sobol(index, 1), _scramble(key, dim + 1)) * _UNIT32)
+        return (_reverse(_hash(_sobol_bits(index, 0), _scramble(key, dim))) * _UNIT32,
+                _reverse(_hash(_sobol_bits(index, 1), _scramble(key, dim + 1))) * _UNIT32)
     key = _mix((key ^ (cython.cast(cython.ulonglong, sample) * _MIX_B) & _MASK) & _MASK)
     return ((_mix((key + cython.cast(cython.ulonglong, dim + 1) * _GOLDEN) & _MASK) >> 11) * _UNIT,
             (_mix((key + cython.cast(cython.ulonglong, dim + 2) * _GOLDEN) & _MASK) >> 11) * _UNIT)
@@ -223,10 +238,11 @@ def uniforms(seed, pixel, sample, dims):
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _lobes(materials: cython.double[:, ::1], m: cython.Py_ssize_t) -> vec3:
+def _lobes(materials: cython.p_const_double, m: cython.Py_ssize_t) -> vec3:
     """(w_d, w_r, w_t): the weights of the diffuse, mirror and transmitted lobes of row m."""
     a: vec3 = albedo(materials, m)
-    return (a[0] + a[1] + a[2]) / 3.0, materials[m, _KR], materials[m, _KT]
+    row: cython.Py_ssize_t = m * _MATERIAL_COLUMNS
+    return (a[0] + a[1] + a[2]) / 3.0, materials[row + _KR], materials[row + _KT]
 
 
 @cython.cfunc
@@ -309,13 +325,7 @@ def _emitter_point(emitters: cython.double[:, ::1], e: cython.Py_ssize_t, u1: cy
 
 def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cython.Py_ssize_t,
                 frame: cython.double[:, ::1], ortho: cython.bint, seed: cython.ulonglong, sample_index: cython.uint,
-                max_depth: cython.int, shadows: cython.bint, triangles: cython.size_t,
-                corners: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
-                face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
-                triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
-                sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
-                plane_materials: cython.longlong[::1], triangle_kt: cython.double[::1], transparent: cython.bint,
-                sphere_kt: cython.double[::1], plane_kt: cython.double[::1], materials: cython.double[:, ::1],
+                max_depth: cython.int, shadows: cython.bint, tables: Tables,
                 direct_materials: cython.double[:, ::1], Ia: cython.double[::1], background: cython.double[::1],
                 lights: cython.double[:, ::1], bounds: cython.double[:, ::1], emitters: cython.double[:, ::1],
                 emitter_of: cython.longlong[::1], vis: cython.double[:, ::1], light: cython.double[:, ::1],
@@ -325,7 +335,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
     """Sample ``sample_index`` of pixels first, first + 1, ... (row-major; one path each, P =
     light.shape[0] of them): each path traced to its end inside this loop, its light into
     light[k]. Paths run in parallel, each on one thread, every query through
-    ``queries``; a path's numbers are those of (seed, pixel, sample), whatever the thread.
+    ``queries`` on ``tables``; a path's numbers are those of (seed, pixel, sample), whatever the thread.
 
     At each vertex v (0 the primary hit): a ray that left the scene adds throughput times the
     background (v = 0) or Ia, and ends. A hit adds what its surface emits, weighted against
@@ -389,7 +399,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
     last: cython.bint
     primary: cython.bint
     split: cython.bint = parts.shape[0] > 0
-    n_triangles: cython.Py_ssize_t = corners.shape[0]
+    S: cython.pointer(tables_t) = tables_of(tables)
     n_rows: cython.Py_ssize_t = lights.shape[0]
     sky_dark: cython.bint = Ia[0] == 0.0 and Ia[1] == 0.0 and Ia[2] == 0.0
     no_terms: cython.double[:, :, ::1] = terms[:0]
@@ -408,7 +418,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             last = vertex > max_depth
             primary = split and vertex == 0
             base = 2 + vertex * _DIMS
-            hit = closest(triangles, n_triangles, o, d, spheres, planes)
+            hit = closest(S, o, d)
             if hit[1] < 0:
                 if vertex == 0:
                     added = (T[0] * background[0], T[1] * background[1], T[2] * background[2])
@@ -418,14 +428,13 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                 if split and vertex > 0:
                     _route(parts, k, first_lobe, diffused, added)
                 break
-            where = surface_at(o, d, hit[0], hit[1], hit[2], hit[3], corners, vertex_normals, face_normals, two_sided,
-                               triangle_materials, spheres, sphere_materials, planes, plane_materials)
+            where = surface_at(S, o, d, hit[0], hit[1], hit[2], hit[3])
             p, N, V, G, m = where[0], where[1], where[2], where[3], where[5]
             if primary:
                 normal[k, 0] += N[0]
                 normal[k, 1] += N[1]
                 normal[k, 2] += N[2]
-                a = albedo(materials, m)
+                a = albedo(S.materials, m)
                 albedos[k, 0] += a[0]
                 albedos[k, 1] += a[1]
                 albedos[k, 2] += a[2]
@@ -435,8 +444,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             # the scene's lights, shaded by the model, shadowed
             if not last and n_rows > 0:
                 if shadows:
-                    point_visibility(triangles, p, N, G, lights, bounds, spheres, sphere_kt, planes, plane_kt,
-                                     triangle_kt, transparent, face_normals, vis, k)
+                    point_visibility(S, p, N, G, lights, bounds, vis, k)
                 if primary:
                     I = shade_point(p, N, V, direct_materials, m, zero, lights, vis, k, terms, factors)
                 else:
@@ -446,7 +454,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                 if split and vertex > 0:
                     _route(parts, k, first_lobe, diffused, added)
             # what the surface emits, Le = ki Od
-            Le = emitted(materials, m)
+            Le = emitted(S.materials, m)
             if Le[0] != 0.0 or Le[1] != 0.0 or Le[2] != 0.0:
                 weight = 1.0
                 e = emitter_of[hit[1]]
@@ -463,7 +471,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                     _route(parts, k, first_lobe, diffused, added)
             if last:
                 break
-            w = _lobes(materials, m)
+            w = _lobes(S.materials, m)
             total = w[0] + w[1] + w[2]
             if total <= 0.0:
                 break
@@ -481,11 +489,11 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                     L = (L[0] / distance, L[1] / distance, L[2] / distance)
                     cos_x = dot(N, L)
                     cos_y = fabs(dot(sample[1], L))
-                    if cos_x > 0.0 and cos_y > 0.0 and sees(triangles, p, G, sample[0], margin, spheres, planes):
+                    if cos_x > 0.0 and cos_y > 0.0 and sees(S, p, G, sample[0], margin):
                         p_light = emitters[e, _EM_PICK] / emitters[e, _EM_AREA] * distance2 / cos_y
                         p_bounce = w[0] / total * cos_x / _PI
-                        Le = emitted(materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
-                        a = albedo(materials, m)
+                        Le = emitted(S.materials, cython.cast(cython.Py_ssize_t, emitters[e, _EM_MATERIAL]))
+                        a = albedo(S.materials, m)
                         # throughput (kd Od / pi) Le cos_x / p_light, weighted against the bounce
                         scale = cos_x / (_PI * p_light) * _power_heuristic(p_light, p_bounce)
                         added = (T[0] * a[0] * Le[0] * scale, T[1] * a[1] * Le[1] * scale,
@@ -505,7 +513,7 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
             if u < w[0]:
                 direction_u = _pair(key, sample_index, base)
                 L = _cosine_direction(N, direction_u[0], direction_u[1])
-                a = albedo(materials, m)
+                a = albedo(S.materials, m)
                 scale = total / w[0]
                 T = (T[0] * a[0] * scale, T[1] * a[1] * scale, T[2] * a[2] * scale)
                 pdf = w[0] / total * max(dot(N, L), 0.0) / _PI
@@ -518,9 +526,9 @@ def trace_paths(first: cython.Py_ssize_t, width: cython.Py_ssize_t, height: cyth
                     L = (-V[0], -V[1], -V[2])
                     if not where[4]:
                         if dot(G, V) > 0.0:
-                            bent = refract(V, N, 1.0 / materials[m, _IOR])      # entering
+                            bent = refract(V, N, 1.0 / S.materials[m * _MATERIAL_COLUMNS + _IOR])      # entering
                         else:
-                            bent = refract(V, N, materials[m, _IOR])
+                            bent = refract(V, N, S.materials[m * _MATERIAL_COLUMNS + _IOR])
                         L = bent[0]
                     lobe = _TRANSMITTED
                 T = (T[0] * total, T[1] * total, T[2] * total)

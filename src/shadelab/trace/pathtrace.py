@@ -147,11 +147,8 @@ class PathTracer:
         rows = slice(first, first + size) if aovs else slice(0)
         vis = np.empty((size if self.shadows else 0, len(lights)))
         paths.trace_paths(self.offset + first, self.width, self.height, self.frame, packed.camera.orthographic,
-                          packed.seed, s, self.max_depth, self.shadows, geometry.engine.address,
-                          packed.triangles, packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8),
-                          packed.material_ids, packed.spheres, packed.sphere_material_ids, packed.planes,
-                          packed.plane_material_ids, geometry.triangle_kt, geometry.transparent, geometry.sphere_kt,
-                          geometry.plane_kt, packed.materials, self.direct_materials, self.ambient, self.background,
+                          packed.seed, s, self.max_depth, self.shadows, geometry.tables, self.direct_materials,
+                          self.ambient, self.background,
                           lights, geometry.sample_bounds(lights), self.emitters, self.emitter_of, vis, tile.light,
                           tile.terms, tile.parts, self.factors[rows], self.normal[rows], self.albedo[rows],
                           self.depth[rows], self.hits[rows])

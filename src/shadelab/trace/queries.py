@@ -17,12 +17,14 @@ from cython.cimports.libc.math import sqrt
 from cython.cimports.shadelab.model import INF, incident, incident_t
 from cython.cimports.shadelab.trace.embree import triangle_blocked, triangle_hit
 from cython.cimports.shadelab.trace.rays import offset_origin
-from cython.cimports.shadelab.trace.shapes import nearest_shape, shape_visibility
+from cython.cimports.shadelab.trace.shapes import nearest_shape, shape_blocks, shape_visibility
+from cython.cimports.shadelab.trace.tables import Tables, tables_of, tables_t
 from cython.cimports.shadelab.vec import dot
 from cython.parallel import prange
 
 if not cython.compiled:
     vec3 = hit_t = tuple
+    tables_t = object
 
 MAX_CROSSINGS = 16      # transparent surfaces one shadow ray may pass through before it counts as blocked
 _CROSSINGS = cython.declare(cython.int, MAX_CROSSINGS)
@@ -32,11 +34,10 @@ _CROSSINGS = cython.declare(cython.int, MAX_CROSSINGS)
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def closest(triangles: cython.size_t, n_triangles: cython.Py_ssize_t, o: vec3, d: vec3,
-            spheres: cython.double[:, ::1], planes: cython.double[:, ::1]) -> hit_t:
+def closest(S: cython.pointer(tables_t), o: vec3, d: vec3) -> hit_t:
     """The hit record of the nearest surface along o + t d (d unit), t > 0."""
-    hit: hit_t = triangle_hit(triangles, o, d, INF)
-    nearest: tuple[cython.double, cython.longlong] = nearest_shape(o, d, spheres, planes, n_triangles, hit[0], hit[1])
+    hit: hit_t = triangle_hit(S.triangles, o, d, INF)
+    nearest: tuple[cython.double, cython.longlong] = nearest_shape(o, d, S, S.n_triangles, hit[0], hit[1])
     if nearest[1] != hit[1]:
         return nearest[0], nearest[1], 0.0, 0.0
     return hit
@@ -46,20 +47,16 @@ def closest(triangles: cython.size_t, n_triangles: cython.Py_ssize_t, o: vec3, d
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def blocked(triangles: cython.size_t, o: vec3, d: vec3, t_max: cython.double, spheres: cython.double[:, ::1],
-            planes: cython.double[:, ::1]) -> cython.bint:
+def blocked(S: cython.pointer(tables_t), o: vec3, d: vec3, t_max: cython.double) -> cython.bint:
     """Whether any surface, transparent or not, lies on o + t d, 0 < t < t_max."""
-    if nearest_shape(o, d, spheres, planes, 0, t_max, -1)[1] >= 0:
-        return True
-    return triangle_blocked(triangles, o, d, t_max)
+    return shape_blocks(o, d, S, t_max) or triangle_blocked(S.triangles, o, d, t_max)
 
 
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def sees(triangles: cython.size_t, p: vec3, G: vec3, y: vec3, margin: cython.double, spheres: cython.double[:, ::1],
-         planes: cython.double[:, ::1]) -> cython.bint:
+def sees(S: cython.pointer(tables_t), p: vec3, G: vec3, y: vec3, margin: cython.double) -> cython.bint:
     """Whether nothing lies between the surface point p (geometric normal G) and the point y
     on another surface, but for the last ``margin`` before y. The ray leaves from p moved off
     its surface and is aimed from there at y, so that it ends short of y's own surface however
@@ -72,38 +69,36 @@ def sees(triangles: cython.size_t, p: vec3, G: vec3, y: vec3, margin: cython.dou
     if distance <= margin:
         return True
     d = (d[0] / distance, d[1] / distance, d[2] / distance)
-    return not blocked(triangles, o, d, distance - margin, spheres, planes)
+    return not blocked(S, o, d, distance - margin)
 
 
 @cython.cfunc
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def triangle_transmittance(triangles: cython.size_t, o: vec3, d: vec3, t_max: cython.double,
-                           triangle_kt: cython.double[::1], transparent: cython.bint,
-                           face_normals: cython.double[:, ::1]) -> cython.double:
+def triangle_transmittance(S: cython.pointer(tables_t), o: vec3, d: vec3, t_max: cython.double) -> cython.double:
     """The product of kt over the triangles o + t d crosses before t_max: 0 where one is opaque
-    or more than MAX_CROSSINGS are crossed. ``transparent``: whether any triangle has kt > 0
-    (else one any-hit query answers)."""
-    if not triangles:
+    or more than MAX_CROSSINGS are crossed (one any-hit query where no triangle lets light
+    through)."""
+    if not S.triangles:
         return 1.0
-    if not transparent:
-        return 0.0 if triangle_blocked(triangles, o, d, t_max) else 1.0
+    if not S.transparent:
+        return 0.0 if triangle_blocked(S.triangles, o, d, t_max) else 1.0
     factor: cython.double = 1.0
     crossing: cython.int
     hit: hit_t
     prim: cython.Py_ssize_t
     for crossing in range(_CROSSINGS):
-        hit = triangle_hit(triangles, o, d, t_max)
+        hit = triangle_hit(S.triangles, o, d, t_max)
         if hit[1] < 0:
             return factor
         prim = hit[1]
-        factor *= triangle_kt[prim]
+        factor *= S.triangle_kt[prim]
         if factor == 0.0:
             return 0.0
         # on past the surface crossed, for the next query
         o = offset_origin((o[0] + hit[0] * d[0], o[1] + hit[0] * d[1], o[2] + hit[0] * d[2]),
-                          (face_normals[prim, 0], face_normals[prim, 1], face_normals[prim, 2]), d)
+                          (S.face_normals[3 * prim], S.face_normals[3 * prim + 1], S.face_normals[3 * prim + 2]), d)
         t_max = t_max - hit[0]
     return 0.0
 
@@ -112,57 +107,49 @@ def triangle_transmittance(triangles: cython.size_t, o: vec3, d: vec3, t_max: cy
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def point_visibility(triangles: cython.size_t, p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1],
-                     bounds: cython.double[:, ::1], spheres: cython.double[:, ::1], sphere_kt: cython.double[::1],
-                     planes: cython.double[:, ::1], plane_kt: cython.double[::1], triangle_kt: cython.double[::1],
-                     transparent: cython.bint, face_normals: cython.double[:, ::1], vis: cython.double[:, ::1],
-                     k: cython.Py_ssize_t) -> cython.void:
+def point_visibility(S: cython.pointer(tables_t), p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1],
+                     bounds: cython.double[:, ::1], vis: cython.double[:, ::1], k: cython.Py_ssize_t) -> cython.void:
     """vis[k, i], 0 (blocked) to 1 (free), for every light row i at point p (shading normal N,
     geometric normal G): the exact shapes' share (``shapes.shape_visibility``, with the sample
     bounds ``bounds``) times the triangles' along the same shadow ray."""
     i: cython.Py_ssize_t
     light: incident_t
-    shape_visibility(p, N, G, lights, bounds, spheres, sphere_kt, planes, plane_kt, vis, k)
-    if not triangles:
+    shape_visibility(p, N, G, lights, bounds, S, vis, k)
+    if not S.triangles:
         return
     for i in range(lights.shape[0]):
         if vis[k, i] > 0.0:
             light = incident(lights, i, p)
-            vis[k, i] *= triangle_transmittance(triangles, offset_origin(p, G, light[0]), light[0], light[1],
-                                                triangle_kt, transparent, face_normals)
+            vis[k, i] *= triangle_transmittance(S, offset_origin(p, G, light[0]), light[0], light[1])
 
 
-def closest_hits(triangles: cython.size_t, n_triangles: cython.Py_ssize_t, origins: cython.double[:, ::1],
-                 dirs: cython.double[:, ::1], spheres: cython.double[:, ::1], planes: cython.double[:, ::1],
-                 t: cython.double[::1], prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1]):
+def closest_hits(tables: Tables, origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t: cython.double[::1],
+                 prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1]):
     """``closest`` of every ray (P, 3), into the hit record arrays (P,)."""
+    S: cython.pointer(tables_t) = tables_of(tables)
     k: cython.Py_ssize_t
     hit: hit_t
     for k in prange(origins.shape[0], nogil=True, schedule="dynamic", chunksize=256):
-        hit = closest(triangles, n_triangles, (origins[k, 0], origins[k, 1], origins[k, 2]),
-                      (dirs[k, 0], dirs[k, 1], dirs[k, 2]), spheres, planes)
+        hit = closest(S, (origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]))
         t[k], prim[k], b1[k], b2[k] = hit[0], hit[1], hit[2], hit[3]
 
 
-def blocked_rays(triangles: cython.size_t, origins: cython.double[:, ::1], dirs: cython.double[:, ::1],
-                 t_max: cython.double[::1], spheres: cython.double[:, ::1], planes: cython.double[:, ::1],
-                 out: cython.uchar[::1]):
+def blocked_rays(tables: Tables, origins: cython.double[:, ::1], dirs: cython.double[:, ::1],
+                 t_max: cython.double[::1], out: cython.uchar[::1]):
     """``blocked`` of every segment (P,)."""
+    S: cython.pointer(tables_t) = tables_of(tables)
     k: cython.Py_ssize_t
     for k in prange(origins.shape[0], nogil=True, schedule="dynamic", chunksize=256):
-        out[k] = blocked(triangles, (origins[k, 0], origins[k, 1], origins[k, 2]),
-                         (dirs[k, 0], dirs[k, 1], dirs[k, 2]), t_max[k], spheres, planes)
+        out[k] = blocked(S, (origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]),
+                         t_max[k])
 
 
-def visibility(triangles: cython.size_t, points: cython.double[:, ::1], normals: cython.double[:, ::1],
+def visibility(tables: Tables, points: cython.double[:, ::1], normals: cython.double[:, ::1],
                geometric: cython.double[:, ::1], lights: cython.double[:, ::1], bounds: cython.double[:, ::1],
-               spheres: cython.double[:, ::1], sphere_kt: cython.double[::1], planes: cython.double[:, ::1],
-               plane_kt: cython.double[::1], triangle_kt: cython.double[::1], transparent: cython.bint,
-               face_normals: cython.double[:, ::1], vis: cython.double[:, ::1]):
+               vis: cython.double[:, ::1]):
     """``point_visibility`` of every point (P, 3) into vis (P, K)."""
+    S: cython.pointer(tables_t) = tables_of(tables)
     k: cython.Py_ssize_t
     for k in prange(points.shape[0], nogil=True, schedule="dynamic", chunksize=64):
-        point_visibility(triangles, (points[k, 0], points[k, 1], points[k, 2]),
-                         (normals[k, 0], normals[k, 1], normals[k, 2]),
-                         (geometric[k, 0], geometric[k, 1], geometric[k, 2]), lights, bounds, spheres, sphere_kt,
-                         planes, plane_kt, triangle_kt, transparent, face_normals, vis, k)
+        point_visibility(S, (points[k, 0], points[k, 1], points[k, 2]), (normals[k, 0], normals[k, 1], normals[k, 2]),
+                         (geometric[k, 0], geometric[k, 1], geometric[k, 2]), lights, bounds, vis, k)

@@ -1,5 +1,6 @@
 # The C declarations of rays.py, for the modules that cimport them.
 from shadelab.vec cimport vec3
+from shadelab.trace.tables cimport tables_t
 
 ctypedef (vec3, double, vec3, double) bounce_t     # R, weight along R, T, weight along T
 ctypedef (vec3, vec3, vec3, vec3, bint, long long) hit_surface_t   # p, N, V, G, open, material
@@ -12,9 +13,5 @@ cpdef vec3 offset_origin(vec3 p, vec3 G, vec3 d) noexcept nogil
 cpdef (vec3, bint) refract(vec3 V, vec3 N, double eta) noexcept nogil
 cdef (vec3, vec3) camera_ray(Py_ssize_t pixel, Py_ssize_t width, Py_ssize_t height, double fx, double fy,
                              double[:, ::1] frame, bint ortho) noexcept nogil
-cdef hit_surface_t surface_at(vec3 o, vec3 d, double t, Py_ssize_t i, double b1, double b2,
-                              double[:, :, ::1] triangles, double[:, :, ::1] vertex_normals,
-                              double[:, ::1] face_normals, unsigned char[::1] two_sided,
-                              long long[::1] triangle_materials, double[:, ::1] spheres,
-                              long long[::1] sphere_materials, double[:, ::1] planes,
-                              long long[::1] plane_materials) noexcept nogil
+cdef hit_surface_t surface_at(tables_t *S, vec3 o, vec3 d, double t, Py_ssize_t i, double b1,
+                              double b2) noexcept nogil

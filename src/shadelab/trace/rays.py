@@ -16,6 +16,7 @@ from __future__ import annotations
 import cython
 from cython.cimports.libc.math import fabs, sqrt
 from cython.cimports.shadelab.model import reflect, surface_point, surface_t
+from cython.cimports.shadelab.trace.tables import PLANE_COLUMNS, SPHERE_COLUMNS, Tables, tables_of, tables_t
 from cython.cimports.shadelab.vec import dot, normalize
 from cython.parallel import prange
 
@@ -23,6 +24,7 @@ from .. import packed as pk
 
 if not cython.compiled:        # C types that rays.pxd declares for the compiler
     vec3 = bounce_t = hit_surface_t = tuple
+    tables_t = object
 
 # Shadow acne, and a mirror that sees itself: a ray leaving a surface point computed in finite
 # precision can hit that same surface at t ~ 0. Every ray that leaves a surface starts
@@ -215,12 +217,8 @@ def spawn_secondary(points: cython.double[:, ::1], normals: cython.double[:, ::1
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def surface_at(o: vec3, d: vec3, t: cython.double, i: cython.Py_ssize_t, b1: cython.double, b2: cython.double,
-               triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
-               face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
-               triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
-               sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
-               plane_materials: cython.longlong[::1]) -> hit_surface_t:
+def surface_at(S: cython.pointer(tables_t), o: vec3, d: vec3, t: cython.double, i: cython.Py_ssize_t, b1: cython.double,
+               b2: cython.double) -> hit_surface_t:
     """The surface at hit (t, prim i, b1, b2) of the ray o + t d: (p, N, V, G, open, material),
     the shading normal N turned to face V = -d, G the geometric normal (outward on closed
     surfaces), whether the surface is open, and its material row.
@@ -228,10 +226,9 @@ def surface_at(o: vec3, d: vec3, t: cython.double, i: cython.Py_ssize_t, b1: cyt
     Triangles go through ``model.surface_point``, every one taken as two-sided so that N faces
     the ray, and with the ray's direction in the place of an orthographic camera's forward, so
     that V = -d."""
-    n_triangles: cython.Py_ssize_t = triangles.shape[0]
-    n_spheres: cython.Py_ssize_t = spheres.shape[0]
     s: cython.Py_ssize_t
     q: cython.Py_ssize_t
+    at: cython.Py_ssize_t
     where: surface_t
     p: vec3
     N: vec3
@@ -240,53 +237,54 @@ def surface_at(o: vec3, d: vec3, t: cython.double, i: cython.Py_ssize_t, b1: cyt
     h: vec3
     r: cython.double
     above: cython.double
-    if i < n_triangles:
-        where = surface_point(i, b1, b2, True, triangles, vertex_normals, face_normals, True, o, d, True)
-        return (where[0], where[1], where[2], (face_normals[i, 0], face_normals[i, 1], face_normals[i, 2]),
-                two_sided[i] != 0, triangle_materials[i])
+    row: cython.p_const_double
+    if i < S.n_triangles:
+        where = surface_point(i, b1, b2, True, S.corners, S.vertex_normals, S.face_normals, True, o, d, True)
+        return (where[0], where[1], where[2], (S.face_normals[3 * i], S.face_normals[3 * i + 1],
+                                               S.face_normals[3 * i + 2]), S.two_sided[i] != 0,
+                S.triangle_materials[i])
     V = (-d[0], -d[1], -d[2])
     h = (o[0] + t * d[0], o[1] + t * d[1], o[2] + t * d[2])
-    if i < n_triangles + n_spheres:
+    if i < S.n_triangles + S.n_spheres:
         # the point back on the sphere, along the outward normal G from its centre
-        s = i - n_triangles
-        G = normalize((h[0] - spheres[s, CENTER], h[1] - spheres[s, CENTER + 1], h[2] - spheres[s, CENTER + 2]))
-        r = spheres[s, RADIUS]
-        p = (spheres[s, CENTER] + r * G[0], spheres[s, CENTER + 1] + r * G[1], spheres[s, CENTER + 2] + r * G[2])
+        s = i - S.n_triangles
+        row = S.spheres
+        at = s * SPHERE_COLUMNS
+        G = normalize((h[0] - row[at + CENTER], h[1] - row[at + CENTER + 1], h[2] - row[at + CENTER + 2]))
+        r = row[at + RADIUS]
+        p = (row[at + CENTER] + r * G[0], row[at + CENTER + 1] + r * G[1], row[at + CENTER + 2] + r * G[2])
         N = G
         if dot(G, V) < 0.0:
             N = (-G[0], -G[1], -G[2])
-        return p, N, V, G, False, sphere_materials[s]
+        return p, N, V, G, False, S.sphere_materials[s]
     # the point back in the rectangle's plane
-    q = i - n_triangles - n_spheres
-    G = (planes[q, NORMAL], planes[q, NORMAL + 1], planes[q, NORMAL + 2])
-    above = ((h[0] - planes[q, CORNER]) * G[0] + (h[1] - planes[q, CORNER + 1]) * G[1]
-             + (h[2] - planes[q, CORNER + 2]) * G[2])
+    q = i - S.n_triangles - S.n_spheres
+    row = S.planes
+    at = q * PLANE_COLUMNS
+    G = (row[at + NORMAL], row[at + NORMAL + 1], row[at + NORMAL + 2])
+    above = (h[0] - row[at + CORNER]) * G[0] + (h[1] - row[at + CORNER + 1]) * G[1] + (h[2] - row[at + CORNER + 2]) * G[2]
     p = (h[0] - above * G[0], h[1] - above * G[1], h[2] - above * G[2])
     N = G
     if dot(G, V) < 0.0:
         N = (-G[0], -G[1], -G[2])
-    return p, N, V, G, True, plane_materials[q]
+    return p, N, V, G, True, S.plane_materials[q]
 
 
-def hit_surfaces(origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t: cython.double[::1],
+def hit_surfaces(tables: Tables, origins: cython.double[:, ::1], dirs: cython.double[:, ::1], t: cython.double[::1],
                  prim: cython.longlong[::1], b1: cython.double[::1], b2: cython.double[::1],
-                 triangles: cython.double[:, :, ::1], vertex_normals: cython.double[:, :, ::1],
-                 face_normals: cython.double[:, ::1], two_sided: cython.uchar[::1],
-                 triangle_materials: cython.longlong[::1], spheres: cython.double[:, ::1],
-                 sphere_materials: cython.longlong[::1], planes: cython.double[:, ::1],
-                 plane_materials: cython.longlong[::1], points: cython.double[:, ::1],
-                 normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                 open_surface: cython.uchar[::1], material_ids: cython.longlong[::1]):
+                 points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
+                 geometric: cython.double[:, ::1], open_surface: cython.uchar[::1],
+                 material_ids: cython.longlong[::1]):
     """``surface_at`` of every hit record into points, normals, views, geometric normals,
     open-surface flags and material ids; the rows of misses (prim -1) are left as they are."""
+    S: cython.pointer(tables_t) = tables_of(tables)
     k: cython.Py_ssize_t
     where: hit_surface_t
     for k in prange(prim.shape[0], nogil=True):
         if prim[k] < 0:
             continue
-        where = surface_at((origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]), t[k],
-                           prim[k], b1[k], b2[k], triangles, vertex_normals, face_normals, two_sided,
-                           triangle_materials, spheres, sphere_materials, planes, plane_materials)
+        where = surface_at(S, (origins[k, 0], origins[k, 1], origins[k, 2]), (dirs[k, 0], dirs[k, 1], dirs[k, 2]), t[k],
+                           prim[k], b1[k], b2[k])
         points[k, 0], points[k, 1], points[k, 2] = where[0][0], where[0][1], where[0][2]
         normals[k, 0], normals[k, 1], normals[k, 2] = where[1][0], where[1][1], where[1][2]
         views[k, 0], views[k, 1], views[k, 2] = where[2][0], where[2][1], where[2][2]

@@ -4,7 +4,8 @@ the closest hit among them, and the light they let through along shadow rays.
 A ray o + t d (d unit) meets the sphere |x - c| = r where t^2 + 2 b t + c' = 0, b = (o - c).d,
 c' = |o - c|^2 - r^2, and the rectangle (corner q, unit normal n, dual axes f1, f2) at
 t = (q - o).n / d.n where the point's a = (x - q).f1 and b = (x - q).f2 both lie in [0, 1].
-The tables are those of ``packed`` (SPHERE_COLUMNS and PLANE_COLUMNS per row).
+The tables are those of ``packed`` (SPHERE_COLUMNS and PLANE_COLUMNS per row), as ``tables.Tables``
+gives them.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import cython
 from cython.cimports.libc.math import copysign, fabs, sqrt
 from cython.cimports.shadelab.model import INF, incident, incident_t
 from cython.cimports.shadelab.trace.rays import offset_origin
+from cython.cimports.shadelab.trace.tables import PLANE_COLUMNS, SPHERE_COLUMNS, TEST_A, TEST_B, TEST_COLUMNS, tables_t
 from cython.cimports.shadelab.vec import vec3
 from cython.parallel import prange
 
@@ -20,13 +22,12 @@ from .. import packed as pk
 
 if not cython.compiled:
     vec3 = tuple
+    tables_t = object
 
 CENTER = cython.declare(cython.Py_ssize_t, pk.CENTER)
 RADIUS = cython.declare(cython.Py_ssize_t, pk.RADIUS)
 CORNER = cython.declare(cython.Py_ssize_t, pk.CORNER)
 NORMAL = cython.declare(cython.Py_ssize_t, pk.NORMAL)
-AXIS_A = cython.declare(cython.Py_ssize_t, pk.AXIS_A)
-AXIS_B = cython.declare(cython.Py_ssize_t, pk.AXIS_B)
 OWNER = cython.declare(cython.Py_ssize_t, pk.OWNER)
 MASK_BITS = cython.declare(cython.Py_ssize_t, 63)   # shapes a bit mask of _may_block can hold
 SIDE_MARGIN = cython.declare(cython.double, 1e-9)   # relative margin of _side's verdict
@@ -39,16 +40,16 @@ END_B = cython.declare(cython.Py_ssize_t, 4)
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def sphere_roots(o: vec3, d: vec3, spheres: cython.double[:, ::1],
-                 s: cython.Py_ssize_t) -> tuple[cython.double, cython.double]:
-    """Both t of |o + t d - c| = r (d unit) for sphere s of the table, in increasing order, or
-    (inf, inf) where the ray misses the sphere or it lies wholly behind o. (Tables and indices,
-    not row views, in every hot loop here: a view per ray costs more than the arithmetic.)"""
-    ox: cython.double = o[0] - spheres[s, CENTER]
-    oy: cython.double = o[1] - spheres[s, CENTER + 1]
-    oz: cython.double = o[2] - spheres[s, CENTER + 2]
+def sphere_roots(o: vec3, d: vec3, S: cython.pointer(tables_t), s: cython.Py_ssize_t) -> tuple[cython.double, cython.double]:
+    """Both t of |o + t d - c| = r (d unit) for sphere s, in increasing order, or (inf, inf)
+    where the ray misses the sphere or it lies wholly behind o."""
+    row: cython.p_const_double = S.spheres
+    at: cython.Py_ssize_t = s * SPHERE_COLUMNS
+    ox: cython.double = o[0] - row[at + CENTER]
+    oy: cython.double = o[1] - row[at + CENTER + 1]
+    oz: cython.double = o[2] - row[at + CENTER + 2]
     b: cython.double = ox * d[0] + oy * d[1] + oz * d[2]
-    c: cython.double = ox * ox + oy * oy + oz * oz - spheres[s, RADIUS] * spheres[s, RADIUS]
+    c: cython.double = ox * ox + oy * oy + oz * oz - row[at + RADIUS] * row[at + RADIUS]
     disc: cython.double = b * b - c
     if disc < 0.0 or (b > 0.0 and c > 0.0):     # missed, or o outside and moving away: both t < 0
         return INF, INF
@@ -66,27 +67,28 @@ def sphere_roots(o: vec3, d: vec3, spheres: cython.double[:, ::1],
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def plane_t(o: vec3, d: vec3, planes: cython.double[:, ::1], q: cython.Py_ssize_t) -> cython.double:
-    """t where the ray meets rectangle q of the table, or inf."""
-    denominator: cython.double = d[0] * planes[q, NORMAL] + d[1] * planes[q, NORMAL + 1] + d[2] * planes[q, NORMAL + 2]
-    if denominator == 0.0:
-        return INF
-    qx: cython.double = planes[q, CORNER] - o[0]
-    qy: cython.double = planes[q, CORNER + 1] - o[1]
-    qz: cython.double = planes[q, CORNER + 2] - o[2]
-    numerator: cython.double = qx * planes[q, NORMAL] + qy * planes[q, NORMAL + 1] + qz * planes[q, NORMAL + 2]
-    if (numerator > 0.0) != (denominator > 0.0):     # t <= 0, told without dividing
+def plane_t(o: vec3, d: vec3, S: cython.pointer(tables_t), q: cython.Py_ssize_t, t_max: cython.double) -> cython.double:
+    """t where the ray meets rectangle q, or inf where it does not meet it before t_max (the
+    rectangle's own extent is tested only for a t short of t_max). From its row of
+    ``tables.plane_tests``."""
+    row: cython.p_const_double = S.plane_tests
+    at: cython.Py_ssize_t = q * TEST_COLUMNS
+    denominator: cython.double = d[0] * row[at] + d[1] * row[at + 1] + d[2] * row[at + 2]
+    numerator: cython.double = row[at + 3] - (o[0] * row[at] + o[1] * row[at + 1] + o[2] * row[at + 2])
+    if denominator == 0.0 or (numerator > 0.0) != (denominator > 0.0):     # parallel, or t <= 0
         return INF
     t: cython.double = numerator / denominator
-    if not t > 0.0:
+    if not (0.0 < t < t_max):
         return INF
-    # the hit point minus the corner, and its coordinates (a, b) over the rectangle
-    hx: cython.double = t * d[0] - qx
-    hy: cython.double = t * d[1] - qy
-    hz: cython.double = t * d[2] - qz
-    a: cython.double = hx * planes[q, AXIS_A] + hy * planes[q, AXIS_A + 1] + hz * planes[q, AXIS_A + 2]
-    b: cython.double = hx * planes[q, AXIS_B] + hy * planes[q, AXIS_B + 1] + hz * planes[q, AXIS_B + 2]
-    if 0.0 <= a <= 1.0 and 0.0 <= b <= 1.0:
+    at += TEST_A
+    a: cython.double = (o[0] + t * d[0]) * row[at] + (o[1] + t * d[1]) * row[at + 1] + (o[2] + t * d[2]) * row[at + 2] \
+        - row[at + 3]
+    if not (0.0 <= a <= 1.0):
+        return INF
+    at += TEST_B - TEST_A
+    b: cython.double = (o[0] + t * d[0]) * row[at] + (o[1] + t * d[1]) * row[at + 1] + (o[2] + t * d[2]) * row[at + 2] \
+        - row[at + 3]
+    if 0.0 <= b <= 1.0:
         return t
     return INF
 
@@ -95,8 +97,7 @@ def plane_t(o: vec3, d: vec3, planes: cython.double[:, ::1], q: cython.Py_ssize_
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def nearest_shape(o: vec3, d: vec3, spheres: cython.double[:, ::1], planes: cython.double[:, ::1],
-                  first_id: cython.Py_ssize_t, t: cython.double,
+def nearest_shape(o: vec3, d: vec3, S: cython.pointer(tables_t), first_id: cython.Py_ssize_t, t: cython.double,
                   prim: cython.longlong) -> tuple[cython.double, cython.longlong]:
     """(t, prim): the nearest exact shape along o + t d where nearer than the hit already
     found (t, prim), else that hit. Sphere s has id first_id + s, plane q first_id + S + q."""
@@ -104,17 +105,35 @@ def nearest_shape(o: vec3, d: vec3, spheres: cython.double[:, ::1], planes: cyth
     q: cython.Py_ssize_t
     roots: tuple[cython.double, cython.double]
     root: cython.double
-    n_spheres: cython.Py_ssize_t = spheres.shape[0]
-    for s in range(n_spheres):
-        roots = sphere_roots(o, d, spheres, s)
+    for s in range(S.n_spheres):
+        roots = sphere_roots(o, d, S, s)
         root = roots[0] if roots[0] > 0.0 else roots[1]
         if 0.0 < root < t:
             t, prim = root, first_id + s
-    for q in range(planes.shape[0]):
-        root = plane_t(o, d, planes, q)
+    for q in range(S.n_planes):
+        root = plane_t(o, d, S, q, t)
         if root < t:
-            t, prim = root, first_id + n_spheres + q
+            t, prim = root, first_id + S.n_spheres + q
     return t, prim
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def shape_blocks(o: vec3, d: vec3, S: cython.pointer(tables_t), t_max: cython.double) -> cython.bint:
+    """Whether any exact shape lies on o + t d, 0 < t < t_max (the first one found answers)."""
+    s: cython.Py_ssize_t
+    q: cython.Py_ssize_t
+    roots: tuple[cython.double, cython.double]
+    for s in range(S.n_spheres):
+        roots = sphere_roots(o, d, S, s)
+        if 0.0 < roots[0] < t_max or 0.0 < roots[1] < t_max:
+            return True
+    for q in range(S.n_planes):
+        if plane_t(o, d, S, q, t_max) < t_max:
+            return True
+    return False
 
 
 @cython.cfunc
@@ -182,8 +201,8 @@ def _fan_distance2(x: vec3, p: vec3, bounds: cython.double[:, ::1], i: cython.Py
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t, spheres: cython.double[:, ::1],
-               planes: cython.double[:, ::1]) -> tuple[cython.longlong, cython.longlong]:
+def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t,
+               S: cython.pointer(tables_t)) -> tuple[cython.longlong, cython.longlong]:
     """Bit masks of the spheres and the planes that may block a shadow ray from p, which
     starts at o (p moved off its surface, to the side the ray leaves it) and runs parallel to
     the segment from p to a point of bound i (see ``shape_visibility``), as far.
@@ -216,26 +235,33 @@ def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssi
     for c in range(3):
         scale += fabs(bounds[i, END_A + c]) + fabs(bounds[i, END_B + c])
     shift: cython.double = sqrt(sx * sx + sy * sy + sz * sz)
-    for s in range(min(spheres.shape[0], MASK_BITS)):
-        x = (spheres[s, CENTER] - sx, spheres[s, CENTER + 1] - sy, spheres[s, CENTER + 2] - sz)
-        margin = SIDE_MARGIN * (scale + fabs(x[0]) + fabs(x[1]) + fabs(x[2]) + spheres[s, RADIUS])
+    sphere: cython.p_const_double
+    plane: cython.p_const_double
+    at: cython.Py_ssize_t
+    sphere = S.spheres
+    for s in range(min(S.n_spheres, MASK_BITS)):
+        at = s * SPHERE_COLUMNS
+        x = (sphere[at + CENTER] - sx, sphere[at + CENTER + 1] - sy, sphere[at + CENTER + 2] - sz)
+        margin = SIDE_MARGIN * (scale + fabs(x[0]) + fabs(x[1]) + fabs(x[2]) + sphere[at + RADIUS])
         # the centre's height over o's plane, times |o - p|: below -(r + margin) |o - p|, behind it
-        if (x[0] - p[0]) * sx + (x[1] - p[1]) * sy + (x[2] - p[2]) * sz < -(spheres[s, RADIUS] + margin) * shift:
+        if (x[0] - p[0]) * sx + (x[1] - p[1]) * sy + (x[2] - p[2]) * sz < -(sphere[at + RADIUS] + margin) * shift:
             continue
-        reach = spheres[s, RADIUS] + radius + margin
+        reach = sphere[at + RADIUS] + radius + margin
         if _fan_distance2(x, p, bounds, i) <= reach * reach:
             spheres_mask |= one << s
-    for q in range(min(planes.shape[0], MASK_BITS)):
-        side_o = ((o[0] - planes[q, CORNER]) * planes[q, NORMAL] + (o[1] - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
-                  + (o[2] - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
-        side_a = ((bounds[i, END_A] + sx - planes[q, CORNER]) * planes[q, NORMAL]
-                  + (bounds[i, END_A + 1] + sy - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
-                  + (bounds[i, END_A + 2] + sz - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
-        side_b = ((bounds[i, END_B] + sx - planes[q, CORNER]) * planes[q, NORMAL]
-                  + (bounds[i, END_B + 1] + sy - planes[q, CORNER + 1]) * planes[q, NORMAL + 1]
-                  + (bounds[i, END_B + 2] + sz - planes[q, CORNER + 2]) * planes[q, NORMAL + 2])
-        margin = SIDE_MARGIN * (scale + fabs(planes[q, CORNER]) + fabs(planes[q, CORNER + 1])
-                                + fabs(planes[q, CORNER + 2]))
+    plane = S.planes
+    for q in range(min(S.n_planes, MASK_BITS)):
+        at = q * PLANE_COLUMNS
+        side_o = ((o[0] - plane[at + CORNER]) * plane[at + NORMAL] + (o[1] - plane[at + CORNER + 1]) * plane[at + NORMAL + 1]
+                  + (o[2] - plane[at + CORNER + 2]) * plane[at + NORMAL + 2])
+        side_a = ((bounds[i, END_A] + sx - plane[at + CORNER]) * plane[at + NORMAL]
+                  + (bounds[i, END_A + 1] + sy - plane[at + CORNER + 1]) * plane[at + NORMAL + 1]
+                  + (bounds[i, END_A + 2] + sz - plane[at + CORNER + 2]) * plane[at + NORMAL + 2])
+        side_b = ((bounds[i, END_B] + sx - plane[at + CORNER]) * plane[at + NORMAL]
+                  + (bounds[i, END_B + 1] + sy - plane[at + CORNER + 1]) * plane[at + NORMAL + 1]
+                  + (bounds[i, END_B + 2] + sz - plane[at + CORNER + 2]) * plane[at + NORMAL + 2])
+        margin = SIDE_MARGIN * (scale + fabs(plane[at + CORNER]) + fabs(plane[at + CORNER + 1])
+                                + fabs(plane[at + CORNER + 2]))
         low, high = min(side_a, side_b) - radius, max(side_a, side_b) + radius
         if not ((side_o > margin and low > margin) or (side_o < -margin and high < -margin)):
             planes_mask |= one << q
@@ -247,8 +273,7 @@ def _may_block(p: vec3, o: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssi
 @cython.inline
 @cython.nogil
 def _light_masks(p: vec3, N: vec3, G: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t,
-                 spheres: cython.double[:, ::1],
-                 planes: cython.double[:, ::1]) -> tuple[cython.double, cython.longlong, cython.longlong]:
+                 S: cython.pointer(tables_t)) -> tuple[cython.double, cython.longlong, cython.longlong]:
     """For the rows of the light of row i at point p (shading normal N, geometric G): the vis
     all its rows have where one settles them all (-1 where not), and the masks of the shapes
     their shadow rays must be tested against (all bits for a light without a bound)."""
@@ -262,11 +287,10 @@ def _light_masks(p: vec3, N: vec3, G: vec3, bounds: cython.double[:, ::1], i: cy
     # the rays leave along +G or -G as the sample lies; a bound on both sides takes both
     lean: cython.int = _side(p, G, bounds, i)
     if lean != 0:
-        masks = _may_block(p, offset_origin(p, G, (lean * G[0], lean * G[1], lean * G[2])), bounds, i, spheres,
-                           planes)
+        masks = _may_block(p, offset_origin(p, G, (lean * G[0], lean * G[1], lean * G[2])), bounds, i, S)
     else:
-        masks = _may_block(p, offset_origin(p, G, G), bounds, i, spheres, planes)
-        other = _may_block(p, offset_origin(p, G, (-G[0], -G[1], -G[2])), bounds, i, spheres, planes)
+        masks = _may_block(p, offset_origin(p, G, G), bounds, i, S)
+        other = _may_block(p, offset_origin(p, G, (-G[0], -G[1], -G[2])), bounds, i, S)
         masks = (masks[0] | other[0], masks[1] | other[1])
     if side > 0 and masks[0] == 0 and masks[1] == 0:
         return 1.0, 0, 0                 # every sample in front, and no shape between
@@ -306,8 +330,7 @@ def _side(p: vec3, N: vec3, bounds: cython.double[:, ::1], i: cython.Py_ssize_t)
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.double[:, ::1],
-                   sphere_kt: cython.double[::1], planes: cython.double[:, ::1], plane_kt: cython.double[::1],
+def _transmittance(o: vec3, d: vec3, t_max: cython.double, S: cython.pointer(tables_t),
                    spheres_mask: cython.longlong, planes_mask: cython.longlong) -> cython.double:
     """The product of kt over every crossing of an exact surface (of those in the masks) along
     o + t d, 0 < t < t_max (0 as soon as an opaque one is crossed)."""
@@ -315,19 +338,19 @@ def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.doubl
     s: cython.Py_ssize_t
     q: cython.Py_ssize_t
     roots: tuple[cython.double, cython.double]
-    for s in range(spheres.shape[0]):
+    for s in range(S.n_spheres):
         if not _tested(spheres_mask, s):
             continue
-        roots = sphere_roots(o, d, spheres, s)
+        roots = sphere_roots(o, d, S, s)
         if 0.0 < roots[0] < t_max:
-            factor *= sphere_kt[s]
+            factor *= S.sphere_kt[s]
         if 0.0 < roots[1] < t_max:
-            factor *= sphere_kt[s]
+            factor *= S.sphere_kt[s]
         if factor == 0.0:
             return 0.0
-    for q in range(planes.shape[0]):
-        if _tested(planes_mask, q) and plane_t(o, d, planes, q) < t_max:
-            factor *= plane_kt[q]
+    for q in range(S.n_planes):
+        if _tested(planes_mask, q) and plane_t(o, d, S, q, t_max) < t_max:
+            factor *= S.plane_kt[q]
             if factor == 0.0:
                 return 0.0
     return factor
@@ -338,8 +361,7 @@ def _transmittance(o: vec3, d: vec3, t_max: cython.double, spheres: cython.doubl
 @cython.inline
 @cython.nogil
 def shape_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], bounds: cython.double[:, ::1],
-                     spheres: cython.double[:, ::1], sphere_kt: cython.double[::1], planes: cython.double[:, ::1],
-                     plane_kt: cython.double[::1], vis: cython.double[:, ::1], k: cython.Py_ssize_t) -> cython.void:
+                     S: cython.pointer(tables_t), vis: cython.double[:, ::1], k: cython.Py_ssize_t) -> cython.void:
     """vis[k, i] for every light row i: the light let through by the exact shapes on the shadow
     ray from p (shading normal N, geometric G) towards the row's position (along -direction
     for a directional light).
@@ -358,7 +380,7 @@ def shape_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], b
     for i in range(lights.shape[0]):
         if lights[i, OWNER] != owner:
             owner = lights[i, OWNER]
-            settled = _light_masks(p, N, G, bounds, i, spheres, planes)
+            settled = _light_masks(p, N, G, bounds, i, S)
         if settled[0] >= 0.0:
             vis[k, i] = settled[0]
             continue
@@ -366,5 +388,4 @@ def shape_visibility(p: vec3, N: vec3, G: vec3, lights: cython.double[:, ::1], b
         if N[0] * light[0][0] + N[1] * light[0][1] + N[2] * light[0][2] <= 0.0 or light[3] == 0.0:
             vis[k, i] = 0.0
             continue
-        vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], spheres, sphere_kt,
-                                   planes, plane_kt, settled[1], settled[2])
+        vis[k, i] = _transmittance(offset_origin(p, G, light[0]), light[0], light[1], S, settled[1], settled[2])
