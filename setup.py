@@ -26,6 +26,7 @@ COMPILED = [
     "shadelab.trace.queries",
     "shadelab.trace.rays",
     "shadelab.trace.paths",
+    "shadelab.trace.tree",
     "shadelab.radiosity.hemicube",
     "shadelab.radiosity.solve",
 ]

@@ -274,8 +274,8 @@ def test_closest_hits_and_surfaces():
     kinds = hits[0].prim - len(packed.triangles)
     assert (hits[0].prim < 0).any() and (kinds < 0).any() and (kinds >= 0).any()
     found = np.flatnonzero(hits[0].prim >= 0)
-    rays = trace.Rays(origins[found], dirs[found], None, None, None)
-    surfaces = compiled.surfaces(rays, hits[0].take(found)), uncompiled.surfaces(rays, hits[1].take(found))
+    rays = origins[found], dirs[found]
+    surfaces = compiled.surfaces(*rays, hits[0].take(found)), uncompiled.surfaces(*rays, hits[1].take(found))
     for a, b in zip(*surfaces):
         same(a, b)
     vis = [geometry.visibility(s.points, s.normals, s.geometric, packed.lights)

@@ -19,8 +19,8 @@ from shadelab.trace import rays as tk
 from shadelab.cli import main
 from shadelab.progress import progress_bar
 from shadelab.packed import camera_frame
-from shadelab.trace import Geometry, Rays
-from shadelab.trace.whitted import _secondary_rays
+from shadelab.trace import Geometry
+from pure import load_pure
 
 
 def trace_scene(objects, lights=(), ambient=0.2, width=64, height=48, camera=None, materials=None, **render):
@@ -32,13 +32,12 @@ def trace_scene(objects, lights=(), ambient=0.2, width=64, height=48, camera=Non
 def rays(origins, directions):
     origins = np.atleast_2d(np.asarray(origins, dtype=np.float64))
     directions = shadelab.vec.unit(np.atleast_2d(np.asarray(directions, dtype=np.float64)))
-    count = len(origins)
-    return Rays(origins, directions, np.ones(count), np.arange(count), np.zeros(count, np.int8))
+    return origins, directions
 
 
 def hit_surface(geometry, ray_batch):
-    hit = geometry.closest_hit(ray_batch.origins, ray_batch.dirs)
-    return hit, geometry.surfaces(ray_batch, hit)
+    hit = geometry.closest_hit(*ray_batch)
+    return hit, geometry.surfaces(*ray_batch, hit)
 
 
 # --- primary rays -----------------------------------------------------------------------------
@@ -171,14 +170,23 @@ def test_a_reflected_ray_leaving_the_scene_returns_the_background():
 # --- refraction -------------------------------------------------------------------------------
 
 def _follow(geometry, origin, direction, bounces):
-    """The path of one ray along its transmitted (or reflected) children: [(point, direction)]."""
-    batch, path = rays(origin, direction), []
+    """The path of one ray along its reflected (or, where no light is reflected, transmitted)
+    children, as the ray tracer's ``tree._bounce`` spawns them: [(point, direction, weight)]."""
+    pure = load_pure()
+    tree = pure.trace.tree
+    tables = pure.trace.Geometry(geometry.packed).tables.c
+    batch, path, weight = rays(origin, direction), [], 1.0
     for _ in range(bounces):
         hit, surface = hit_surface(geometry, batch)
         if hit.prim[0] < 0:
             break
-        batch = _secondary_rays(surface, batch, geometry.packed.materials, 0.0)
-        path.append((surface.points[0], batch.dirs[0], batch.weights[0]))
+        N, V, G = (tuple(part[0]) for part in (surface.normals, surface.views, surface.geometric))
+        R, wr, T, wt = tree._bounce(tables, N, V, G, bool(surface.open_surface[0]), int(surface.material_ids[0]),
+                                    weight, 0.0)
+        child, weight = (R, wr) if wr > 0.0 else (T, wt)
+        point = surface.points[0]
+        batch = rays(pure.trace.rays.offset_origin(tuple(point), G, child), child)
+        path.append((point, np.array(child), weight))
     return path
 
 

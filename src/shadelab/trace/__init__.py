@@ -8,12 +8,13 @@ times the intensity seen along the mirror direction and kt times that along the 
 
     I = local(vis) + kr I(R) + kt I(T),   R = 2 (N.V) N - V,   T by Snell's law
 
-``shapes`` intersects the exact spheres and planes, ``rays`` makes and follows the rays,
-``geometry`` answers closest-hit and shadow queries (meshes through Embree), ``whitted`` runs
-the bounces.
+``shapes`` intersects the exact spheres and planes, ``queries`` answers closest-hit and shadow
+queries (meshes through Embree) from compiled loops, ``geometry`` over arrays of rays, ``rays``
+makes the rays and their surface points, ``tree`` follows each pixel's tree of rays and
+``whitted`` drives it over tiles and samples.
 """
 
 from .geometry import Geometry
-from .whitted import Rays, Traced, trace_image, trace_tiles
+from .whitted import Traced, trace_image, trace_tiles
 
-__all__ = ["Geometry", "Rays", "Traced", "trace_image", "trace_tiles"]
+__all__ = ["Geometry", "Traced", "trace_image", "trace_tiles"]

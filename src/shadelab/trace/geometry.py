@@ -84,12 +84,13 @@ class Geometry:
         queries.closest_hits(self.tables, _rows(origins), _rows(dirs), t, prim, b1, b2)
         return Hit(t, prim, b1, b2)
 
-    def surfaces(self, rays, hit):
-        """The Surface at every hit of ``rays`` (origins, dirs); the rows of misses are undefined."""
+    def surfaces(self, origins, dirs, hit):
+        """The Surface at every hit of the rays (origins, dirs (P, 3)); the rows of misses are
+        undefined."""
         count = len(hit.t)
         points, normals, views, geometric = (np.empty((count, 3)) for _ in range(4))
         open_surface, material_ids = np.empty(count, bool), np.empty(count, np.int64)
-        rk.hit_surfaces(self.tables, rays.origins, rays.dirs, hit.t, hit.prim, hit.b1, hit.b2, points, normals, views,
+        rk.hit_surfaces(self.tables, _rows(origins), _rows(dirs), hit.t, hit.prim, hit.b1, hit.b2, points, normals, views,
                         geometric, open_surface.view(np.uint8), material_ids)
         return Surface(points, normals, views, geometric, open_surface, material_ids)
 
@@ -133,7 +134,7 @@ def sample_bounds(lights):
     one row or of other than point rows, whose shadow rays are tested against every shape."""
     bounds = np.full((len(lights), 7), -1.0)
     owners = lights[:, pk.OWNER]
-    for owner in np.unique(owners):
+    for owner in sorted(set(owners.tolist())):
         rows = np.flatnonzero(owners == owner)
         if len(rows) < 2 or np.any(lights[rows, pk.KIND] != pk.POINT):
             continue

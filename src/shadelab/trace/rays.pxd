@@ -2,7 +2,6 @@
 from shadelab.vec cimport vec3
 from shadelab.trace.tables cimport tables_t
 
-ctypedef (vec3, double, vec3, double) bounce_t     # R, weight along R, T, weight along T
 ctypedef (vec3, vec3, vec3, vec3, bint, long long) hit_surface_t   # p, N, V, G, open, material
 
 cdef double OFFSET

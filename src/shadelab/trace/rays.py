@@ -1,5 +1,5 @@
-"""Rays of the ray tracer, compiled: primary rays, hit records to surface points, the offset off
-a surface, mirror and refracted rays, and the sums of each bounce into its pixels.
+"""Rays of the ray tracers, compiled: primary rays, hit records to surface points, the offset off
+a surface, and refracted rays.
 
 A ray is an origin o and a unit direction d, its points o + t d for t > 0. A hit record is
 (t, prim, b1, b2) as in the rasterizer's buffer, over one id space for all a ray can hit:
@@ -23,7 +23,7 @@ from cython.parallel import prange
 from .. import packed as pk
 
 if not cython.compiled:        # C types that rays.pxd declares for the compiler
-    vec3 = bounce_t = hit_surface_t = tuple
+    vec3 = hit_surface_t = tuple
     tables_t = object
 
 # Shadow acne, and a mirror that sees itself: a ray leaving a surface point computed in finite
@@ -114,109 +114,6 @@ def refract(V: vec3, N: vec3, eta: cython.double) -> tuple[vec3, cython.bint]:
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
-def _bounce(k: cython.Py_ssize_t, normals: cython.double[:, ::1], views: cython.double[:, ::1],
-            geometric: cython.double[:, ::1], open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
-            materials: cython.double[:, ::1], weights: cython.double[::1], bailout: cython.double,
-            directions: cython.bint) -> bounce_t:
-    """The secondary rays of hit k: (R, weight along R, T, weight along T); weight 0 means none.
-    A closed surface bends T by Snell's law (entering where G.V > 0, G outward); an open one is
-    a thin sheet that lets T through unbent. Total internal reflection sends kt along R. A ray
-    whose weight would be below ``bailout`` is none (POV-Ray's adc_bailout). Without
-    ``directions`` only the weights are right (R is left V)."""
-    m: cython.Py_ssize_t = material_ids[k]
-    wr: cython.double = weights[k] * materials[m, KR]
-    wt: cython.double = weights[k] * materials[m, KT]
-    N: vec3 = (normals[k, 0], normals[k, 1], normals[k, 2])
-    V: vec3 = (views[k, 0], views[k, 1], views[k, 2])
-    R: vec3 = V
-    T: vec3 = (-V[0], -V[1], -V[2])
-    bent: tuple[vec3, cython.bint]
-    ior: cython.double
-    if directions and (wr > 0.0 or wt > 0.0):
-        R = reflect(V, N)
-    if wt > 0.0 and not open_surface[k]:
-        ior = materials[m, IOR]
-        if geometric[k, 0] * V[0] + geometric[k, 1] * V[1] + geometric[k, 2] * V[2] > 0.0:
-            bent = refract(V, N, 1.0 / ior)      # entering
-        else:
-            bent = refract(V, N, ior)
-        T = bent[0]
-        if not bent[1]:
-            wr, wt = wr + wt, 0.0
-    if wr < bailout:
-        wr = 0.0
-    if wt < bailout:
-        wt = 0.0
-    return R, wr, T, wt
-
-
-def count_secondary(normals: cython.double[:, ::1], views: cython.double[:, ::1], geometric: cython.double[:, ::1],
-                    open_surface: cython.uchar[::1], material_ids: cython.longlong[::1],
-                    materials: cython.double[:, ::1], weights: cython.double[::1], bailout: cython.double,
-                    starts: cython.longlong[::1]) -> cython.longlong:
-    """starts (P,): the row of each hit's first secondary ray among all of them (each spawns 0, 1
-    or 2, none of weight below ``bailout``); returns their total."""
-    k: cython.Py_ssize_t
-    rays: bounce_t
-    total: cython.longlong = 0
-    count: cython.longlong
-    for k in prange(normals.shape[0], nogil=True):
-        rays = _bounce(k, normals, views, geometric, open_surface, material_ids, materials, weights, bailout, False)
-        starts[k] = cython.cast(cython.int, rays[1] > 0.0) + cython.cast(cython.int, rays[3] > 0.0)
-    with cython.nogil:
-        for k in range(normals.shape[0]):
-            count = starts[k]
-            starts[k] = total
-            total += count
-    return total
-
-
-def spawn_secondary(points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
-                    geometric: cython.double[:, ::1], open_surface: cython.uchar[::1],
-                    material_ids: cython.longlong[::1], materials: cython.double[:, ::1],
-                    weights: cython.double[::1], bailout: cython.double, pixels: cython.longlong[::1],
-                    branches: cython.schar[::1], starts: cython.longlong[::1], origins: cython.double[:, ::1],
-                    dirs: cython.double[:, ::1],
-                    out_weights: cython.double[::1], out_pixels: cython.longlong[::1],
-                    out_branches: cython.schar[::1]):
-    """Write the secondary rays of every hit from row starts[k] (as ``count_secondary`` counted
-    them with the same ``bailout``): origins offset off the surface,
-    unit directions, weights (the parent's times kr or kt), pixels and branches (a primary
-    ray's children take REFLECTED or TRANSMITTED, later rays keep their parent's)."""
-    k: cython.Py_ssize_t
-    j: cython.Py_ssize_t
-    side: cython.Py_ssize_t
-    rays: bounce_t
-    p: vec3
-    G: vec3
-    o: vec3
-    direction: vec3
-    w: cython.double
-    branch: cython.schar
-    for k in prange(points.shape[0], nogil=True):
-        rays = _bounce(k, normals, views, geometric, open_surface, material_ids, materials, weights, bailout, True)
-        p = (points[k, 0], points[k, 1], points[k, 2])
-        G = (geometric[k, 0], geometric[k, 1], geometric[k, 2])
-        j = starts[k]
-        for side in range(2):
-            if side == 0:
-                direction, w, branch = rays[0], rays[1], REFLECTED
-            else:
-                direction, w, branch = rays[2], rays[3], TRANSMITTED
-            if w > 0.0:
-                o = offset_origin(p, G, direction)
-                origins[j, 0], origins[j, 1], origins[j, 2] = o[0], o[1], o[2]
-                dirs[j, 0], dirs[j, 1], dirs[j, 2] = direction[0], direction[1], direction[2]
-                out_weights[j] = w
-                out_pixels[j] = pixels[k]
-                out_branches[j] = branch if branches[k] == PRIMARY else branches[k]
-                j = j + 1
-
-
-@cython.cfunc
-@cython.exceptval(check=False)
-@cython.inline
-@cython.nogil
 def surface_at(S: cython.pointer(tables_t), o: vec3, d: vec3, t: cython.double, i: cython.Py_ssize_t, b1: cython.double,
                b2: cython.double) -> hit_surface_t:
     """The surface at hit (t, prim i, b1, b2) of the ray o + t d: (p, N, V, G, open, material),
@@ -291,51 +188,3 @@ def hit_surfaces(tables: Tables, origins: cython.double[:, ::1], dirs: cython.do
         geometric[k, 0], geometric[k, 1], geometric[k, 2] = where[3][0], where[3][1], where[3][2]
         open_surface[k] = where[4]
         material_ids[k] = where[5]
-
-
-def add_hits(pixels: cython.longlong[::1], weights: cython.double[::1], branches: cython.schar[::1],
-             terms: cython.double[:, :, ::1], color: cython.float[:, ::1], split_terms: cython.double[:, :, ::1],
-             secondary: cython.double[:, :, ::1]):
-    """color[pixel] += weight * (sum of the terms) for each hit; with the AOV arrays (non-empty)
-    a primary hit's terms also go to split_terms[pixel], a later hit's weighted sum to
-    secondary[pixel, branch - 1]. Serial: several rays may add to one pixel."""
-    k: cython.Py_ssize_t
-    c: cython.Py_ssize_t
-    term: cython.Py_ssize_t
-    pixel: cython.Py_ssize_t
-    total: cython.double
-    w: cython.double
-    split: cython.bint = split_terms.shape[0] > 0
-    with cython.nogil:
-        for k in range(pixels.shape[0]):
-            pixel, w = pixels[k], weights[k]
-            for c in range(3):
-                total = 0.0
-                for term in range(terms.shape[1]):
-                    total += terms[k, term, c]
-                color[pixel, c] += w * total
-                if split:
-                    if branches[k] == PRIMARY:
-                        for term in range(terms.shape[1]):
-                            split_terms[pixel, term, c] += terms[k, term, c]
-                    else:
-                        secondary[pixel, branches[k] - 1, c] += w * total
-
-
-def add_misses(prim: cython.longlong[::1], pixels: cython.longlong[::1], weights: cython.double[::1],
-               branches: cython.schar[::1], background: cython.double[::1], color: cython.float[:, ::1],
-               secondary: cython.double[:, :, ::1]):
-    """color[pixel] += weight * background for each ray that left the scene (prim -1), and, with
-    the AOV array (non-empty), secondary[pixel, branch - 1] for a secondary ray. Serial, as
-    add_hits."""
-    k: cython.Py_ssize_t
-    c: cython.Py_ssize_t
-    split: cython.bint = secondary.shape[0] > 0
-    with cython.nogil:
-        for k in range(pixels.shape[0]):
-            if prim[k] >= 0:
-                continue
-            for c in range(3):
-                color[pixels[k], c] += weights[k] * background[c]
-                if split and branches[k] != PRIMARY:
-                    secondary[pixels[k], branches[k] - 1, c] += weights[k] * background[c]

@@ -1,9 +1,8 @@
-"""Whitted's bounce loop: I = local(vis) + kr I(R) + kt I(T), followed as a wavefront.
+"""Whitted's ray tracer: I = local(vis) + kr I(R) + kt I(T), over tiles of pixels and samples.
 
-All the rays of a tile of pixels go together, bounce after bounce, each step one compiled call
-(``rays``, ``shapes``, ``model.shade``) or one Embree query over arrays. Python loops over
-tiles, samples, bounces and light rows, never over rays. Each sample of a pixel has its own
-draw of the area lights' points (``PackedScene.light_pass``).
+Each tile of pixels is one compiled loop (``tree.trace_tile``) in which every pixel's tree of
+rays is traced to its end; Python loops over tiles and samples, never over rays or bounces.
+Each sample of a pixel has its own draw of the area lights' points (``PackedScene.light_pass``).
 """
 
 import math
@@ -11,26 +10,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..model import FACTORS, shade, term_count
+from ..model import FACTORS, term_count
 from ..packed import camera_frame
 from ..progress import progress_bar
-from . import rays as rk
+from . import tree
 from .geometry import Geometry, tile_size
-
-
-class Rays(NamedTuple):
-    """Rays in flight: origins, unit dirs (P, 3); weights (P,), the fraction of its pixel's
-    intensity each carries; pixels (P,) int64; branches (P,) int8, the first bounce taken
-    (0 primary, 1 reflected, 2 transmitted)."""
-
-    origins: np.ndarray
-    dirs: np.ndarray
-    weights: np.ndarray
-    pixels: np.ndarray
-    branches: np.ndarray
-
-    def take(self, index):
-        return Rays(*(np.take(part, index, axis=0) for part in self))
 
 
 class Traced(NamedTuple):
@@ -83,70 +67,28 @@ def trace_tiles(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     the whole image's tiles, cut at the span, with the same jitter), and the Traced has their
     rows; ``pixel`` is the span of that one pixel."""
     geometry = Geometry(packed)
-    camera = packed.camera
-    frame = camera_frame(camera, width, height)
+    frame = camera_frame(packed.camera, width, height)
     pixels = width * height
     start, end = (pixel, pixel + 1) if pixel is not None else span or (0, pixels)
     acc = _Accumulators(end - start, packed.n_lights, aovs)
     background = np.asarray(background, dtype=np.float64)
+    ambient = np.asarray(packed.ambient, dtype=np.float64)
     grid = _strata(samples)
     tile = min(tile or pixels, tile_size(len(packed.lights)))
     for s in range(samples):
-        lights = packed.light_pass(s)
+        lights = np.ascontiguousarray(packed.light_pass(s), dtype=np.float64)
+        bounds = geometry.sample_bounds(lights)
         for whole in range(start - start % tile, end, tile):     # the first pixel of a tile of the whole image
             first, last = max(start, whole), min(end, whole + tile)
-            count = last - first
             jitter = (_jitter(grid, s, packed.seed, whole, last - whole)[first - whole:] if samples > 1
                       else np.zeros((0, 2)))
-            origins, dirs = np.empty((count, 3)), np.empty((count, 3))
-            rk.primary_rays(first, width, height, jitter, frame, camera.orthographic, origins, dirs)
-            rays = Rays(origins, dirs, np.ones(count), np.arange(first - start, last - start), np.zeros(count, np.int8))
-            _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc)
-            yield count
+            rows = slice(first - start, last - start)
+            vis = np.empty((last - first if shadows else 0, len(lights)))
+            sums = tree.Tile(packed.materials, ambient, lights, bounds, vis, background, max_depth, shadows, bailout,
+                             acc.color[rows], *acc.rows(rows))
+            tree.trace_tile(first, width, height, jitter, frame, packed.camera.orthographic, geometry.tables, sums)
+            yield last - first
     return acc.result(samples)
-
-
-def _trace_rays(geometry, rays, lights, max_depth, shadows, background, bailout, acc):
-    """Follow one tile's rays, bounce by bounce, adding what each finds to ``acc``."""
-    packed = geometry.packed
-    for depth in range(max_depth + 1):
-        hit = geometry.closest_hit(rays.origins, rays.dirs)
-        keep = np.flatnonzero(hit.prim >= 0)
-        if len(keep) < len(hit.prim):
-            rk.add_misses(hit.prim, rays.pixels, rays.weights, rays.branches, background, acc.color, acc.secondary)
-            rays, hit = rays.take(keep), hit.take(keep)
-        if len(rays.pixels) == 0:
-            return
-        surface = geometry.surfaces(rays, hit)
-        vis = geometry.visibility(surface.points, surface.normals, surface.geometric, lights) if shadows else None
-        primary = depth == 0 and acc.aovs
-        terms, factors = shade(surface.points, surface.normals, surface.views, surface.material_ids,
-                               packed.materials, packed.ambient, lights, packed.n_lights, vis=vis,
-                               split=primary, factors=primary)
-        rk.add_hits(rays.pixels, rays.weights, rays.branches, terms, acc.color, acc.terms, acc.secondary)
-        if primary:
-            acc.add_primary(rays.pixels, surface, factors, packed.camera)
-        if depth == max_depth:
-            return
-        rays = _secondary_rays(surface, rays, packed.materials, bailout)
-        if len(rays.pixels) == 0:
-            return
-
-
-def _secondary_rays(surface, rays, materials, bailout):
-    """The mirror and refracted rays that the hits at ``surface`` spawn (materials with kr or
-    kt), none of weight below ``bailout``."""
-    starts = np.empty(len(rays.pixels), np.int64)
-    open_surface = surface.open_surface.view(np.uint8)
-    total = rk.count_secondary(surface.normals, surface.views, surface.geometric, open_surface,
-                               surface.material_ids, materials, rays.weights, bailout, starts)
-    out = Rays(np.empty((total, 3)), np.empty((total, 3)), np.empty(total), np.empty(total, np.int64),
-               np.empty(total, np.int8))
-    if total:
-        rk.spawn_secondary(surface.points, surface.normals, surface.views, surface.geometric, open_surface,
-                           surface.material_ids, materials, rays.weights, bailout, rays.pixels, rays.branches, starts,
-                           *out)
-    return out
 
 
 class _Accumulators:
@@ -162,12 +104,13 @@ class _Accumulators:
             self.factors = np.zeros((pixels, n_lights, FACTORS))
             self.normal, self.depth, self.hits = np.zeros((pixels, 3)), np.zeros(pixels), np.zeros(pixels)
 
-    def add_primary(self, pixels, surface, factors, camera):
-        """The geometric AOVs of primary hits (one per pixel and sample)."""
-        self.factors[pixels] += factors
-        self.normal[pixels] += surface.normals
-        self.depth[pixels] += camera.depth(surface.points)
-        self.hits[pixels] += 1
+    def rows(self, rows):
+        """The AOV sums of pixels ``rows`` (a slice), as ``tree.Tile`` takes them (empty without
+        AOVs): terms, secondary, factors, normal, depth, hits."""
+        if not self.aovs:
+            return self.terms, self.secondary, np.zeros((0, 0, FACTORS)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+        return (self.terms[rows], self.secondary[rows], self.factors[rows], self.normal[rows], self.depth[rows],
+                self.hits[rows])
 
     def result(self, samples):
         color = self.color
