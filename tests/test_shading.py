@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import shadelab
 from shadelab import packed as pk
-from shadelab.model import shade, term_count
+from shadelab.model import TERMS, only, shade, term_count, term_slot
 from shadelab.raster import rasterize
 
 from conftest import ortho_camera, pixel_centres_world, sphere_scene
@@ -192,3 +192,31 @@ def test_visibility_scales_each_light_row():
     assert terms.shape == (1, term_count(2), 3)
     assert_allclose(terms[0, 2], 0.5)
     assert_allclose(terms[0, 4], 0.125)
+
+
+def test_each_term_alone_is_its_slots_and_its_aov():
+    """For each of the model's terms in model.TERMS: the model with only that term's columns
+    (``only``) gives exactly the sum of its slots, and render's AOV of that name is that sum."""
+    rng = np.random.default_rng(3)
+    P = 64
+    N = rng.normal(size=(P, 3))
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    V = N + 0.5 * rng.normal(size=(P, 3))
+    V /= np.linalg.norm(V, axis=1, keepdims=True)
+    lights = [shadelab.PointLight(position=[1, 2, 3], intensity=[0.9, 0.7, 0.5]),
+              shadelab.DirectionalLight(direction=[0, -1, -1], intensity=0.4)]
+    rows = pk.light_table(lights)
+    material = pk.material_row(shadelab.Material(color=[0.9, 0.5, 0.2], ki=0.1, ka=0.3, kd=0.6, ks=0.4, n=8))[None]
+    Ia = np.array([0.2, 0.3, 0.4])
+    points, ids = rng.normal(size=(P, 3)), np.zeros(P, np.int64)
+    terms, _ = shade(points, N, V, ids, material, Ia, rows, 2, split=True)
+    for term in (t for t in TERMS if t.slot is not None):
+        slots = [term_slot(term, j) for j in range(2)] if term.per_light else [term.slot]
+        alone, _ = shade(points, N, V, ids, only(material, term.name), Ia, rows, 2)
+        assert np.any(terms[:, slots] != 0), term.name
+        assert_allclose(alone[:, 0], terms[:, slots].sum(axis=1), rtol=1e-12, atol=0, err_msg=term.name)
+    scene = sphere_scene(material=shadelab.Material(ki=0.1, ka=0.3, kd=0.6, ks=0.4), lights=lights, ambient=0.3,
+                         width=16, height=12)
+    image, aovs = shadelab.render(scene, aovs=True, progress=False)
+    total = sum(aovs[term.name] for term in TERMS if term.slot is not None)
+    assert_allclose(total, np.asarray(image), rtol=1e-5, atol=1e-6)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .image import Image, aov_picture, contact_sheet, save_image, to_pil
-from .model import incident_arrays
+from .model import TERM, incident_arrays
 from .packed import light_rows, pack
 from .rendering import render, visibility
 from .scene.camera import Camera
@@ -235,9 +235,9 @@ def terms():
     materials = [Material(ka=0.4, kd=0.4, ks=0.8, n=n) for n in (20, 5, 40)]
     captions = [f"n = {n}" for n in (20, 5, 40)]
     rows = []
-    for term, text in (("ambient", "ambient: Ia ka Od"), ("diffuse", "diffuse: fatt IL kd Od (N.L)"),
-                       ("specular", "specular: fatt IL ks Os (R.V)^n"), (None, "the sum I, as displayed"),
-                       ("clipped", "clipped: where I > 1 before the PNG clamps it")):
+    shown = [(name, f"{name}: {TERM[name].notation}") for name in ("ambient", "diffuse", "specular")]
+    for term, text in shown + [(None, "the sum I, as displayed"),
+                               ("clipped", "clipped: where I > 1 before the PNG clamps it")]:
         panel = _three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
                                [captions[0], f"{captions[1]}\n{text}", captions[2]])
         panel.term = term

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import AMBIENT, INTRINSIC, diffuse_slot, term_count
+from .model import term_at, term_count
 from .packed import pack
 from .scene.edit import field_value, locate, with_field
 from .scene.fields import EXPONENT, LENGTH, RADIANCE, SceneError
@@ -137,12 +137,8 @@ def _text(value):
 
 def _kind(slot):
     """Term slot -> (kind, light index): intrinsic, ambient, diffuse j, specular j."""
-    if slot == INTRINSIC:
-        return "intrinsic", None
-    if slot == AMBIENT:
-        return "ambient", None
-    j, specular = divmod(slot - diffuse_slot(0), 2)
-    return ("specular" if specular else "diffuse"), j
+    term, j = term_at(slot)
+    return term.name, j
 
 
 def read_target(path, gamma):

@@ -7,7 +7,7 @@ ctypedef (vec3, vec3, vec3) surface_t                  # p, N, V
 cdef Py_ssize_t KIND, POS, DIR, IL, ATT, COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT
 cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL
 cdef int DIRECTIONAL, SPOT
-cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT
+cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT, LIGHT_STRIDE
 cdef double INF
 
 cpdef Py_ssize_t diffuse_slot(Py_ssize_t j) noexcept nogil

@@ -33,12 +33,13 @@ calls one of these, and nothing else computes ka, kd, ks, n or R.V.
 
 Each returns the sum I and, asked for, the terms separately, ``terms[k, slot, rgb]``: slot
 ``INTRINSIC`` holds ki Od, ``AMBIENT`` Ia ka Od, and for scene light j slot ``diffuse_slot(j)``
-its diffuse and ``diffuse_slot(j) + 1`` its specular part. ``FACTOR_NAMES`` are the per-light
-factors recorded beside them.
+its diffuse and ``diffuse_slot(j) + 1`` its specular part. ``TERMS`` names them (with their
+AOVs, slots and notation); ``FACTOR_NAMES`` are the per-light factors recorded beside them.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 
 import cython
@@ -55,6 +56,66 @@ INTRINSIC, AMBIENT = 0, 1
 FACTOR_NAMES = ("n_dot_l", "r_dot_v", "fatt", "spot")   # per light: max(N.L, 0), max(R.V, 0), fatt, spot
 FACTORS = len(FACTOR_NAMES)
 
+
+# --- the terms: one row each, read by every renderer, the probe, the figures and the page ---------
+
+class Term(collections.namedtuple("Term", "name slot per_light notation columns inter_reflected")):
+    """A term of the model. ``name``: its AOV (a per-light term also has one per scene light j,
+    name_j). ``slot``: where ``terms[k, slot, rgb]`` holds it; for a per-light term its place
+    among a light's slots (light j's is ``diffuse_slot(j) + slot``); None for the ray tracer's
+    secondary rays, which the model does not compute. ``notation``: the lecture's, N.L for
+    N dot L. ``columns``: the material columns it is proportional to (zero leaves it out,
+    ``only``). ``inter_reflected``: renderer -> what the path tracer and radiosity put in its
+    place."""
+
+    def aov(self, j=None):
+        """The AOV name: ``name``, or for scene light j ``name_j``."""
+        return self.name if j is None else f"{self.name}_{j}"
+
+    def written(self, renderer=None):
+        """Its notation under ``renderer``."""
+        return self.inter_reflected.get(renderer, self.notation)
+
+
+TERMS = (
+    Term("intrinsic", INTRINSIC, False, "ki Od", (pk.KI,), {}),
+    Term("ambient", AMBIENT, False, "Ia ka Od", (pk.KA,),
+         {"pathtrace": "kd Od (1/\u03c0) \u222b I(w) (N\u00b7w) dw", "radiosity": "\u03c1 \u03a3 F B (B \u2212 E)"}),
+    Term("diffuse", 0, True, "fatt spot IL kd Od (N.L)", (pk.KD,), {}),
+    Term("specular", 1, True, "fatt spot IL ks Os (R.V)^n", (pk.KS,), {}),
+    Term("reflected", None, False, "kr I(R)", (pk.KR,), {}),
+    Term("transmitted", None, False, "kt I(T)", (pk.KT,), {}),
+)
+TERM = {term.name: term for term in TERMS}
+LIGHT_SLOTS = sum(1 for term in TERMS if term.per_light)      # slots per scene light
+LIGHT_STRIDE = LIGHT_SLOTS                                    # the same, as a C constant
+
+
+def term_slot(term, j=0):
+    """The slot of ``term`` (a row of TERMS with a slot), for a per-light term scene light j's."""
+    return diffuse_slot(j) + term.slot if term.per_light else term.slot
+
+
+def term_at(slot):
+    """(term, j): the row of TERMS that slot ``slot`` holds, and its scene light (None for a
+    term of no light)."""
+    for term in TERMS:
+        if not term.per_light and term.slot == slot:
+            return term, None
+    j, offset = divmod(slot - diffuse_slot(0), LIGHT_SLOTS)
+    return next(term for term in TERMS if term.per_light and term.slot == offset), j
+
+
+def only(materials, *names):
+    """A copy of the material table (M, MATERIAL_COLUMNS) with the columns of every term but
+    ``names`` zero, so that the model gives those terms alone."""
+    table = np.array(materials, dtype=np.float64)
+    for term in TERMS:
+        if term.name not in names:
+            table[:, list(term.columns)] = 0.0
+    return table
+
+
 # the packed tables' columns, as C constants of this module
 KIND, POS, DIR, IL, ATT = pk.KIND, pk.POS, pk.DIR, pk.IL, pk.ATT
 COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT = pk.COS_CUTOFF, pk.SPOT_EXP, pk.OWNER, pk.WEIGHT
@@ -68,8 +129,9 @@ INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
 @cython.exceptval(check=False)
 @cython.nogil
 def diffuse_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
-    """The term slot of scene light j's diffuse part (its specular part is the next one)."""
-    return 2 + 2 * j
+    """The term slot of scene light j's diffuse part, the first of its LIGHT_SLOTS (its
+    specular part is the next one)."""
+    return 2 + LIGHT_STRIDE * j
 
 
 def term_count(n_lights):

@@ -6,7 +6,7 @@ import numpy as np
 
 from .budget import check
 from .image import Image
-from .model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot
+from .model import FACTOR_NAMES, TERMS, term_slot
 from .packed import pack
 from .scene.fields import SceneError, boolean, choice, integer
 from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MODES, TRACERS
@@ -275,11 +275,11 @@ def _aovs(image, terms, factors, n_lights, normals, depth, coverage, shape):
     grid = np.ascontiguousarray(terms.transpose(1, 0, 2), dtype=np.float32).reshape((-1,) + shape + (3,))
     factor_grid = np.ascontiguousarray(factors.transpose(1, 2, 0), dtype=np.float32).reshape(
         (n_lights, len(FACTOR_NAMES)) + shape)
-    out = {"intrinsic": grid[INTRINSIC], "ambient": grid[AMBIENT],
-           "diffuse": grid[diffuse_slot(0)::2].sum(axis=0), "specular": grid[diffuse_slot(0) + 1::2].sum(axis=0)}
+    slotted = [term for term in TERMS if term.slot is not None]
+    out = {term.name: grid[[term_slot(term, j) for j in range(n_lights)]].sum(axis=0) if term.per_light
+           else grid[term.slot] for term in slotted}
     for j in range(n_lights):
-        out[f"diffuse_{j}"] = grid[diffuse_slot(j)]
-        out[f"specular_{j}"] = grid[diffuse_slot(j) + 1]
+        out.update({term.aov(j): grid[term_slot(term, j)] for term in slotted if term.per_light})
         for f, name in enumerate(FACTOR_NAMES):
             out[f"{name}_{j}"] = factor_grid[j, f]
     out["normal"] = normals.reshape(shape + (3,))

@@ -19,8 +19,7 @@ import numpy as np
 
 from .. import packed as pk
 from ..image import encode
-from ..model import AMBIENT, FACTOR_NAMES, INTRINSIC, diffuse_slot, incident_arrays, reflect_arrays, shade, \
-    surface_arrays
+from ..model import FACTOR_NAMES, TERMS, incident_arrays, reflect_arrays, shade, surface_arrays, term_slot
 from ..packed import pack
 from ..raster import SHADERS, rasterize, sample_points
 from ..raster.shadows import visibility_at
@@ -31,11 +30,6 @@ from .progressive import PROGRESSIVE, refinement
 from .display import Display
 from .protocol import jsonable
 from .views import RAY_TILE, finished, kept_buffer
-
-# The names of the terms, by renderer where they differ from the lecture's local model's.
-AMBIENT_TERM = {"pathtrace": "kd Od (1/\u03c0) \u222b I(w) (N\u00b7w) dw",
-                "radiosity": "\u03c1 \u03a3 F B (B \u2212 E)"}
-
 
 def probe(scene, packed, x, y, shading=None, refined=None, buffers=None):
     """A dict (JSON-ready) of what made pixel (x, y) of ``scene`` at its render size (row 0 at
@@ -82,15 +76,14 @@ def probe(scene, packed, x, y, shading=None, refined=None, buffers=None):
         result["background"] = settings.background
         return jsonable(result)
     kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
-    terms = [("ki Od", "intrinsic", None), (AMBIENT_TERM.get(settings.renderer, "Ia ka Od"), "ambient", None)]
-    if "diffuse_0" in at or not packed.n_lights:
-        for j in range(packed.n_lights):
-            terms += [("fatt spot IL kd Od (N.L)", f"diffuse_{j}", j),
-                      ("fatt spot IL ks Os (R.V)^n", f"specular_{j}", j)]
+    per_light = [term for term in TERMS if term.per_light]
+    terms = [(term.written(settings.renderer), term.name, None) for term in TERMS
+             if term.slot is not None and not term.per_light]
+    if any(term.aov(0) in at for term in per_light) or not packed.n_lights:
+        terms += [(term.notation, term.aov(j), j) for j in range(packed.n_lights) for term in per_light]
     else:                       # radiosity: the lights' terms summed
-        terms += [("\u03a3 fatt spot IL kd Od (N.L)", "diffuse", None),
-                  ("\u03a3 fatt spot IL ks Os (R.V)^n", "specular", None)]
-    terms += [(name, aov, None) for name, aov in (("kr I(R)", "reflected"), ("kt I(T)", "transmitted")) if aov in at]
+        terms += [("\u03a3 " + term.notation, term.name, None) for term in per_light]
+    terms += [(term.notation, term.name, None) for term in TERMS if term.slot is None and term.name in at]
     result["terms"] = [{"name": name, "aov": aov, "light": j, "value": at[aov]} for name, aov, j in terms]
     result["sum"] = np.sum([np.asarray(at[aov], dtype=np.float64) for _, aov, _ in terms], axis=0)
     result["lights"] = [{"light": j, "kind": kinds[type(light)], "IL": light.intensity,
@@ -128,9 +121,9 @@ def _shaded_pixel(scene, packed, mode, buffer, k):
     pixel = shader(buffer, packed, settings.background, vis=vis, pixels=pixels)[0][0, 0]
     terms, factors = shader(buffer, packed, settings.background, split=True, factors=True, vis=vis, pixels=pixels)
     terms, factors = terms[0].astype(np.float32), factors[0].astype(np.float32)
-    at = {"intrinsic": terms[INTRINSIC], "ambient": terms[AMBIENT]}
+    at = {term.name: terms[term.slot] for term in TERMS if term.slot is not None and not term.per_light}
     for j in range(packed.n_lights):
-        at[f"diffuse_{j}"], at[f"specular_{j}"] = terms[diffuse_slot(j)], terms[diffuse_slot(j) + 1]
+        at.update({term.aov(j): terms[term_slot(term, j)] for term in TERMS if term.per_light})
         at.update({f"{name}_{j}": factors[j, f] for f, name in enumerate(FACTOR_NAMES)})
     return pixel, at
 

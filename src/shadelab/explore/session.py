@@ -41,6 +41,7 @@ import struct
 import time
 import traceback
 
+from ..model import TERMS
 from ..packed import pack
 from ..scene.fields import SceneError
 from ..scene.file import dump_scene
@@ -327,6 +328,8 @@ class Session:
         state, display = self.state, self.state.display
         self.post_json({"type": "scene", "seq": seq, "groups": controls(state), "files": state.scene_files(),
                         "renderer": state.scene.render.renderer,
+                        "terms": [{"name": term.name, "notation": term.written(state.scene.render.renderer),
+                                   "local": term.notation} for term in TERMS],
                         "display": {"view": display.view, "light": display.light, "compare": display.compare,
                                     "pair": list(display.pair), "gain": display.gain},
                         "lights": len(state.scene.lights), "per_light": list(PER_LIGHT),

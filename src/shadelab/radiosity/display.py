@@ -10,7 +10,7 @@ with its sharp shadows and the view-dependent highlight from the lights).
     phong    as gouraud: radiosity has no normal to interpolate
 
 The lights' direct diffuse and specular terms are ``raster.modes.phong`` on the patches with
-a copy of the materials without ki, ka, kr and kt (and Ia = 0), shadowed by
+the materials' diffuse and specular terms alone (``model.only``, and Ia = 0), shadowed by
 ``raster.shadows.visibility_at`` with ``shadows``, in every display mode. The image is split
 in four parts that sum to it where a surface is: intrinsic (ki Od, from the patches), diffuse
 (the lights' direct diffuse term, per pixel), ambient (B - E from the patches: what arrived by
@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import packed as pk
 from ..raster import rasterize
-from ..model import diffuse_slot, surface_arrays
+from ..model import TERM, only, surface_arrays, term_slot
 from ..raster.modes import gather_faces, interpolate_corners, phong
 from .direct import MAX_EMITTERS, emitter_direct, emitters, patch_share
 from .solve import opaque
@@ -128,9 +128,7 @@ def direct_terms(scene, buffer, shadows=True, quiet=True):
     used = np.unique(scene.material_ids)
     if not len(scene.lights) or not np.any(scene.materials[used][:, [pk.KD, pk.KS]] > 0.0):
         return np.zeros((pixels, 6))
-    materials = scene.materials.copy()
-    materials[:, [pk.KI, pk.KA, pk.KR, pk.KT]] = 0.0
-    highlight = scene._replace(materials=materials, ambient=np.zeros(3))
+    highlight = scene._replace(materials=only(scene.materials, "diffuse", "specular"), ambient=np.zeros(3))
     vis = None
     if shadows:
         from ..raster.shadows import visibility_at
@@ -140,6 +138,6 @@ def direct_terms(scene, buffer, shadows=True, quiet=True):
     terms, _ = phong(buffer, highlight, np.zeros(3), split=True, vis=vis)
     out = np.zeros((pixels, 6))
     for j in range(scene.n_lights):
-        out[:, 0:3] += terms[:, diffuse_slot(j)]
-        out[:, 3:6] += terms[:, diffuse_slot(j) + 1]
+        out[:, 0:3] += terms[:, term_slot(TERM["diffuse"], j)]
+        out[:, 3:6] += terms[:, term_slot(TERM["specular"], j)]
     return out

@@ -105,9 +105,8 @@ def solve(packed, patches, form_factors, tolerance=1e-3, shadows=True, geometry=
 
 def emission(packed, patches, material_ids, shadows=True, geometry=None):
     """(n, 3), (n, 3): ki Od and the direct diffuse term of packed's lights at each patch
-    centre, by ``model.shade`` with ka = ks = 0 and Ia = 0 (shadowed with ``shadows``)."""
-    materials = packed.materials.copy()
-    materials[:, [pk.KA, pk.KS]] = 0.0
+    centre, by ``model.shade`` with those terms ``only`` and Ia = 0 (shadowed with ``shadows``)."""
+    materials = model.only(packed.materials, "intrinsic", "diffuse")
     n, lights = len(patches.areas), packed.lights
     vis = None
     if shadows and len(lights) and n:
@@ -120,8 +119,8 @@ def emission(packed, patches, material_ids, shadows=True, geometry=None):
                            lights, packed.n_lights, vis=vis, split=True)
     direct = np.zeros((n, 3))
     for j in range(packed.n_lights):
-        direct += terms[:, model.diffuse_slot(j)]
-    return np.ascontiguousarray(terms[:, model.INTRINSIC]), direct
+        direct += terms[:, model.term_slot(model.TERM["diffuse"], j)]
+    return np.ascontiguousarray(terms[:, model.TERM["intrinsic"].slot]), direct
 
 
 def opaque(packed):

@@ -24,8 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import packed as pk
-from ..model import AMBIENT, FACTORS, term_count
+from ..model import AMBIENT, FACTORS, only, term_count
 from ..packed import camera_frame
 from ..progress import progress_bar
 from . import paths
@@ -82,8 +81,7 @@ class PathTracer:
         self.geometry = geometry if geometry is not None else Geometry(packed)
         self.frame = camera_frame(packed.camera, width, height)
         # the lights are shaded by the model with Ia = 0 and no emission: the paths bring both
-        self.direct_materials = packed.materials.copy()
-        self.direct_materials[:, pk.KI] = 0.0
+        self.direct_materials = only(packed.materials, "ambient", "diffuse", "specular")
         self.emitters, self.emitter_of = paths.emitter_table(packed)
         self.samples, self.bad, self.first_bad = 0, 0, -1
         pixels = end - self.offset

@@ -16,9 +16,6 @@ import {restoreLink, showLink, wireLink} from "./link.js";
 import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe} from "./probe.js";
 import {wireUpload} from "./upload.js";
 
-// What the ambient view shows: the lecture's constant term, or what it stands for.
-const AMBIENT_VIEW = {pathtrace: "ambient: kd Od (1/\u03c0) \u222b I (N\u00b7w) dw, what Ia ka Od stands for",
-                      radiosity: "ambient: \u03c1 \u03a3 F B, what Ia ka Od stands for"};
 // The messages after which the picture changes, and those after which the scene is another one.
 const PICTURE_OPS = ["set", "display", "add_light", "remove_light", "open", "reset", "camera", "lesson", "upload", "link"];
 const SCENE_OPS = ["open", "reset", "lesson", "upload", "link"];
@@ -110,6 +107,22 @@ function showError(ctx, message) {
 
 // --- the scene's controls --------------------------------------------------------------------
 
+// The term views' labels, from the server's table of terms: each in the lecture's notation, or
+// under the path tracer and radiosity what stands for it.
+function labelTerms(ctx, terms) {
+  const plain = document.createElement("span");
+  const text = (written) => {
+    plain.innerHTML = notation(written);
+    return plain.textContent;
+  };
+  for (const term of terms) {
+    const option = ctx.$("view").querySelector(`option[value="${term.name}"]`);
+    if (option === null) continue;
+    option.textContent = term.notation === term.local ? `${term.name}: ${text(term.notation)}` :
+      `${term.name}: ${text(term.notation)}, what ${text(term.local)} stands for`;
+  }
+}
+
 function sceneArrived(ctx, message) {
   const explorer = ctx.explorer;
   if (ctx.sceneChange !== null) {        // another scene: the probe was of the one before
@@ -117,7 +130,7 @@ function sceneArrived(ctx, message) {
     clearProbe(ctx);
   }
   explorer.renderer = message.renderer;
-  ctx.$("view").querySelector('option[value="ambient"]').textContent = AMBIENT_VIEW[message.renderer] || "ambient: Ia ka Od";
+  labelTerms(ctx, message.terms);
   for (const equation of ctx.root.querySelectorAll(".equation")) equation.hidden = equation.dataset.renderer !== message.renderer &&
     !(equation.dataset.renderer === "local" && ["raster", "raytrace"].includes(message.renderer));
   ctx.perLight = message.per_light;
