@@ -178,8 +178,8 @@ def llvmpipe_frame(packed, width, height, lights=None, background=(0.0, 0.0, 0.0
     program = ctx.program(vertex_shader=_VERTEX_SHADER, fragment_shader=_FRAGMENT_SHADER.format(
         count=max(len(lights), 1), blocks=_light_blocks(kinds)))
     camera = packed.camera
-    uniforms = {"world_to_clip": camera.world_to_clip(width, height).T, "eye": camera.position,
-                "forward": camera.basis()[2], "Ia": packed.ambient}
+    uniforms = {"world_to_clip": camera.world_to_clip(width, height).T, "eye": camera.eye,
+                "forward": camera.forward, "Ia": packed.ambient}
     columns = {"light_pos": slice(pk.POS, pk.POS + 3), "light_dir": slice(pk.DIR, pk.DIR + 3),
                "light_il": slice(pk.IL, pk.IL + 3), "light_att": slice(pk.ATT, pk.ATT + 3),
                "light_spot": [pk.COS_CUTOFF, pk.SPOT_EXP]}

@@ -6,7 +6,10 @@ import numpy as np
 import pytest
 
 import shadelab
+from numpy.testing import assert_allclose
+
 from shadelab import packed as pk
+from shadelab.scene.lights import Light
 
 
 def scene_of(**changes):
@@ -30,7 +33,24 @@ def test_the_packing_decides_exact_shapes_and_the_seed_in_one_place():
     raster, traced = pk.pack(scene), pk.pack(scene, "raytrace")
     assert len(raster.spheres) == 0 and len(raster.triangles) > 100
     assert len(traced.spheres) == 1 and len(traced.planes) == 1 and len(traced.triangles) == 0
-    assert raster.camera is scene.camera and raster.sources == tuple(scene.lights)
+
+def test_the_packing_holds_no_scene_object():
+    """The camera and the area lights are packed as arrays: the packed camera gives the
+    scene camera's matrix and depths, an AreaLight draws the light's own sample points."""
+    scene = scene_of()
+    packed = pk.pack(scene)
+    scene_parts = (shadelab.Camera, shadelab.Material, Light, shadelab.Sphere, shadelab.Plane)
+    held = [packed.camera, *packed.camera, *packed.areas, *(v for area in packed.areas for v in area)]
+    assert not any(isinstance(part, scene_parts) for part in [*packed, *held])
+    for camera in (scene.camera, shadelab.Camera(position=[1, 2, 5], projection="orthographic", ortho_height=3)):
+        seen = packed.with_camera(camera).camera
+        for width, height in ((64, 48), (30, 70)):
+            assert np.array_equal(seen.world_to_clip(width, height), camera.world_to_clip(width, height))
+        points = np.random.default_rng(2).normal(size=(5, 3))
+        assert_allclose(seen.depth(points), (points - camera.position) @ camera.basis()[2], rtol=1e-12)
+    (area,) = [light for light in scene.lights if isinstance(light, shadelab.SphereLight)]
+    (packed_area,) = packed.areas
+    assert np.array_equal(packed_area.points(7), area.sample_points(7))
 
 
 def test_material_and_light_edits_equal_packing_the_edited_scene():
@@ -44,7 +64,7 @@ def test_material_and_light_edits_equal_packing_the_edited_scene():
                        pk.pack(dataclasses.replace(scene, lights=lights, ambient=[0.1, 0.2, 0.3])))
     assert packed.with_lights(lights, 0.1).ambient.shape == (3,)
     camera = shadelab.Camera(position=[1, 2, 5])
-    assert packed.with_camera(camera).camera is camera
+    assert same_arrays(packed.with_camera(camera).camera, pk.pack(dataclasses.replace(scene, camera=camera)).camera)
     assert packed.with_material("red", shiny).triangles is packed.triangles, "the geometry is not packed again"
 
 
@@ -78,3 +98,20 @@ def test_light_rows_pack_degrees_into_cosines_and_area_lights_into_points():
     assert np.allclose(rows[:, pk.WEIGHT], 0.25) and np.all(rows[:, pk.KIND] == pk.POINT)
     with pytest.raises(TypeError, match="not a light"):
         pk.light_table([object()])
+
+
+def test_repack_patches_an_edit_as_packing_it_would_and_refuses_another_geometry():
+    scene = scene_of()
+    packed = pk.pack(scene)
+    edited = dataclasses.replace(scene, materials={**scene.materials, "red": shadelab.Material(ks=0.9)},
+                                 lights=[shadelab.LineLight(start=[0, 2, 0], end=[1, 2, 0], samples=4)], ambient=0.4,
+                                 camera=shadelab.Camera(position=[1, 2, 5]))
+    repacked, fresh = pk.repack(packed, scene, edited), pk.pack(edited)
+    assert repacked.triangles is packed.triangles, "the geometry is not packed again"
+    assert same_arrays(repacked, fresh) and same_arrays(repacked.camera, fresh.camera)
+    assert np.array_equal(repacked.light_pass(3), fresh.light_pass(3))
+    assert pk.repack(packed, scene, scene) is packed
+    assert pk.repack(packed, scene, dataclasses.replace(scene, objects=list(scene.objects))) is None
+    assert pk.repack(packed, scene, dataclasses.replace(scene, materials={**scene.materials,
+                                                                         "green": shadelab.Material()})) is None
+    assert pk.repack(packed, scene, dataclasses.replace(scene, render=shadelab.RenderSettings(seed=4))) is None

@@ -247,7 +247,7 @@ def traced_scene(camera):
 
 def test_primary_rays():
     for camera in CAMERAS:
-        frame = pk.camera_frame(camera, 8, 6)
+        frame = pk.camera_frame(pk.pack_camera(camera), 8, 6)
         for jitter in (np.zeros((0, 2)), np.random.default_rng(9).uniform(0, 1, (20, 2))):
             out = [np.empty((20, 3)) for _ in range(4)]
             rays.primary_rays(13, 8, 6, jitter, frame, camera.orthographic, out[0], out[1])

@@ -94,12 +94,12 @@ def reference_fill(triangles, two_sided, camera, width, height):
     return ids, b1, b2, depth
 
 
-def compare(packed, width, height):
-    """Rasterize ``packed`` and check it against the reference; returns the number of pixels
-    that differ where rounding decides (ties)."""
+def compare(packed, camera, width, height):
+    """Rasterize ``packed`` (seen from the scene's ``camera``) and check it against the
+    reference; returns the number of pixels that differ where rounding decides (ties)."""
     buffer = rasterize(packed, width, height)
-    ids, b1, b2, depth = reference_fill(packed.triangles, packed.two_sided, packed.camera, width, height)
-    screen, w = screen_corners(packed.triangles, packed.camera, width, height)
+    ids, b1, b2, depth = reference_fill(packed.triangles, packed.two_sided, camera, width, height)
+    screen, w = screen_corners(packed.triangles, camera, width, height)
     rows, cols = np.nonzero(buffer.ids != ids)
     for r, c in zip(rows, cols):
         px, py = c + 0.5, r + 0.5
@@ -156,7 +156,7 @@ def test_random_triangles_open_and_closed(seed, camera, width, height):
               for part, closed in ((open_part, False), (closed_part, True))]
     packed = packed_meshes(meshes, camera)
     assert packed.two_sided.sum() == len(open_part) and (~packed.two_sided).sum() == len(closed_part)
-    ties = compare(packed, width, height)
+    ties = compare(packed, camera, width, height)
     assert ties <= 2, ties
 
 
@@ -187,7 +187,7 @@ def test_shared_edges_perspective(seed, closed):
     camera = shadelab.Camera(position=[0.3, -0.2, 3], look_at=[0.1, 0.05, 0], up=[0.2, 1, 0], fov=45)
     vertices, faces = grid(5, 0.15, rng)
     packed = packed_meshes([(vertices, faces, closed)], camera)
-    assert compare(packed, 48, 40) <= 2
+    assert compare(packed, camera, 48, 40) <= 2
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -202,7 +202,7 @@ def test_shared_edges_on_the_pixel_lattice(seed, closed):
     pixels = np.round((0.75 * vertices[:, :2] + 1) * 32 - 0.5) + 0.5
     vertices[:, :2] = pixels / 32 - 1
     packed = packed_meshes([(vertices, faces, closed)], camera)
-    assert compare(packed, 64, 64) == 0
+    assert compare(packed, camera, 64, 64) == 0
     covered = rasterize(packed, 64, 64).ids >= 0
     assert covered[7:55, 8:56].all() and covered.sum() == 48 * 48      # rows 7.5 to 55.5, columns 8.5 to 56.5
 
@@ -217,7 +217,7 @@ def test_coplanar_overlaps_are_ties_the_reference_reports():
     packed = packed_meshes(meshes, camera)
     buffer = rasterize(packed, 40, 30)
     assert (buffer.ids >= 0).sum() > 100
-    compare(packed, 40, 30)
+    compare(packed, camera, 40, 30)
 
 
 

@@ -18,7 +18,7 @@ import shadelab
 from shadelab.trace import rays as tk
 from shadelab.cli import main
 from shadelab.progress import progress_bar
-from shadelab.packed import camera_frame
+from shadelab.packed import camera_frame, pack_camera
 from shadelab.trace import Geometry, Rays
 from shadelab.trace.whitted import _secondary_rays
 
@@ -54,7 +54,7 @@ def test_primary_rays_are_the_cameras_rays(camera):
         expected_o, expected_d = camera.rays(width, height, offsets)
         origins, dirs = np.empty((width * height, 3)), np.empty((width * height, 3))
         flat = np.zeros((0, 2)) if offsets is None else offsets.reshape(-1, 2)
-        tk.primary_rays(0, width, height, flat, camera_frame(camera, width, height), camera.orthographic, origins, dirs)
+        tk.primary_rays(0, width, height, flat, camera_frame(pack_camera(camera), width, height), camera.orthographic, origins, dirs)
         assert_allclose(origins, expected_o.reshape(-1, 3), atol=1e-12)
         assert_allclose(dirs, expected_d.reshape(-1, 3), atol=1e-12)
 

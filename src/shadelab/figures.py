@@ -16,7 +16,7 @@ import numpy as np
 
 from .image import Image, aov_picture, contact_sheet, save_image, to_pil
 from .model import TERM, incident_arrays
-from .packed import light_rows, pack
+from .packed import light_rows, pack, repack
 from .rendering import render, visibility
 from .scene.camera import Camera
 from .scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
@@ -556,10 +556,7 @@ class Geometries:
                 entry["packed"] = pack(scene)
                 entry["buffer"] = (visibility(entry["packed"], settings.width, settings.height)
                                    if settings.renderer == "raster" else None)
-        packed = entry["packed"].with_lights(scene.lights, scene.ambient)
-        for name, material in scene.materials.items():
-            packed = packed.with_material(name, material)
-        return packed, entry["buffer"]
+        return repack(entry["packed"], entry["scene"], scene, same_objects=True), entry["buffer"]
 
 
 def _geometry_key(scene):

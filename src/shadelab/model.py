@@ -480,7 +480,7 @@ def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=Fa
                 np.ascontiguousarray(b2, dtype=np.float64).reshape(-1), smooth, packed.triangles,
                 packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8), packed.material_ids,
                 packed.materials, np.asarray(packed.ambient, dtype=np.float64), lights,
-                np.asarray(camera.position, dtype=np.float64), camera.basis()[2], camera.orthographic, vis,
+                camera.eye, camera.forward, camera.orthographic, vis,
                 np.asarray(background, dtype=np.float64), image, terms, fac)
     return image, (terms if split else None), (fac if factors else None)
 
@@ -511,8 +511,8 @@ def surface_arrays(ids, b1, b2, packed, smooth=True):
     camera = packed.camera
     _surface_many(np.ascontiguousarray(ids, dtype=np.int32), np.ascontiguousarray(b1, dtype=np.float64),
                   np.ascontiguousarray(b2, dtype=np.float64), smooth, packed.triangles, packed.vertex_normals,
-                  packed.face_normals, packed.two_sided.view(np.uint8), np.asarray(camera.position, dtype=np.float64),
-                  camera.basis()[2], camera.orthographic, points, normals, views)
+                  packed.face_normals, packed.two_sided.view(np.uint8), camera.eye, camera.forward,
+                  camera.orthographic, points, normals, views)
     return points, normals, views
 
 

@@ -7,8 +7,10 @@ flattens every object into triangles (or, for the ray tracer, keeps spheres and 
 and gives each material one row of the material table.
 
 An area light (sphere, line) is packed as ``samples`` point-light rows, each carrying
-IL / samples; ``PackedScene.light_pass(s)`` draws the sample points of pass s (each ray-traced
-sample per pixel takes its own pass), so the renderers see only point, directional and spot rows.
+IL / samples, and an AreaLight saying where they are drawn; ``PackedScene.light_pass(s)`` draws
+the sample points of pass s (each ray-traced sample per pixel takes its own pass), so the
+renderers see only point, directional and spot rows. The camera is packed as a PackedCamera:
+its eye, frame and matrices. ``repack`` turns the packing of a scene into that of an edit of it.
 """
 
 import math
@@ -16,8 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .scene.camera import Camera
-from .scene.lights import DirectionalLight, Light, LineLight, PointLight, SphereLight, SpotLight
+from .scene.lights import DirectionalLight, Light, LineLight, PointLight, SphereLight, SpotLight, line_points, \
+    sphere_points
 from .scene.material import SPECULAR_MODELS, Material
 from .scene.objects import Plane, Sphere
 from .scene.scene import TRACERS
@@ -48,6 +50,66 @@ CENTER, RADIUS, SPHERE_COLUMNS = 0, 3, 4
 CORNER, NORMAL, AXIS_A, AXIS_B, PLANE_COLUMNS = 0, 3, 6, 9, 12
 
 
+class PackedCamera(NamedTuple):
+    """The camera as renderers read it (OpenGL conventions, ``scene.camera``).
+
+    eye : (3,) world space; frame : (3, 3) rows right, up, forward, unit, world space.
+    orthographic : bool; half : the image's half-height at unit distance, tan(fov / 2), or in
+    scene units, ortho_height / 2. view : (4, 4) world -> eye space; projection : (4, 4) eye ->
+    clip space for a square image (only its [0, 0] depends on the aspect).
+    """
+
+    eye: np.ndarray
+    frame: np.ndarray
+    orthographic: bool
+    half: float
+    view: np.ndarray
+    projection: np.ndarray
+
+    @property
+    def forward(self):
+        return self.frame[2]
+
+    def world_to_clip(self, width, height):
+        """(4, 4): world space -> clip space for a width x height image."""
+        projection = self.projection.copy()
+        projection[0, 0] /= width / height
+        return projection @ self.view
+
+    def depth(self, points):
+        """(P,): the eye-space distance of points (P, 3) along the view axis, (p - eye).forward
+        (einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside a render)."""
+        return np.einsum("ij,j->i", np.asarray(points, dtype=np.float64) - self.eye, self.forward)
+
+
+def pack_camera(camera):
+    """The PackedCamera of a ``scene.Camera``."""
+    half = camera.ortho_height / 2 if camera.orthographic else math.tan(math.radians(camera.fov) / 2)
+    return PackedCamera(eye=np.array(camera.position, dtype=np.float64), frame=np.array(camera.basis()),
+                        orthographic=camera.orthographic, half=half, view=camera.view_matrix(),
+                        projection=camera.projection_matrix(1.0))
+
+
+class AreaLight(NamedTuple):
+    """An area light as packed: scene light ``owner``'s ``samples`` rows, lights[first:first +
+    samples], drawn on the sphere of ``radius`` about ``a`` (``sphere``) or on the segment from
+    ``a`` to ``b``."""
+
+    owner: int
+    first: int
+    samples: int
+    sphere: bool
+    a: np.ndarray
+    b: np.ndarray
+    radius: float
+
+    def points(self, seed):
+        """(samples, 3): the sample points drawn with ``seed``."""
+        if self.sphere:
+            return sphere_points(self.a, self.radius, self.samples, seed)
+        return line_points(self.a, self.b, self.samples, seed)
+
+
 class PackedScene(NamedTuple):
     """The flat arrays every renderer reads (T triangles, M materials, K light rows, J lights).
 
@@ -63,8 +125,8 @@ class PackedScene(NamedTuple):
     rectangles (a corner, the unit normal, and the two dual axes that give a point's (a, b) in
     [0, 1]^2 over the rectangle); sphere_material_ids (S,), plane_material_ids (Q,). Only an
     ``exact`` packing fills these; otherwise spheres and planes are triangles like any mesh.
-    camera : the Camera. material_rows : material name -> its row of ``materials``.
-    sources, seed : the scene's lights and the seed their samples are drawn with.
+    camera : the PackedCamera. material_rows : material name -> its row of ``materials``.
+    areas : the AreaLights; seed : the seed their samples are drawn with.
     """
 
     triangles: np.ndarray
@@ -81,9 +143,9 @@ class PackedScene(NamedTuple):
     planes: np.ndarray
     sphere_material_ids: np.ndarray
     plane_material_ids: np.ndarray
-    camera: Camera
+    camera: PackedCamera
     material_rows: dict
-    sources: tuple
+    areas: tuple
     seed: int
     exact: bool
 
@@ -92,7 +154,10 @@ class PackedScene(NamedTuple):
         draws the area lights' sample points anew, seeded by (seed, s, light)."""
         if s == 0:
             return self.lights
-        return light_table(self.sources, self.seed, s)
+        table = self.lights.copy()
+        for area in self.areas:
+            table[area.first:area.first + area.samples, POS:POS + 3] = area.points((self.seed, s, area.owner))
+        return table
 
     def with_material(self, name, material):
         """This packing with material ``name`` changed to ``material`` (no geometry repacked)."""
@@ -104,11 +169,35 @@ class PackedScene(NamedTuple):
         """This packing with other scene lights and ambient intensity Ia (RGB, or one number)."""
         lights = tuple(lights)
         ambient = np.array(np.broadcast_to(np.asarray(ambient, dtype=np.float64), (3,)))
-        return self._replace(lights=light_table(lights, self.seed), n_lights=len(lights), sources=lights,
+        return self._replace(lights=light_table(lights, self.seed), n_lights=len(lights), areas=area_lights(lights),
                              ambient=ambient)
 
     def with_camera(self, camera):
-        return self._replace(camera=camera)
+        """This packing seen from ``camera`` (a ``scene.Camera``)."""
+        return self._replace(camera=pack_camera(camera))
+
+
+def repackable(old, new, same_objects=False):
+    """Whether ``repack`` makes the packing of scene ``new`` from that of ``old``: not where
+    ``new``'s objects are others (unless the caller knows they pack the same,
+    ``same_objects``), its materials have other names, or ``packing`` decides otherwise (the
+    renderer's kind, the seed)."""
+    return ((new.objects is old.objects or same_objects) and list(new.materials) == list(old.materials)
+            and packing(new) == packing(old))
+
+
+def repack(packed, old, new, same_objects=False):
+    """``packed``, the packing of scene ``old``, as the packing of ``new``, an edit of it: its
+    changed materials, lights, ambient light and camera patched in, no geometry packed again;
+    None where it is not ``repackable`` (``new`` must be packed afresh)."""
+    if not repackable(old, new, same_objects):
+        return None
+    for name, material in new.materials.items():
+        if old.materials[name] is not material:
+            packed = packed.with_material(name, material)
+    if new.lights is not old.lights or not np.array_equal(new.ambient, old.ambient):
+        packed = packed.with_lights(new.lights, new.ambient)
+    return packed if new.camera is old.camera else packed.with_camera(new.camera)
 
 
 def packing(scene, renderer=None, seed=None):
@@ -154,7 +243,6 @@ def pack(scene, renderer=None, seed=None):
         vertex_count += len(mesh.vertices)
     triangles = np.concatenate(triangles) if triangles else np.zeros((0, 3, 3))
     (spheres, sphere_ids), (planes, plane_ids) = shapes[Sphere], shapes[Plane]
-    sources = tuple(scene.lights)
     return PackedScene(
         triangles=np.ascontiguousarray(triangles, dtype=np.float64),
         vertex_normals=np.ascontiguousarray(np.concatenate(normals) if normals else np.zeros((0, 3, 3))),
@@ -163,16 +251,16 @@ def pack(scene, renderer=None, seed=None):
         two_sided=np.concatenate(two_sided) if two_sided else np.zeros(0, bool),
         vertex_ids=np.concatenate(vertex_ids).astype(np.int64) if vertex_ids else np.zeros((0, 3), np.int64),
         materials=np.array(table),
-        lights=light_table(sources, seed),
-        n_lights=len(sources),
+        lights=light_table(scene.lights, seed),
+        n_lights=len(scene.lights),
         ambient=np.asarray(scene.ambient, dtype=np.float64),
         spheres=np.array(spheres, dtype=np.float64).reshape(-1, SPHERE_COLUMNS),
         planes=np.array(planes, dtype=np.float64).reshape(-1, PLANE_COLUMNS),
         sphere_material_ids=np.array(sphere_ids, dtype=np.int64),
         plane_material_ids=np.array(plane_ids, dtype=np.int64),
-        camera=scene.camera,
+        camera=pack_camera(scene.camera),
         material_rows=material_rows,
-        sources=sources,
+        areas=area_lights(scene.lights),
         seed=seed,
         exact=exact,
     )
@@ -221,13 +309,26 @@ def light_table(lights, seed=0, s=0):
     return np.concatenate(table)
 
 
+def area_lights(lights):
+    """The AreaLights of ``lights``, their rows where ``light_table(lights)`` puts them."""
+    areas, first = [], 0
+    for owner, light in enumerate(lights):
+        if isinstance(light, SphereLight):
+            centre = np.array(light.position, dtype=np.float64)
+            areas.append(AreaLight(owner, first, light.samples, True, centre, centre, float(light.radius)))
+        elif isinstance(light, LineLight):
+            areas.append(AreaLight(owner, first, light.samples, False, np.array(light.start, dtype=np.float64),
+                                   np.array(light.end, dtype=np.float64), 0.0))
+        first += light.samples if isinstance(light, (SphereLight, LineLight)) else 1
+    return tuple(areas)
+
+
 def camera_frame(camera, width, height):
-    """(5, 3): the camera as the primary-ray kernel reads it: the eye position, the right, up
-    and forward unit vectors, and (sx, sy, 0), the half-width and half-height of the image at
-    unit distance (perspective) or in scene units (orthographic)."""
-    right, up, forward = camera.basis()
-    half = camera.ortho_height / 2 if camera.orthographic else math.tan(math.radians(camera.fov) / 2)
-    return np.array([camera.position, right, up, forward, [half * width / height, half, 0.0]], dtype=np.float64)
+    """(5, 3): the PackedCamera ``camera`` as the primary-ray kernel reads it: the eye position,
+    the right, up and forward unit vectors, and (sx, sy, 0), the half-width and half-height of
+    the image at unit distance (perspective) or in scene units (orthographic)."""
+    half = camera.half
+    return np.array([camera.eye, *camera.frame, [half * width / height, half, 0.0]], dtype=np.float64)
 
 
 def _row(kind, intensity, position=(0, 0, 0), direction=(0, 0, -1), attenuation=(1, 0, 0),

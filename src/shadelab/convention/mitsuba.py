@@ -54,7 +54,7 @@ def description(scene, width=None, height=None, spp=None, seed=None, emitters=Tr
     settings = scene.render
     width, height = width or settings.width, height or settings.height
     packed = pack(scene, "pathtrace")
-    camera = packed.camera
+    camera = scene.camera
     materials = used_materials(packed)
     terms = [Term("scene", "max_depth", "path max_depth = max_depth + 2", EXACT),
              Term("camera", "projection", "perspective, fov = camera.fov (vertical)", EXACT) if not camera.orthographic

@@ -19,10 +19,9 @@ lessons (``lessons.py``), links (``link.py``) and uploads (``upload.py``) open s
 (``open_scene``), as ``open`` opens a scene file of the root folder.
 
 Packing is done once per geometry: an edit of a material, a light, the ambient light or the
-camera goes through the PackedScene's own ``with_material``, ``with_lights`` and
-``with_camera``; an edit of an object (its tessellation, its placement, its material) or of
-what the packing depends on (the renderer, the seed) marks it stale and ``packed_arrays``
-packs again.
+camera is patched into the packed arrays (``packed.repack``); an edit of an object (its
+tessellation, its placement, its material) or of what the packing depends on (the renderer,
+the seed) marks them stale and ``packed_arrays`` packs again.
 """
 
 import dataclasses
@@ -31,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..packed import PackedScene, pack, packing
+from ..packed import PackedScene, pack, repack
 from ..scene.edit import FORMS as SCENE_FORMS
 from ..scene.edit import edited, field_value, locate, rebuilt
 from ..scene.fields import SceneError, quoted
@@ -199,8 +198,7 @@ class ExplorerState:
             new = edited(at, value, lambda path: confined(self.root, path, f"{at.where}.path"))
         if at.key == "renderer":
             new = samples_for(new)
-        patch = (at.entry, new) if at.holder == "materials" else None
-        self._replace_scene(patch_material=patch, **at.changes(scene, new))
+        self._replace_scene(**at.changes(scene, new))
         return at.key in ("type", "material", "renderer")      # the controls of another kind come and go
 
     def set_display(self, view=None, light=None, compare=None, pair=None, gain=None, viewport=None):
@@ -265,19 +263,10 @@ class ExplorerState:
             raise SceneError(f"no such index {index!r} (there are {len(parts)})", name)
         return index
 
-    def _replace_scene(self, patch_material=None, **changes):
+    def _replace_scene(self, **changes):
         """Swap in a scene with ``changes``, updating or dropping the packed arrays to match."""
         scene = dataclasses.replace(self.scene, **changes)
-        packed = self.packed
-        if packed is not None:
-            if "objects" in changes or ("render" in changes and packing(scene) != packing(self.scene)):
-                packed = None
-            elif "lights" in changes or "ambient" in changes:
-                packed = packed.with_lights(scene.lights, scene.ambient)
-            elif "camera" in changes:
-                packed = packed.with_camera(scene.camera)
-            elif patch_material is not None:
-                packed = packed.with_material(*patch_material)
+        packed = None if self.packed is None else repack(self.packed, self.scene, scene)
         self.scene, self.packed = scene, packed
         self.version += 1
 

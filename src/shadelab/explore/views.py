@@ -137,7 +137,7 @@ def antialiased_steps(scene, packed, display):
         return
     sums, gammas = {}, {}
     for count, (dx, dy) in enumerate(sample_offsets(), 1):
-        camera = sample_camera(packed.camera, width, height, dx, dy)
+        camera = sample_camera(scene.camera, width, height, dx, dy)
         moved = packed.with_camera(camera)
         buffer = visibility(moved, width, height)
         yield

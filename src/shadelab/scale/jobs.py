@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import __version__
 from ..image import PNG, encode, to_pil
-from ..packed import pack, packing
+from ..packed import pack, repack, repackable
 from ..process import tune_process
 from ..rendering import render
 from ..scene.edit import with_field
@@ -124,26 +124,19 @@ class Base:
     """The scene the frames of a sweep or an animation are edits of, and its packing, made once:
     a frame whose edits leave the objects and how they are packed as they are (its materials,
     lights, ambient light, camera or render settings changed, not the renderer's kind or the
-    seed) is rendered from that packing, its changes patched in (``PackedScene.with_material``,
-    ``with_lights``, ``with_camera``), instead of packing its triangles again."""
+    seed) is rendered from that packing, its changes patched in (``packed.repack``), instead
+    of packing its triangles again."""
 
     def __init__(self, scene):
         self.scene, self._packed = scene, None
 
     def packed(self, scene):
         """The packing that ``scene``, an edit of this one, renders with (None: its own)."""
-        old = self.scene
-        if scene.objects is not old.objects or packing(scene) != packing(old):
+        if not repackable(self.scene, scene):
             return None
         if self._packed is None:
-            self._packed = pack(old)
-        packed = self._packed
-        for name, material in scene.materials.items():
-            if old.materials.get(name) is not material:
-                packed = packed.with_material(name, material)
-        if scene.lights is not old.lights or not np.array_equal(scene.ambient, old.ambient):
-            packed = packed.with_lights(scene.lights, scene.ambient)
-        return packed if scene.camera is old.camera else packed.with_camera(scene.camera)
+            self._packed = pack(self.scene)
+        return repack(self._packed, self.scene, scene)
 
 
 _kept = OrderedDict()        # digest -> (Base, TemporaryDirectory), the jobs read last

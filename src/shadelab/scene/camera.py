@@ -109,11 +109,6 @@ class Camera:
             return self.ortho_height
         return 2 * float(np.linalg.norm(self.look_at - self.position)) * math.tan(math.radians(self.fov) / 2)
 
-    def depth(self, points):
-        """(P,): the eye-space distance of points (P, 3) along the view axis, (p - eye).forward
-        (einsum, not a BLAS product: BLAS's worker threads would spin on the cores beside a render)."""
-        return np.einsum("ij,j->i", np.asarray(points, dtype=np.float64) - self.position, self.basis()[2])
-
     def view_matrix(self):
         """(4, 4): world space -> eye space."""
         right, up, forward = self.basis()
@@ -128,7 +123,7 @@ class Camera:
         proj = np.zeros((4, 4))
         if self.orthographic:
             top = self.ortho_height / 2
-            proj[0, 0], proj[1, 1] = 1 / (top * aspect), 1 / top
+            proj[0, 0], proj[1, 1] = 1 / top / aspect, 1 / top
             proj[2, 2], proj[2, 3], proj[3, 3] = -2 / (f - n), -(f + n) / (f - n), 1.0
         else:
             cot = 1 / math.tan(math.radians(self.fov) / 2)

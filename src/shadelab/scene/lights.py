@@ -140,13 +140,8 @@ class SphereLight(Light):
         self.samples = _check_samples(self.samples)
 
     def sample_points(self, seed=0):
-        """(samples, 3): the sample positions, stratified in z and spread in azimuth."""
-        count = self.samples
-        rng = np.random.default_rng(seed)
-        z = 1 - (2 * np.arange(count) + rng.random(count)) / count
-        phi = np.arange(count) * GOLDEN_ANGLE + rng.random() * 2 * math.pi
-        ring = np.sqrt(np.maximum(0.0, 1 - z * z))
-        return self.position + self.radius * np.c_[ring * np.cos(phi), ring * np.sin(phi), z]
+        """(samples, 3): the sample positions (``sphere_points``)."""
+        return sphere_points(self.position, self.radius, self.samples, seed)
 
 
 
@@ -180,10 +175,26 @@ class LineLight(Light):
         self.samples = _check_samples(self.samples)
 
     def sample_points(self, seed=0):
-        """(samples, 3): one point jittered within each equal stretch of the segment."""
-        rng = np.random.default_rng(seed)
-        t = (np.arange(self.samples) + rng.random(self.samples)) / self.samples
-        return self.start + t[:, None] * (self.end - self.start)
+        """(samples, 3): the sample positions (``line_points``)."""
+        return line_points(self.start, self.end, self.samples, seed)
+
+
+def sphere_points(position, radius, count, seed=0):
+    """(count, 3): points on the sphere of ``radius`` about ``position``, stratified in z and
+    spread in azimuth (a Fibonacci lattice turned by ``seed``)."""
+    rng = np.random.default_rng(seed)
+    z = 1 - (2 * np.arange(count) + rng.random(count)) / count
+    phi = np.arange(count) * GOLDEN_ANGLE + rng.random() * 2 * math.pi
+    ring = np.sqrt(np.maximum(0.0, 1 - z * z))
+    return position + radius * np.c_[ring * np.cos(phi), ring * np.sin(phi), z]
+
+
+def line_points(start, end, count, seed=0):
+    """(count, 3): one point jittered within each of ``count`` equal stretches of the segment
+    from ``start`` to ``end``."""
+    rng = np.random.default_rng(seed)
+    t = (np.arange(count) + rng.random(count)) / count
+    return start + t[:, None] * (end - start)
 
 
 
