@@ -319,3 +319,42 @@ def test_denoise_without_pyoidn_is_refused_before_the_render(capsys, tmp_path, s
     assert (status, out, err) == (2, "", 'shadelab: denoise: denoising needs Intel Open Image Denoise: pip install '
                                          '"shadelab[denoise]"\n')
     assert list(tmp_path.iterdir()) == []
+
+
+# --- the ray tracer's options ----------------------------------------------------------------
+
+RAY_TRACED = """
+[render]
+width = 32
+height = 24
+renderer = "raytrace"
+[[lights]]
+type = "point"
+position = [2, 2, 2]
+[[objects]]
+type = "sphere"
+radius = 0.8
+"""
+
+
+def test_cli_renders_with_the_ray_tracer_and_its_options(capsys, tmp_path):
+    path = tmp_path / "scene.toml"
+    path.write_text(RAY_TRACED.replace('renderer = "raytrace"', ""))
+    for options in ([], ["--renderer", "raytrace", "--samples", "4", "--max-depth", "0", "--no-shadows"],
+                    ["--shadows"]):
+        assert main(["render", str(path), "-o", str(tmp_path / "out.png"), *options]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--samples", "0"], "--samples: must be between 1 and 65536, got 0"),
+    (["--samples", "-5"], "--samples: must be between 1 and 65536, got -5"),
+    (["--max-depth", "65"], "--max-depth: must be between 0 and 64, got 65"),
+])
+def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message):
+    path = tmp_path / "scene.toml"
+    path.write_text(RAY_TRACED)
+    assert main(["render", str(path), "-o", str(tmp_path / "out.png"), *options]) == 2
+    assert capsys.readouterr().err == f"shadelab: {message}\n"
+    assert not (tmp_path / "out.png").exists()

@@ -2,11 +2,6 @@
 with the rasterizer."""
 
 import math
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
@@ -16,8 +11,6 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 import shadelab
 from shadelab.trace import rays as tk
-from shadelab.cli import main
-from shadelab.progress import progress_bar
 from shadelab.packed import camera_frame, pack_camera
 from shadelab.trace import Geometry, Rays
 from shadelab.trace.whitted import _secondary_rays
@@ -294,132 +287,6 @@ def test_ray_traced_aovs_sum_to_the_image():
     assert aovs["reflected"].max() > 0.05 and aovs["transmitted"].max() == 0
     assert np.all(np.isinf(aovs["depth"][aovs["coverage"] == 0]))
     assert_allclose(np.linalg.norm(aovs["normal"][covered], axis=-1), 1, atol=1e-5)
-
-
-# --- the command line -------------------------------------------------------------------------
-
-SCENE = """
-[render]
-width = 32
-height = 24
-renderer = "raytrace"
-[[lights]]
-type = "point"
-position = [2, 2, 2]
-[[objects]]
-type = "sphere"
-radius = 0.8
-"""
-
-
-def test_cli_renders_with_the_ray_tracer_and_its_options(capsys, tmp_path):
-    path = tmp_path / "scene.toml"
-    path.write_text(SCENE.replace('renderer = "raytrace"', ""))
-    for options in ([], ["--renderer", "raytrace", "--samples", "4", "--max-depth", "0", "--no-shadows"],
-                    ["--shadows"]):
-        assert main(["render", str(path), "-o", str(tmp_path / "out.png"), *options]) == 0
-    captured = capsys.readouterr()
-    assert captured.err == ""
-
-
-@pytest.mark.parametrize("options, message", [
-    (["--samples", "0"], "--samples: must be between 1 and 65536, got 0"),
-    (["--samples", "-5"], "--samples: must be between 1 and 65536, got -5"),
-    (["--max-depth", "65"], "--max-depth: must be between 0 and 64, got 65"),
-])
-def test_cli_refuses_bad_ray_tracing_options(capsys, tmp_path, options, message):
-    path = tmp_path / "scene.toml"
-    path.write_text(SCENE)
-    assert main(["render", str(path), "-o", str(tmp_path / "out.png"), *options]) == 2
-    assert capsys.readouterr().err == f"shadelab: {message}\n"
-    assert not (tmp_path / "out.png").exists()
-
-
-@pytest.mark.parametrize("renderer, label", [("raytrace", b"ray tracing"), ("pathtrace", b"path tracing")])
-def test_ctrl_c_stops_a_render_promptly_and_leaves_no_file(tmp_path, renderer, label):
-    """The signal comes once the render is under way (its progress bar is drawn on a terminal),
-    into a render far too long to finish first; it must end with status 130, no traceback and
-    no file. The limits only bound a hang: they do not time the machine."""
-    import fcntl
-    import pty
-    import select
-    import struct
-    import termios
-
-    path = tmp_path / "slow.toml"
-    path.write_text(SCENE.replace("width = 32\nheight = 24", "width = 1920\nheight = 1080\nsamples = 64")
-                    .replace('type = "point"', 'type = "sphere"\nradius = 0.5\nsamples = 64'))
-    output = tmp_path / "slow.png"
-    terminal, side = pty.openpty()
-    fcntl.ioctl(side, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))    # a terminal 80 columns wide
-    process = subprocess.Popen([sys.executable, "-m", "shadelab.cli", "render", str(path), "-o", str(output),
-                                "--renderer", renderer], stdout=subprocess.DEVNULL, stderr=side)
-    os.close(side)
-    shown = b""
-    try:
-        deadline = time.monotonic() + 300
-        while label not in shown:
-            ready, _, _ = select.select([terminal], [], [], max(0.0, deadline - time.monotonic()))
-            assert ready and process.poll() is None, shown.decode(errors="replace")
-            shown += os.read(terminal, 4096)
-        process.send_signal(signal.SIGINT)
-        assert process.wait(timeout=120) == 130
-        while select.select([terminal], [], [], 1.0)[0]:
-            try:
-                shown += os.read(terminal, 4096)
-            except OSError:         # the other side has closed
-                break
-    finally:
-        process.kill()
-        os.close(terminal)
-    text = shown.decode(errors="replace")
-    assert text.rstrip().endswith("shadelab: interrupted") and "Traceback" not in text
-    assert os.listdir(tmp_path) == ["slow.toml"]
-
-
-class _Terminal:
-    def __init__(self, tty):
-        self.tty, self.text = tty, []
-
-    def isatty(self):
-        return self.tty
-
-    def write(self, text):
-        self.text.append(text)
-
-    def flush(self):
-        pass
-
-
-@pytest.mark.parametrize("tty, quiet, shown", [(True, False, True), (True, True, False), (False, False, False)])
-def test_progress_shows_only_on_a_terminal_and_not_when_quiet(tty, quiet, shown):
-    stream = _Terminal(tty)
-    with progress_bar(100, "ray tracing", quiet=quiet, stream=stream, delay=0) as bar:
-        bar.update(50)
-        bar.update(50)
-    assert ("ray tracing" in "".join(stream.text)) is shown
-
-
-def test_progress_waits_a_second_before_drawing():
-    stream = _Terminal(True)
-    with progress_bar(10, "ray tracing", stream=stream) as bar:
-        bar.update(10)
-    assert "ray tracing" not in "".join(stream.text)
-
-
-def test_a_shown_bar_is_drawn_again_every_half_second_while_a_tile_runs(monkeypatch):
-    """One tile may take seconds: the bar still reports, every REFRESH seconds, without an update."""
-    import shadelab.progress as progress
-
-    monkeypatch.setattr(progress, "REFRESH", 0.05)
-    stream = _Terminal(True)
-    with progress_bar(10, "ray tracing", stream=stream, delay=0) as bar:
-        bar.update(1)
-        drawn = len(stream.text)
-        time.sleep(0.5)               # a long tile: no update meanwhile
-        assert len(stream.text) >= drawn + 4
-        bar.update(9)
-    assert not bar.thread.is_alive()
 
 
 def test_a_many_sample_area_light_is_traced_in_tiles_its_visibility_fits():

@@ -1,0 +1,52 @@
+"""The progress bar: shown only on a terminal, after a second, and redrawn while a long tile runs."""
+
+import time
+
+import pytest
+
+from shadelab.progress import progress_bar
+
+
+class _Terminal:
+    def __init__(self, tty):
+        self.tty, self.text = tty, []
+
+    def isatty(self):
+        return self.tty
+
+    def write(self, text):
+        self.text.append(text)
+
+    def flush(self):
+        pass
+
+
+@pytest.mark.parametrize("tty, quiet, shown", [(True, False, True), (True, True, False), (False, False, False)])
+def test_progress_shows_only_on_a_terminal_and_not_when_quiet(tty, quiet, shown):
+    stream = _Terminal(tty)
+    with progress_bar(100, "ray tracing", quiet=quiet, stream=stream, delay=0) as bar:
+        bar.update(50)
+        bar.update(50)
+    assert ("ray tracing" in "".join(stream.text)) is shown
+
+
+def test_progress_waits_a_second_before_drawing():
+    stream = _Terminal(True)
+    with progress_bar(10, "ray tracing", stream=stream) as bar:
+        bar.update(10)
+    assert "ray tracing" not in "".join(stream.text)
+
+
+def test_a_shown_bar_is_drawn_again_every_half_second_while_a_tile_runs(monkeypatch):
+    """One tile may take seconds: the bar still reports, every REFRESH seconds, without an update."""
+    import shadelab.progress as progress
+
+    monkeypatch.setattr(progress, "REFRESH", 0.05)
+    stream = _Terminal(True)
+    with progress_bar(10, "ray tracing", stream=stream, delay=0) as bar:
+        bar.update(1)
+        drawn = len(stream.text)
+        time.sleep(0.5)               # a long tile: no update meanwhile
+        assert len(stream.text) >= drawn + 4
+        bar.update(9)
+    assert not bar.thread.is_alive()
