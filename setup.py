@@ -14,7 +14,7 @@ from setuptools import Extension, setup
 from setuptools.command.build_ext import build_ext
 
 COMPILED = [
-    "shadelab.threads",
+    "shadelab.process",
     "shadelab.vec",
     "shadelab.model",
     "shadelab.raster.fill",

@@ -52,7 +52,7 @@ def embree_rates(runs):
 
     import shadelab
     from shadelab.packed import camera_frame
-    from shadelab.threads import set_threads
+    from shadelab.process import set_threads
     from shadelab.trace import rays
     from shadelab.trace.embree import Triangles
     from shadelab.trace.geometry import Geometry

@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 
 import shadelab
 from shadelab import Box, Camera, Material, Plane, PointLight, RenderSettings, Scene, Sphere
-from shadelab.threads import set_threads
+from shadelab.process import set_threads
 from shadelab.trace import paths
 from shadelab.trace.pathtrace import PathTracer
 

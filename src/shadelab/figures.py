@@ -24,7 +24,7 @@ from .scene.material import Material
 from .scene.objects import Box, Plane, Sphere
 from .scene.file import dump_scene
 from .scene.scene import RadiositySettings, RenderSettings, Scene
-from .threads import set_threads
+from .process import set_threads
 
 PANEL = (640, 300)
 SPHERE_X = (-1.2, 0.0, 1.2)

@@ -1,5 +1,18 @@
-"""Settings for a shadelab process (the ``shadelab`` command's, a Dask worker's), made before any
-kernel runs."""
+"""Settings for a shadelab process (the ``shadelab`` command's, a Dask worker's, a thread's):
+``set_threads(n)``, how many cores the compiled loops use, for the parallel loops that the
+calling thread starts from now on (each thread has its own setting, as in OpenMP), and
+``tune_process``, its memory allocator, made before any kernel runs."""
+
+import os
+
+import cython
+
+
+def set_threads(n=None):
+    """Use n cores (default: all) in the parallel loops this thread runs; a no-op uncompiled."""
+    n = max(1, int(n or os.cpu_count() or 1))
+    if cython.compiled:
+        shadelab_set_threads(n)  # noqa: F821 (declared in process.pxd)
 
 
 def tune_process():

@@ -30,7 +30,7 @@ import inspect
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-from ..threads import set_threads
+from ..process import set_threads
 
 SLICE_S = 0.05      # a slice runs the steps of its work until it has taken this long
 

@@ -26,13 +26,12 @@ import numpy as np
 from .. import __version__
 from ..image import PNG, encode, to_pil
 from ..packed import pack, repack, repackable
-from ..process import tune_process
+from ..process import set_threads, tune_process
 from ..rendering import render
 from ..scene.edit import with_field
 from ..scene.fields import SceneError, quoted
 from ..scene.file import dump_scene, parse_scene
 from ..scene.objects import MeshObject
-from ..threads import set_threads
 from .sheet import shrunk
 
 KEPT = 4        # jobs a worker keeps read, with their folders of mesh files
