@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import shadelab
-from shadelab import budget
+from shadelab.rendering import budget
 from shadelab.cli import main
 from shadelab.scene.objects import OBJECT_TYPES
 
@@ -129,7 +129,7 @@ def _under_an_address_space_limit(tmp_path, *arguments, room=1 << 30):
 
     source = str(Path(shadelab.__file__).resolve().parents[1])
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([source, os.environ.get("PYTHONPATH", "")])}
-    start = subprocess.run([sys.executable, "-c", "from shadelab import budget; print(budget._fields("
+    start = subprocess.run([sys.executable, "-c", "from shadelab.rendering import budget; print(budget._fields("
                             "'/proc/self/status')['VmSize'])"], capture_output=True, text=True, check=True, env=env)
     limit = int(start.stdout) * 2 + room      # the command imports more than the probe: room either way
     done = subprocess.run([sys.executable, "-c", LIMITED.format(limit=limit), *map(str, arguments)],

@@ -302,7 +302,7 @@ def test_the_compiled_kernels_match_their_source():
 
 
 def test_form_factors_that_would_not_fit_in_memory_are_refused_before_they_start(monkeypatch):
-    from shadelab import budget
+    from shadelab.rendering import budget
 
     packed = shadelab.pack(cornell_like(), "radiosity")
     radiosity.clear_cache()

@@ -232,7 +232,7 @@ def _bytes(text):
 
 def _render(args):
     _tune_process()
-    from .budget import out_of_memory
+    from .rendering.budget import out_of_memory
     from .image import check_output, save_aov, save_image
     from .rendering import render
     from .scene.fields import integer
@@ -252,7 +252,7 @@ def _render(args):
                          "--scheduler")
     _check_cluster(args)
     if args.denoise or args.denoise is None and scene.render.denoise:     # before a path trace of minutes
-        from .denoise import denoiser
+        from .trace.denoise import denoiser
 
         denoiser()
     names = [n.strip() for n in args.aov.split(",") if n.strip()]

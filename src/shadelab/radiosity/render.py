@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import packed as pk
-from ..budget import refuse
+from ..rendering.budget import refuse
 from ..scene.fields import integer
 from ..scene.scene import MAX_HEMICUBE
 from .display import display

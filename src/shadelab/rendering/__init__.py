@@ -1,15 +1,16 @@
-"""``render``: a Scene in, a float image (and, on request, each term of the model) out."""
+"""``render``: a Scene in, a float image (and, on request, each term of the model) out; what it
+will hold in memory is estimated, and a render too large refused, before it starts (``budget``)."""
 
 import warnings
 
 import numpy as np
 
+from ..image import Image
+from ..model import FACTOR_NAMES, TERMS, term_slot
+from ..packed import pack
+from ..scene.fields import SceneError, boolean, choice, integer
+from ..scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MODES, TRACERS
 from .budget import check
-from .image import Image
-from .model import FACTOR_NAMES, TERMS, term_slot
-from .packed import pack
-from .scene.fields import SceneError, boolean, choice, integer
-from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MODES, TRACERS
 
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
@@ -122,14 +123,14 @@ def _report_non_finite(image, first_row=0):
 
 def visibility(packed, width, height):
     """The rasterizer's VisibilityBuffer of ``packed`` at width x height, for ``render(buffer=)``."""
-    from .raster import rasterize
+    from ..raster import rasterize
 
     return rasterize(packed, width, height)
 
 
 def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows):
-    from .model import surface_arrays
-    from .raster import SHADERS, VisibilityBuffer, rasterize, sample_points
+    from ..model import surface_arrays
+    from ..raster import SHADERS, VisibilityBuffer, rasterize, sample_points
 
     if buffer is None:
         buffer = rasterize(packed, width, height)
@@ -141,7 +142,7 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     pixels = None if (first, end) == (0, height) else np.arange(first * width, end * width)
     vis = None
     if shadows and len(packed.lights):
-        from .raster.shadows import visibility_at
+        from ..raster.shadows import visibility_at
 
         vis = visibility_at(packed, *sample_points(buffer, packed, mode, pixels=pixels), quiet=not progress)
     terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis,
@@ -160,7 +161,7 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
 
 
 def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, rows):
-    from .trace import trace_image
+    from ..trace import trace_image
 
     first, end = rows
     traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
@@ -183,7 +184,7 @@ def ray_traced_image(traced, width, height, settings, aovs=False):
 
 
 def _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise, rows):
-    from .trace.pathtrace import PathTracer
+    from ..trace.pathtrace import PathTracer
 
     first, end = rows
     tracer = PathTracer(packed, width, height, max_depth=max_depth, shadows=shadows,
@@ -202,7 +203,7 @@ def path_traced_image(traced, packed, width, height, settings, aovs=False, denoi
     shape = (height, width)
     color = traced.color.reshape(shape + (3,))
     if denoise:
-        from .denoise import denoise as denoised
+        from ..trace.denoise import denoise as denoised
 
         color = denoised(color, traced.albedo.reshape(shape + (3,)), traced.normal.reshape(shape + (3,)))
     image = Image(color, settings.gamma)
@@ -218,7 +219,7 @@ def path_traced_image(traced, packed, width, height, settings, aovs=False, denoi
 
 
 def _radiosity(packed, options, aovs, width, height, mode, shadows, progress, settings, max_memory):
-    from .radiosity import radiosity_render
+    from ..radiosity import radiosity_render
 
     solved = radiosity_render(packed, width, height, patch_size=options.patch_size, hemicube=options.hemicube,
                               tolerance=options.tolerance, shading=mode, shadows=shadows,
@@ -244,7 +245,7 @@ def radiosity_image(shown, patches, packed, width, height, settings, aovs=False)
     """A radiosity Display ``shown`` of the Patches of ``packed`` as ``render``
     returns it: the Image, with ``aovs`` and the dict of AOVs (intrinsic, ambient, diffuse,
     specular, normal, depth, coverage, clipped)."""
-    from .model import surface_arrays
+    from ..model import surface_arrays
 
     shape = (height, width)
     image = Image(shown.color.reshape(shape + (3,)), settings.gamma)

@@ -8,9 +8,9 @@ tile of rays in flight. The figures are measured peaks (tracemalloc) of each ren
 headroom: samples never count, since every renderer sums them as they come.
 """
 
-from .packed import exact_row
-from .scene.fields import SceneError
-from .scene.scene import TRACERS
+from ..packed import exact_row
+from ..scene.fields import SceneError
+from ..scene.scene import TRACERS
 
 MIB = 1 << 20
 PER_TRIANGLE = {"raster": 420, "raytrace": 520, "pathtrace": 520, "radiosity": 520}

@@ -17,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from ..budget import check
+from ..rendering.budget import check
 from ..image import Image
 from ..progress import progress_bar
 from ..scene.fields import SceneError, integer

@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from .scene.fields import SceneError
+from ..scene.fields import SceneError
 
 
 def denoise(color, albedo, normal):
