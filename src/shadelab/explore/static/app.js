@@ -107,12 +107,14 @@ function showError(ctx, message) {
 
 // --- the scene's controls --------------------------------------------------------------------
 
-// The term views' labels, from the server's table of terms: each in the lecture's notation, or
-// under the path tracer and radiosity what stands for it.
+// The term views' labels, from the server's table of terms: each in the lecture's notation (as
+// plain text, an option holds no markup: k_a as ka, a power as ^n), or under the path tracer and
+// radiosity what stands for it.
 function labelTerms(ctx, terms) {
   const plain = document.createElement("span");
   const text = (written) => {
     plain.innerHTML = notation(written);
+    for (const power of plain.querySelectorAll("sup")) power.textContent = `^${power.textContent}`;
     return plain.textContent;
   };
   for (const term of terms) {
