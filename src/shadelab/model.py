@@ -58,6 +58,7 @@ FACTORS = len(FACTOR_NAMES)
 
 
 # --- the terms: one row each, read by every renderer, the probe, the figures and the page ---------
+# A new AOV of the model (a derivative image, say) is one more row; ``shade_point`` fills its slot.
 
 class Term(collections.namedtuple("Term", "name slot per_light notation columns inter_reflected")):
     """A term of the model. ``name``: its AOV (a per-light term also has one per scene light j,
