@@ -6,7 +6,7 @@ import warnings
 import numpy as np
 
 from ..image import Image
-from ..model import FACTOR_NAMES, TERMS, term_slot
+from ..model import FACTOR_NAMES, LIGHT_SLOTS, TERMS, term_slot
 from ..packed import pack
 from ..scene.fields import SceneError, boolean, choice, integer
 from ..scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MODES, TRACERS
@@ -277,8 +277,8 @@ def _aovs(image, terms, factors, n_lights, normals, depth, coverage, shape):
     factor_grid = np.ascontiguousarray(factors.transpose(1, 2, 0), dtype=np.float32).reshape(
         (n_lights, len(FACTOR_NAMES)) + shape)
     slotted = [term for term in TERMS if term.slot is not None]
-    out = {term.name: grid[[term_slot(term, j) for j in range(n_lights)]].sum(axis=0) if term.per_light
-           else grid[term.slot] for term in slotted}
+    out = {term.name: grid[term_slot(term, 0)::LIGHT_SLOTS].sum(axis=0) if term.per_light else grid[term.slot]
+           for term in slotted}
     for j in range(n_lights):
         out.update({term.aov(j): grid[term_slot(term, j)] for term in slotted if term.per_light})
         for f, name in enumerate(FACTOR_NAMES):
