@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from .image import Image, aov_picture, contact_sheet, save_image, to_pil
-from .model import incident_arrays
-from .packed import light_rows, pack
+from .model import TERM, incident_arrays
+from .packed import light_rows, pack, repack
 from .rendering import render, visibility
 from .scene.camera import Camera
 from .scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
@@ -24,7 +24,7 @@ from .scene.material import Material
 from .scene.objects import Box, Plane, Sphere
 from .scene.file import dump_scene
 from .scene.scene import RadiositySettings, RenderSettings, Scene
-from .threads import set_threads
+from .process import set_threads
 
 PANEL = (640, 300)
 SPHERE_X = (-1.2, 0.0, 1.2)
@@ -235,9 +235,9 @@ def terms():
     materials = [Material(ka=0.4, kd=0.4, ks=0.8, n=n) for n in (20, 5, 40)]
     captions = [f"n = {n}" for n in (20, 5, 40)]
     rows = []
-    for term, text in (("ambient", "ambient: Ia ka Od"), ("diffuse", "diffuse: fatt IL kd Od (N.L)"),
-                       ("specular", "specular: fatt IL ks Os (R.V)^n"), (None, "the sum I, as displayed"),
-                       ("clipped", "clipped: where I > 1 before the PNG clamps it")):
+    shown = [(name, f"{name}: {TERM[name].notation}") for name in ("ambient", "diffuse", "specular")]
+    for term, text in shown + [(None, "the sum I, as displayed"),
+                               ("clipped", "clipped: where I > 1 before the PNG clamps it")]:
         panel = _three_spheres(materials, 0.5, [PointLight(**LECTURE_LIGHT)],
                                [captions[0], f"{captions[1]}\n{text}", captions[2]])
         panel.term = term
@@ -556,10 +556,7 @@ class Geometries:
                 entry["packed"] = pack(scene)
                 entry["buffer"] = (visibility(entry["packed"], settings.width, settings.height)
                                    if settings.renderer == "raster" else None)
-        packed = entry["packed"].with_lights(scene.lights, scene.ambient)
-        for name, material in scene.materials.items():
-            packed = packed.with_material(name, material)
-        return packed, entry["buffer"]
+        return repack(entry["packed"], entry["scene"], scene, same_objects=True), entry["buffer"]
 
 
 def _geometry_key(scene):
