@@ -5,12 +5,14 @@ ctypedef (vec3, double, double, double) incident_t    # L, d, fatt, spot
 ctypedef (vec3, vec3, vec3) surface_t                  # p, N, V
 
 cdef Py_ssize_t KIND, POS, DIR, IL, ATT, COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT
-cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL
+cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL, NORMALIZATION
+cdef Py_ssize_t D_KA, D_KD, D_KS, D_N, D_IA, D_OD, D_OS
 cdef int DIRECTIONAL, SPOT
 cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT
-cdef double INF
+cdef double INF, PI
 
 cpdef Py_ssize_t diffuse_slot(Py_ssize_t j) noexcept nogil
+cpdef Py_ssize_t deriv_slot(Py_ssize_t j) noexcept nogil
 cpdef vec3 emitted(double[:, ::1] materials, Py_ssize_t m) noexcept nogil
 cpdef vec3 albedo(double[:, ::1] materials, Py_ssize_t m) noexcept nogil
 cdef vec3 reflect(vec3 A, vec3 N) noexcept nogil
@@ -21,3 +23,6 @@ cdef surface_t surface_point(Py_ssize_t t, double b1, double b2, bint smooth, do
 cdef vec3 shade_point(vec3 p, vec3 N, vec3 V, double[:, ::1] materials, Py_ssize_t m, double[::1] Ia,
                       double[:, ::1] lights, double[:, ::1] vis, Py_ssize_t k, double[:, :, ::1] terms,
                       double[:, :, ::1] factors) noexcept nogil
+cdef vec3 shade_point_derivs(vec3 p, vec3 N, vec3 V, double[:, ::1] materials, Py_ssize_t m, double[::1] Ia,
+                             double[:, ::1] lights, double[:, ::1] vis, Py_ssize_t k, double[:, :, ::1] terms,
+                             double[:, :, ::1] factors, double[:, :, ::1] derivs, bint differentiate) noexcept nogil

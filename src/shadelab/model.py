@@ -43,7 +43,7 @@ import math
 
 import cython
 import numpy as np
-from cython.cimports.libc.math import floor, pow, sqrt
+from cython.cimports.libc.math import floor, log, pow, sqrt
 from cython.parallel import prange
 
 from . import packed as pk
@@ -60,8 +60,16 @@ KIND, POS, DIR, IL, ATT = pk.KIND, pk.POS, pk.DIR, pk.IL, pk.ATT
 COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT = pk.COS_CUTOFF, pk.SPOT_EXP, pk.OWNER, pk.WEIGHT
 DIRECTIONAL, SPOT = pk.DIRECTIONAL, pk.SPOT
 OD, OS, KI, KA, KD, KS, N_EXP, MODEL = pk.OD, pk.OS, pk.KI, pk.KA, pk.KD, pk.KS, pk.N_EXP, pk.MODEL
-INF = math.inf
+NORMALIZATION = pk.NORMALIZATION
+INF, PI = math.inf, math.pi
 INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
+
+# Forward derivatives dI/dp (``shade(..., derivs=True)``), RGB each: of the material's ka, kd,
+# ks, n, of Ia, Od and Os channel by channel (dI_c / dIa_c), then per scene light j of its IL
+# channel by channel (slot ``deriv_slot(j)``, named IL_j).
+DERIV_NAMES = ("ka", "kd", "ks", "n", "Ia", "Od", "Os")
+D_KA, D_KD, D_KS, D_N, D_IA, D_OD, D_OS = range(7)
+DERIV_LIGHT_NAMES = ("IL",)
 
 
 @cython.ccall
@@ -70,6 +78,24 @@ INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
 def diffuse_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
     """The term slot of scene light j's diffuse part (its specular part is the next one)."""
     return 2 + 2 * j
+
+
+@cython.ccall
+@cython.exceptval(check=False)
+@cython.nogil
+def deriv_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
+    """The derivative slot of dI/dIL of scene light j."""
+    return D_OS + 1 + j
+
+
+def deriv_count(n_lights):
+    """Derivative slots for ``n_lights`` scene lights."""
+    return deriv_slot(n_lights)
+
+
+def deriv_names(n_lights):
+    """The AOV name of each derivative slot: d_ka, ..., d_Os, then d_IL_0, d_IL_1, ..."""
+    return [f"d_{name}" for name in DERIV_NAMES] + [f"d_IL_{j}" for j in range(n_lights)]
 
 
 def term_count(n_lights):
@@ -241,13 +267,27 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
 def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: cython.Py_ssize_t,
                 Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
                 k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]) -> vec3:
-    """The model's intensity I (RGB) at point k.
+    """The model's intensity I (RGB) at point k: ``shade_point_derivs`` without derivatives."""
+    return shade_point_derivs(p, N, V, materials, m, Ia, lights, vis, k, terms, factors, terms, False)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: cython.Py_ssize_t,
+                       Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
+                       k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
+                       derivs: cython.double[:, :, ::1], differentiate: cython.bint) -> vec3:
+    """The model's intensity I (RGB) at point k and, with ``differentiate``, its derivatives.
 
     p, N, V : vec3, world space; N and V unit, N outward, V towards the eye. materials :
     (M, MATERIAL_COLUMNS), m the point's row; Ia : (3,). lights : (K, LIGHT_COLUMNS); vis :
     (P, K) visibility of each row at each point, or (0, K) for all 1. terms : (P, T, 3),
     T = term_count(J), receiving each term at point k, or empty; factors : (P, J, FACTORS) or
     empty, receiving per scene light the weighted max(N.L, 0), max(R.V, 0), fatt and spot.
+    derivs : (P, deriv_count(J), 3), read only with ``differentiate``: receives dI/dp for each p of
+    ``DERIV_NAMES`` (see ``deriv_slot``).
     """
     split: cython.bint = terms.shape[0] > 0
     record: cython.bint = factors.shape[0] > 0
@@ -257,6 +297,14 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
     ks: cython.double = materials[m, KS]
     n: cython.double = materials[m, N_EXP]
     blinn: cython.bint = materials[m, MODEL] != 0.0
+    # energy normalization: kd / pi, ks (n + 2) / (2 pi) (Phong) or (n + 8) / (8 pi) (Blinn)
+    kd_norm: cython.double = 1.0
+    ks_norm: cython.double = 1.0
+    ks_norm_dn: cython.double = 0.0
+    if materials[m, NORMALIZATION] != 0.0:
+        kd_norm = 1.0 / PI
+        ks_norm_dn = 1.0 / (8.0 * PI) if blinn else 1.0 / (2.0 * PI)
+        ks_norm = (n + 8.0) * ks_norm_dn if blinn else (n + 2.0) * ks_norm_dn
     c: cython.Py_ssize_t
     i: cython.Py_ssize_t
     j: cython.Py_ssize_t
@@ -274,6 +322,8 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
     diffuse: cython.double
     specular: cython.double
     w: cython.double
+    highlight: cython.double
+    dn: cython.double
     # lecture 9.2: I = ki (intrinsic) and Ia ka (ambient), coloured by Od (9.3)
     r = (ki + Ia[0] * ka) * materials[m, OD]
     g = (ki + Ia[1] * ka) * materials[m, OD + 1]
@@ -282,7 +332,11 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
         if split:
             terms[k, INTRINSIC_SLOT, c] += ki * materials[m, OD + c]
             terms[k, AMBIENT_SLOT, c] += Ia[c] * ka * materials[m, OD + c]
-    if kd != 0.0 or ks != 0.0 or record:
+        if differentiate:
+            derivs[k, D_KA, c] += Ia[c] * materials[m, OD + c]
+            derivs[k, D_IA, c] += ka * materials[m, OD + c]
+            derivs[k, D_OD, c] += ki + Ia[c] * ka
+    if kd != 0.0 or ks != 0.0 or record or differentiate:
         for i in range(lights.shape[0]):
             light = incident(lights, i, p)
             L = light[0]
@@ -313,18 +367,30 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
                 continue
             # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours channel by channel (9.3);
             # max(R.V, 0)^n with 0^0 = 1, the power skipped where it is plainly 0
-            diffuse = scale * kd * n_dot_l
-            if cosine > 0.0 and ks != 0.0:
-                specular = scale * ks * power(cosine, n)
+            diffuse = scale * kd * kd_norm * n_dot_l
+            if cosine > 0.0 and (ks != 0.0 or differentiate):
+                highlight = power(cosine, n)
             elif n == 0.0:
-                specular = scale * ks
+                highlight = 1.0
             else:
-                specular = 0.0
+                highlight = 0.0
+            specular = scale * ks * ks_norm * highlight
             if split:
                 slot = diffuse_slot(j)
                 for c in range(3):
                     terms[k, slot, c] += diffuse * lights[i, IL + c] * materials[m, OD + c]
                     terms[k, slot + 1, c] += specular * lights[i, IL + c] * materials[m, OS + c]
+            if differentiate:
+                # d/dn of ks norm(n) x^n = ks (norm'(n) + norm(n) ln x) x^n
+                dn = scale * ks * (ks_norm_dn + ks_norm * log(cosine)) * highlight if cosine > 0.0 else 0.0
+                for c in range(3):
+                    derivs[k, D_KD, c] += scale * kd_norm * n_dot_l * lights[i, IL + c] * materials[m, OD + c]
+                    derivs[k, D_KS, c] += scale * ks_norm * highlight * lights[i, IL + c] * materials[m, OS + c]
+                    derivs[k, D_N, c] += dn * lights[i, IL + c] * materials[m, OS + c]
+                    derivs[k, D_OD, c] += diffuse * lights[i, IL + c]
+                    derivs[k, D_OS, c] += specular * lights[i, IL + c]
+                    derivs[k, deriv_slot(j), c] += (diffuse * materials[m, OD + c] + specular * materials[m, OS + c]) \
+                        * lights[i, WEIGHT]
             r += lights[i, IL] * (diffuse * materials[m, OD] + specular * materials[m, OS])
             g += lights[i, IL + 1] * (diffuse * materials[m, OD + 1] + specular * materials[m, OS + 1])
             b += lights[i, IL + 2] * (diffuse * materials[m, OD + 2] + specular * materials[m, OS + 2])
@@ -334,13 +400,15 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
 def _shade_points(points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
                   mat_ids: cython.longlong[::1], materials: cython.double[:, ::1], Ia: cython.double[::1],
                   lights: cython.double[:, ::1], vis: cython.double[:, ::1], image: cython.double[:, ::1],
-                  terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]):
+                  terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
+                  derivs: cython.double[:, :, ::1]):
     k: cython.Py_ssize_t
     I: vec3
+    differentiate: cython.bint = derivs.shape[0] > 0
     for k in prange(points.shape[0], nogil=True):
-        I = shade_point((points[k, 0], points[k, 1], points[k, 2]), (normals[k, 0], normals[k, 1], normals[k, 2]),
-                        (views[k, 0], views[k, 1], views[k, 2]), materials, mat_ids[k], Ia, lights, vis, k, terms,
-                        factors)
+        I = shade_point_derivs((points[k, 0], points[k, 1], points[k, 2]),
+                               (normals[k, 0], normals[k, 1], normals[k, 2]), (views[k, 0], views[k, 1], views[k, 2]),
+                               materials, mat_ids[k], Ia, lights, vis, k, terms, factors, derivs, differentiate)
         image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
 
 
@@ -350,11 +418,12 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
                 materials: cython.double[:, ::1], Ia: cython.double[::1], lights: cython.double[:, ::1],
                 eye: cython.double[::1], forward: cython.double[::1], ortho: cython.bint,
                 vis: cython.double[:, ::1], background: cython.double[::1], image: cython.float[:, ::1],
-                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]):
+                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1], derivs: cython.double[:, :, ::1]):
     k: cython.Py_ssize_t
     t: cython.Py_ssize_t
     where: surface_t
     I: vec3
+    differentiate: cython.bint = derivs.shape[0] > 0
     for k in prange(ids.shape[0], nogil=True, schedule="static", chunksize=4096):
         t = ids[k]
         if t < 0:
@@ -362,8 +431,8 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
             continue
         where = surface_point(t, b1[k], b2[k], smooth, triangles, vertex_normals, face_normals, two_sided[t],
                               (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]), ortho)
-        I = shade_point(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
-                        factors)
+        I = shade_point_derivs(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
+                               factors, derivs, differentiate)
         image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
 
 
@@ -379,38 +448,45 @@ def _outputs(count, n_lights, split, factors):
     return terms, np.zeros((count if factors else 0, n_lights, FACTORS))
 
 
-def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None, split=False, factors=False):
+def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None, split=False, factors=False,
+          derivs=False):
     """The model at P points.
 
     points, normals, views : (P, 3) float, world space (normals, views unit).
     mat_ids : (P,) int indices into materials (M, MATERIAL_COLUMNS); Ia : (3,).
     lights : (K, LIGHT_COLUMNS) rows of ``n_lights`` scene lights; vis : (P, K) or None.
     Returns terms (P, T, 3) float64 (T = 1, the sum, or term_count(n_lights) with ``split``)
-    and, with ``factors``, (P, n_lights, FACTORS) per-light N.L, R.V, fatt and spot (else None).
+    and, with ``factors``, (P, n_lights, FACTORS) per-light N.L, R.V, fatt and spot (else None);
+    with ``derivs`` a third array, (P, deriv_count(n_lights), 3) the derivatives dI/dp named by
+    ``deriv_names``.
     """
     count = len(points)
     lights, vis = _lights_and_vis(lights, vis, count)
     terms, fac = _outputs(count, n_lights, split, factors)
+    d = np.zeros((count if derivs else 0, deriv_count(n_lights), 3))
     image = np.empty((count, 3))
     _shade_points(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
                   np.ascontiguousarray(views, dtype=np.float64), np.ascontiguousarray(mat_ids, dtype=np.int64),
                   np.ascontiguousarray(materials, dtype=np.float64), np.ascontiguousarray(Ia, dtype=np.float64),
-                  lights, vis, image, terms, fac)
-    return (terms if split else image[:, None]), (fac if factors else None)
+                  lights, vis, image, terms, fac, d)
+    result = (terms if split else image[:, None]), (fac if factors else None)
+    return result + (d,) if derivs else result
 
 
 def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=False, factors=False,
-               background=(0.0, 0.0, 0.0)):
+               background=(0.0, 0.0, 0.0), derivs=False):
     """The model at P hit records on ``packed``'s triangles (ids (P,), -1 for none; b1, b2
     (P,)), seen from packed.camera, with interpolated normals (``smooth``) or face normals.
 
     ``lights`` defaults to packed.lights. Returns the image (P, 3) float32 (``background``
     where the id is -1), the terms (P, T, 3) float64 with ``split`` (else None; zero where the
-    id is -1) and the factors (P, J, FACTORS) or None (see ``shade``).
+    id is -1) and the factors (P, J, FACTORS) or None, and with ``derivs`` the derivatives (see
+    ``shade``; zero where the id is -1).
     """
     count = len(ids)
     lights, vis = _lights_and_vis(packed.lights if lights is None else lights, vis, count)
     terms, fac = _outputs(count, packed.n_lights, split, factors)
+    d = np.zeros((count if derivs else 0, deriv_count(packed.n_lights), 3))
     image = np.empty((count, 3), np.float32)
     camera = packed.camera
     _shade_hits(np.ascontiguousarray(ids, dtype=np.int32).reshape(-1),
@@ -419,8 +495,9 @@ def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=Fa
                 packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8), packed.material_ids,
                 packed.materials, np.asarray(packed.ambient, dtype=np.float64), lights,
                 np.asarray(camera.position, dtype=np.float64), camera.basis()[2], camera.orthographic, vis,
-                np.asarray(background, dtype=np.float64), image, terms, fac)
-    return image, (terms if split else None), (fac if factors else None)
+                np.asarray(background, dtype=np.float64), image, terms, fac, d)
+    result = image, (terms if split else None), (fac if factors else None)
+    return result + (d,) if derivs else result
 
 
 def _surface_many(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[::1], smooth: cython.bint,

@@ -18,7 +18,7 @@ import numpy as np
 
 from .scene.camera import Camera
 from .scene.lights import DirectionalLight, Light, LineLight, PointLight, SphereLight, SpotLight
-from .scene.material import SPECULAR_MODELS, Material
+from .scene.material import NORMALIZATIONS, SPECULAR_MODELS, Material
 from .scene.objects import Plane, Sphere
 from .scene.scene import TRACERS
 from .vec import face_normals, unit
@@ -41,7 +41,8 @@ OD, OS = 0, 3                      # Od (3), Os (3): diffuse and specular colour
 KI, KA, KD, KS, N_EXP = 6, 7, 8, 9, 10
 MODEL = 11                         # index into SPECULAR_MODELS: 0 (R.V)^n, 1 (N.H)^n
 KR, KT, IOR = 12, 13, 14           # mirror reflection, transmission, index of refraction
-MATERIAL_COLUMNS = 15
+NORMALIZATION = 15                 # index into NORMALIZATIONS: 0 the lecture's, 1 energy-normalized
+MATERIAL_COLUMNS = 16
 
 # Columns of the exact shapes' tables (ray tracer).
 CENTER, RADIUS, SPHERE_COLUMNS = 0, 3, 4
@@ -185,6 +186,7 @@ def material_row(material):
     row[[KI, KA, KD, KS, N_EXP]] = material.ki, material.ka, material.kd, material.ks, material.n
     row[MODEL] = SPECULAR_MODELS.index(material.specular)
     row[[KR, KT, IOR]] = material.kr, material.kt, material.ior
+    row[NORMALIZATION] = NORMALIZATIONS.index(material.normalization)
     return row
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from .fields import EXPONENT, RADIANCE, SceneError, choice, number, rgb
 
 SPECULAR_MODELS = ("phong", "blinn")
+NORMALIZATIONS = ("none", "energy")
 # (low, high) of each number; None is unbounded above. ki is bounded as every radiance is.
 BOUNDS = {"ki": (0.0, RADIANCE), "ka": (0.0, 1.0), "kd": (0.0, 1.0), "ks": (0.0, 1.0), "n": (0.0, EXPONENT),
           "kr": (0.0, 1.0), "kt": (0.0, 1.0), "ior": (0.0, None)}
@@ -25,8 +26,11 @@ class Material:
     as the radiance a surface emits, and an emitter is usually far brighter than 1); ``ka``,
     ``kd``, ``ks`` the ambient, diffuse and specular coefficients in [0, 1], ``n`` the specular
     exponent (from 0 to ``fields.EXPONENT``). ``specular = "blinn"`` uses (N.H)^n instead of
-    the lecture's (R.V)^n. ``kr`` and ``kt`` weight mirror reflection and transmission (ray
-    tracer); ``ior`` is the index of refraction.
+    the lecture's (R.V)^n. ``normalization = "energy"`` scales kd by 1/pi and ks by (n + 2) / (2 pi)
+    (Phong) or (n + 8) / (8 pi) (Blinn), so that the diffuse albedo is kd Od and Phong's specular
+    albedo at normal incidence ks (see ``reflectance``); ``"none"`` is the lecture's model.
+    ``kr`` and ``kt`` weight mirror reflection and transmission (ray tracer); ``ior`` is the
+    index of refraction.
 
     Scene file::
 
@@ -46,6 +50,7 @@ class Material:
     ks: float = 0.2
     n: float = 20.0
     specular: str = "phong"
+    normalization: str = "none"
     kr: float = 0.0
     kt: float = 0.0
     ior: float = 1.5
@@ -56,6 +61,7 @@ class Material:
         for name, (low, high) in BOUNDS.items():
             setattr(self, name, number(getattr(self, name), name, low, high, low_open=name == "ior"))
         self.specular = choice(self.specular, "specular", SPECULAR_MODELS)
+        self.normalization = choice(self.normalization, "normalization", NORMALIZATIONS)
         if self.kr + self.kt > 1.0:
             raise SceneError(f"kr + kt must be at most 1, got {self.kr:g} + {self.kt:g}", "kt")
 
