@@ -35,7 +35,7 @@ _HOMES = {
     "fit": "fitting",
     "sweep": "scale.sweep", "Sweep": "scale.sweep", "animate": "scale.animate",
 }
-_SUBPACKAGES = ("explore",)
+_SUBPACKAGES = ("explore", "reflectance")
 
 __all__ = sorted([*_HOMES, *_SUBPACKAGES])
 
