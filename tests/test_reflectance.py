@@ -201,3 +201,32 @@ def test_a_plane_under_a_directional_light_is_ia_ka_plus_il_kd_cos_with_the_norm
     image = shadelab.render(scene, progress=False)
     expected = 0.25 * 0.3 + 0.9 * 0.7 * factor * 0.8
     assert np.allclose(image, expected, rtol=1e-6, atol=0)
+
+
+# --- pictures --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("theta_l", [30, 45, 60])
+def test_the_polar_picture_reaches_farthest_along_the_mirror_direction(theta_l):
+    """n = 100 with no diffuse: the lobe's tip, the curve's pixel farthest from the centre, lies
+    at the angle of R = -theta_L, and at the radius of the rim (its peak sets the scale)."""
+    from shadelab.plot import COLOURS
+
+    size = (480, 300)
+    picture = rf.polar_image(Material(kd=0, ks=0.8, n=100), math.radians(theta_l), ("phong",), size)
+    assert picture.shape == (300, 480, 3) and picture.min() >= 0 and picture.max() <= 1
+    ys, xs = np.nonzero(np.abs(picture * 255 - COLOURS[0]).max(axis=2) < 40)
+    keep = (ys > 60) | (xs > 60)                   # not the legend
+    ys, xs = ys[keep], xs[keep]
+    dx, dy = xs + 0.5 - size[0] / 2, size[1] - 26 - (ys + 0.5)
+    tip = np.argmax(dx * dx + dy * dy)
+    assert math.degrees(math.atan2(dx[tip], dy[tip])) == pytest.approx(-theta_l, abs=2)
+    rim = min(size[0] / 2 - 20, size[1] - 60)
+    assert math.hypot(dx[tip], dy[tip]) == pytest.approx(rim, abs=3)
+
+
+def test_the_albedo_picture_shows_each_model_and_its_specular_part():
+    from shadelab.plot import COLOURS
+
+    picture = rf.albedo_image(Material(kd=0.4, ks=0.8, n=10), ("phong", "phong_energy", "threejs"))
+    for colour in COLOURS[:3]:
+        assert (np.abs(picture * 255 - colour).max(axis=2) < 20).sum() > 200

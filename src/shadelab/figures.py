@@ -6,14 +6,18 @@ Ia = 0.5, IL = 0.8 at (2, 2, 2), spheres of radius 0.5 at x = -1.2, 0, 1.2 seen 
 """
 
 import dataclasses
+import functools
+import math
 import os
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from . import reflectance
 from .image import Image, aov_picture, contact_sheet, save_image, to_pil
 from .model import incident_arrays
 from .packed import light_rows, pack
@@ -42,11 +46,14 @@ class Panel:
     term: str | None = None                      # show this term of the model (an AOV) alone
     minus: Scene | None = None                   # show 0.5 + gain (image - the image of this scene)
     gain: float = 1.0
+    picture: Callable | None = None              # show this drawing, (H, W, 3) float, instead of the scene
 
     def image(self, packed=None, buffer=None, renders=None):
         """The panel's picture: its scene rendered, or the term it shows, or its difference;
         ``packed`` and ``buffer`` as for ``render``; ``renders`` (a Renders) shares the
         images of scenes that several panels show."""
+        if self.picture is not None:
+            return Image(self.picture(), "linear")
         renders = renders or Renders()
         if self.minus is not None:
             difference = renders.image(self.scene, packed=packed) - renders.image(self.minus)
@@ -151,6 +158,70 @@ def slide14_specular():
     return Figure("Slide 14: Phong specular, I = Ia ka + IL (kd (N.L) + ks (R.V)^n)  "
                   "(Ia = 0.5, IL = 0.8 at (2, 2, 2); kd = 0.4, which the slide leaves open)", rows,
                   _each("n") + _each("ks"))
+
+
+# --- the reflection itself (reflectance): drawings, each beside the lit ball it opens as --------
+
+REFLECTANCE_PANEL = (420, 270)
+SLIDE14 = dict(kd=0.4, ks=0.8)          # slide 14's first row
+
+
+def _reflection_panel(material, theta_l, caption, draw, size=REFLECTANCE_PANEL):
+    """A panel showing ``draw(material, theta_l, size)``; its scene (the lesson's) is the material
+    on a ball lit by IL = 1 from theta_l (radians) off the view axis, to the right."""
+    L = [math.sin(theta_l), 0.0, math.cos(theta_l)]
+    scene = Scene(render=RenderSettings(width=size[0], height=size[1]), camera=Camera(position=[0, 0, 4], fov=30),
+                  ambient=0.0, lights=[DirectionalLight(direction=[-c for c in L], intensity=1.0)],
+                  materials={"ball": material}, objects=[Sphere(center=[0, 0, 0], radius=0.8, material="ball",
+                                                                subdivisions=5)])
+    return Panel(scene, [(None, caption)], picture=functools.partial(draw, material, theta_l, size))
+
+
+def _polar(models):
+    def draw(material, theta_l, size):
+        return reflectance.polar_image(material, theta_l, models, size)
+    return draw
+
+
+def reflectance_lobes():
+    theta_l = math.radians(45)
+    rows = [[_reflection_panel(Material(**SLIDE14, n=n), theta_l, f"n = {n}, {caption}", _polar((model,)))
+             for n in (1, 10, 100)] for model, caption in (("phong", "the lecture"), ("phong_energy", "normalized"))]
+    return Figure("Reflectance: the Phong lobe in the plane of incidence, I / IL = kd (N.L) + ks (R.V)^n against the "
+                  "view angle, light at 45 degrees (kd = 0.4, ks = 0.8); below, energy-normalized (kd / pi, "
+                  "ks (n + 2) / (2 pi)): the narrower lobe grows taller", rows, ("materials.ball.n",))
+
+
+def reflectance_grazing():
+    theta_l = math.radians(80)
+    panels = [_reflection_panel(Material(**SLIDE14, n=n), theta_l, f"n = {n}, light at 80 degrees",
+                                _polar(("phong", "blinn"))) for n in (10, 100)]
+    return Figure("Reflectance: Phong's (R.V)^n against Blinn's (N.H)^n at grazing light; in the plane of incidence "
+                  "the angle from N to H is half the angle from R to V, so Blinn's lobe is wider for the same n",
+                  [panels], ("materials.ball.n",))
+
+
+def _albedo(material, theta_l, size):
+    return reflectance.albedo_image(material, size=size)
+
+
+def reflectance_albedo():
+    panels = [_reflection_panel(Material(**SLIDE14, n=n), 0.0, f"n = {n}", _albedo) for n in (1, 10, 100)]
+    return Figure("Reflectance: the albedo, the part of the light from theta_i that leaves in any direction, "
+                  "diffuse and specular; the lecture's highlight returns ks 2 pi / (n + 2) at normal incidence, "
+                  "the normalized one ks", [panels], ("materials.ball.n",))
+
+
+def _furnace(material, theta_l, size):
+    return reflectance.furnace_image(material, size=size)
+
+
+def white_furnace():
+    panels = [_reflection_panel(Material(kd=kd, ks=ks, n=20), 0.0, f"kd = {kd}, ks = {ks}", _furnace)
+              for kd, ks in ((0.0, 1.0), (0.4, 0.6))]
+    return Figure('Reflectance: the white furnace, the light a surface sends along N when lit by IL = 1 from '
+                  'every direction, against n, for normalization = "none" (the lecture) and "energy"',
+                  [panels], ("materials.ball.kd", "materials.ball.ks"))
 
 
 def section93_colour():
@@ -456,6 +527,10 @@ FIGURES = {
     "slide08_ambient": slide08_ambient,
     "slide11_diffuse": slide11_diffuse,
     "slide14_specular": slide14_specular,
+    "reflectance_lobes": reflectance_lobes,
+    "reflectance_grazing": reflectance_grazing,
+    "reflectance_albedo": reflectance_albedo,
+    "white_furnace": white_furnace,
     "section93_colour": section93_colour,
     "section94_lights": section94_lights,
     "section95_shading": section95_shading,
@@ -493,7 +568,7 @@ def write_figures(folder, names=None):
     renders = Renders([panel for _, figure in figures for row in figure.rows for panel in row if panel.term])
 
     def panel_file(panel, path):
-        image = panel.image(*geometries.packing(panel.scene), renders=renders)
+        image = panel.image() if panel.picture else panel.image(*geometries.packing(panel.scene), renders=renders)
         picture = to_pil(image, getattr(image, "gamma", "linear"))
         return picture, save_image(picture, path)
 

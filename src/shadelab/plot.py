@@ -1,7 +1,9 @@
 """Plots drawn as pictures with Pillow alone: curves over axes, and polar curves in a half disk.
 
 Each returns an (H, W, 3) float array in [0, 1], to be written as it is (``Image(..., "linear")``).
-A series is (label, x (K,), y (K,), colour), colour an RGB triple of 0..255.
+A series is (label, x (K,), y (K,), colour) or (label, x, y, colour, dashed), colour an RGB
+triple of 0..255. The picture is drawn at SUPERSAMPLE times its size and box-filtered down,
+which smooths the lines.
 """
 
 import math
@@ -13,70 +15,106 @@ INK = (40, 40, 40)
 GRID = (215, 215, 210)
 COLOURS = ((200, 60, 50), (40, 100, 200), (60, 150, 70), (200, 140, 30), (140, 70, 170), (30, 160, 160),
            (120, 120, 120))
-MARGIN = (56, 18, 34, 44)          # left, right, top, bottom
+MARGIN = (56, 18, 34, 44)          # left, right, top, bottom, in output pixels
+SUPERSAMPLE = 2
+DASH = (7.0, 5.0)                  # a dashed series: pixels drawn, pixels left out
+LEGEND_WIDTH = 170                 # pixels right of the frame for a legend outside it
 
 
-def _canvas(size):
-    from PIL import Image, ImageDraw, ImageFont
+class _Canvas:
+    """A Pillow drawing at SUPERSAMPLE times ``size``, addressed in output pixels."""
 
-    picture = Image.new("RGB", size, BACKGROUND)
-    return picture, ImageDraw.Draw(picture), ImageFont.load_default(size=12)
+    def __init__(self, size):
+        from PIL import Image, ImageDraw, ImageFont
+
+        self.size = size
+        self.picture = Image.new("RGB", (size[0] * SUPERSAMPLE, size[1] * SUPERSAMPLE), BACKGROUND)
+        self.draw = ImageDraw.Draw(self.picture)
+        self.font = ImageFont.load_default(size=12 * SUPERSAMPLE)
+
+    def line(self, points, colour, width=1, dashed=False):
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2) * SUPERSAMPLE
+        for piece in _dashes(points, np.array(DASH) * SUPERSAMPLE) if dashed else [points]:
+            if len(piece) > 1:
+                self.draw.line([tuple(p) for p in piece], fill=colour, width=width * SUPERSAMPLE, joint="curve")
+
+    def text(self, xy, text, colour=INK, anchor="la"):
+        self.draw.text((xy[0] * SUPERSAMPLE, xy[1] * SUPERSAMPLE), text, fill=colour, font=self.font, anchor=anchor)
+
+    def arc(self, box, start, end, colour):
+        self.draw.arc([v * SUPERSAMPLE for v in box], start, end, fill=colour, width=SUPERSAMPLE)
+
+    def legend(self, series, x, y):
+        for label, _, _, colour, *dashed in series:
+            self.line([(x, y + 7), (x + 19, y + 7)], colour, 2, bool(dashed and dashed[0]))
+            self.text((x + 24, y), label)
+            y += 16
+
+    def array(self):
+        from PIL import Image
+
+        return np.asarray(self.picture.resize(self.size, Image.Resampling.BOX), dtype=np.float64) / 255.0
+
+
+def _dashes(points, pattern):
+    """A polyline (K, 2) cut into its dashes by arc length: [(k, 2) arrays]."""
+    steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    period = pattern.sum()
+    pieces = []
+    for start in np.arange(0.0, s[-1], period):
+        stops = np.linspace(start, min(start + pattern[0], s[-1]), 8)
+        pieces.append(np.stack([np.interp(stops, s, points[:, 0]), np.interp(stops, s, points[:, 1])], axis=1))
+    return pieces
 
 
 def _ticks(low, high, count=5):
     """Round tick values covering [low, high]."""
     step = (high - low) / count
     magnitude = 10.0 ** math.floor(math.log10(step))
-    step = min((m * magnitude for m in (1, 2, 2.5, 5, 10) if m * magnitude >= step), default=step)
+    step = min(m * magnitude for m in (1, 2, 2.5, 5, 10) if m * magnitude >= step)
     return np.arange(math.ceil(low / step) * step, high + step * 1e-9, step)
 
 
-def _legend(draw, font, series, x, y):
-    for label, _, _, colour in series:
-        draw.line([(x, y + 7), (x + 18, y + 7)], fill=colour, width=3)
-        draw.text((x + 24, y), label, fill=INK, font=font)
-        y += 16
-
-
-def line_plot(series, x_range, y_range, size=(480, 320), title="", x_label="", y_label="", markers=()):
-    """Curves over axes x_range, y_range ((low, high) each), with a legend at the top right and
-    ``markers`` [(x, text)]: vertical lines. Returns (H, W, 3) float."""
-    picture, draw, font = _canvas(size)
+def line_plot(series, x_range, y_range, size=(480, 320), title="", x_label="", y_label="", x_ticks=None,
+              legend_outside=False):
+    """Curves over axes x_range, y_range ((low, high) each; values outside are clipped to the
+    frame), a legend at the top right, inside the frame or, ``legend_outside``, beside it;
+    ``x_ticks`` [(x, text)] in place of round ones. Returns (H, W, 3) float."""
+    canvas = _Canvas(size)
     left, right, top, bottom = MARGIN
+    right += LEGEND_WIDTH if legend_outside else 0
     width, height = size[0] - left - right, size[1] - top - bottom
     (x0, x1), (y0, y1) = x_range, y_range
 
     def at(x, y):
         return left + (x - x0) / (x1 - x0) * width, top + (1 - (y - y0) / (y1 - y0)) * height
 
-    for tick in _ticks(x0, x1):
+    for tick, text in x_ticks or [(t, f"{t:g}") for t in _ticks(x0, x1)]:
         px, _ = at(tick, y0)
-        draw.line([(px, top), (px, top + height)], fill=GRID)
-        draw.text((px, top + height + 4), f"{tick:g}", fill=INK, font=font, anchor="mt")
+        canvas.line([(px, top), (px, top + height)], GRID)
+        canvas.text((px, top + height + 4), text, anchor="mt")
     for tick in _ticks(y0, y1):
         _, py = at(x0, tick)
-        draw.line([(left, py), (left + width, py)], fill=GRID)
-        draw.text((left - 4, py), f"{tick:g}", fill=INK, font=font, anchor="rm")
-    draw.rectangle([left, top, left + width, top + height], outline=INK)
-    for x, text in markers:
-        px, _ = at(x, y0)
-        draw.line([(px, top), (px, top + height)], fill=INK, width=1)
-        draw.text((px + 3, top + 3), text, fill=INK, font=font)
-    for _, xs, ys, colour in series:
-        points = [at(x, y) for x, y in zip(xs, np.clip(ys, y0, y1))]
-        draw.line(points, fill=colour, width=2, joint="curve")
-    _legend(draw, font, series, left + width - 150, top + 6)
-    draw.text((left, 2), title, fill=INK, font=font)
-    draw.text((4, top - 15), y_label, fill=INK, font=font)
-    draw.text((left + width / 2, size[1] - 14), x_label, fill=INK, font=font, anchor="mt")
-    return np.asarray(picture, dtype=np.float64) / 255.0
+        canvas.line([(left, py), (left + width, py)], GRID)
+        canvas.text((left - 4, py), f"{tick:g}", anchor="rm")
+    canvas.line([(left, top), (left + width, top), (left + width, top + height), (left, top + height), (left, top)],
+                INK)
+    for _, xs, ys, colour, *dashed in series:
+        canvas.line([at(x, y) for x, y in zip(xs, np.clip(ys, y0, y1))], colour, 2, bool(dashed and dashed[0]))
+    canvas.legend(series, left + width + 10 if legend_outside else left + width - LEGEND_WIDTH, top + 6)
+    canvas.text((left, 2), title)
+    canvas.text((4, top - 15), y_label)
+    canvas.text((left + width / 2, size[1] - 14), x_label, anchor="mt")
+    return canvas.array()
 
 
 def polar_plot(series, radius, size=(480, 300), title="", marks=()):
     """Polar curves in the upper half disk: each series is (label, theta (K,) radians from the
-    vertical N, positive to the right, r (K,), colour), ``radius`` the value at the rim;
-    ``marks`` [(theta, text, colour)] are rays from the centre (N, R, V, L). Returns (H, W, 3)."""
-    picture, draw, font = _canvas(size)
+    vertical N, positive to the right, r (K,), colour[, dashed]), ``radius`` the value at the
+    rim; ``marks`` [(theta, text, colour)] are rays from the centre (N, R, V, L).
+    Returns (H, W, 3) float."""
+    canvas = _Canvas(size)
     cx, cy = size[0] / 2, size[1] - 26
     scale = min(size[0] / 2 - 20, size[1] - 60) / radius
 
@@ -85,16 +123,15 @@ def polar_plot(series, radius, size=(480, 300), title="", marks=()):
 
     for fraction in (0.25, 0.5, 0.75, 1.0):
         r = fraction * radius * scale
-        draw.arc([cx - r, cy - r, cx + r, cy + r], 180, 360, fill=GRID if fraction < 1 else INK)
-        draw.text((cx + r, cy + 4), f"{fraction * radius:.3g}", fill=INK, font=font, anchor="mt")
-    draw.line([(cx - radius * scale, cy), (cx + radius * scale, cy)], fill=INK)
+        canvas.arc([cx - r, cy - r, cx + r, cy + r], 180, 360, GRID if fraction < 1 else INK)
+        canvas.text((cx + r, cy + 4), f"{fraction * radius:.3g}", anchor="mt")
+    canvas.line([(cx - radius * scale, cy), (cx + radius * scale, cy)], INK)
     for theta, text, colour in marks:
-        end = at(theta, radius * 1.04)
-        draw.line([(cx, cy), end], fill=colour, width=1)
-        draw.text(at(theta, radius * 1.1), text, fill=colour, font=font, anchor="mm")
-    for _, theta, r, colour in series:
+        canvas.line([(cx, cy), at(theta, radius * 1.04)], colour)
+        canvas.text(at(theta, radius * 1.1), text, colour, anchor="mm")
+    for _, theta, r, colour, *dashed in series:
         xs, ys = at(np.asarray(theta), np.clip(r, 0, radius))
-        draw.line(list(zip(xs, ys)), fill=colour, width=2, joint="curve")
-    _legend(draw, font, series, 8, 24)
-    draw.text((8, 6), title, fill=INK, font=font)
-    return np.asarray(picture, dtype=np.float64) / 255.0
+        canvas.line(list(zip(xs, ys)), colour, 2, bool(dashed and dashed[0]))
+    canvas.legend(series, 8, 24)
+    canvas.text((8, 6), title)
+    return canvas.array()

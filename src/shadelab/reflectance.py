@@ -213,36 +213,44 @@ def polar_image(material, theta_l, models=("phong",), size=(480, 300), view=None
     return polar_plot(curves, top, size, text, marks)
 
 
-def albedo_image(material, models=("phong", "phong_energy"), size=(480, 320), count=46, title=None):
-    """A picture (H, W, 3) float of the albedo against theta_i (degrees), one curve per
-    model's total and a dashed-colour one for its specular part (channels averaged)."""
+def albedo_image(material, models=("phong", "phong_energy"), size=(600, 320), count=90, title=None):
+    """A picture (H, W, 3) float of the albedo against theta_i (degrees), one curve per model's
+    total and a dashed one for its specular part (channels averaged); the axis reaches 1.5
+    times the largest value below 60 degrees (the lecture's specular, having no N.L, grows
+    as 1 / cos(theta_i) towards grazing light)."""
     from .plot import COLOURS, line_plot
 
     theta = np.radians(np.linspace(0, 89, count))
-    curves = []
+    curves, top = [], 0.0
     for model, colour in zip(models, COLOURS):
         a = albedo(material, theta, model)
-        curves.append((f"{model}", np.degrees(theta), _grey(a.diffuse + a.specular), colour))
-        curves.append((f"{model} specular", np.degrees(theta), _grey(a.specular), tuple(c // 2 + 110 for c in colour)))
-    top = max(float(c[2].max()) for c in curves) * 1.1 or 1.0
+        total = _grey(a.diffuse + a.specular)
+        curves.append((model, np.degrees(theta), total, colour))
+        curves.append((f"{model} specular", np.degrees(theta), _grey(a.specular), colour, True))
+        top = max(top, 1.5 * float(total[theta <= math.radians(60)].max()))
     text = title or f"albedo against theta_i: kd = {material.kd:g}, ks = {material.ks:g}, n = {material.n:g}"
-    return line_plot(curves, (0, 90), (0, top), size, text, "theta_i (degrees)", "albedo")
+    return line_plot(curves, (0, 90), (0, top or 1.0), size, text, "theta_i (degrees)", "albedo",
+                     legend_outside=True)
 
 
-def furnace_image(material, exponents=(0, 1, 2, 5, 10, 20, 50, 100, 200), size=(480, 320), title=None):
+FURNACE_EXPONENTS = (0, 1, 2, 4, 8, 16, 32, 64, 128, 256)
+
+
+def furnace_image(material, exponents=FURNACE_EXPONENTS, size=(480, 320), title=None):
     """The white furnace against n: the intensity sent along N under unit IL from the whole
-    hemisphere (``furnace``), for the lecture's Phong and the energy-normalized one, diffuse
-    and specular summed (channels averaged). A picture (H, W, 3) float, n on a log2(1 + n) axis."""
+    hemisphere (``furnace``), diffuse and specular summed (channels averaged), for the
+    lecture's Phong and the energy-normalized one. A picture (H, W, 3) float, n on a
+    log2(1 + n) axis."""
     from .plot import COLOURS, line_plot
 
     exponents = np.asarray(exponents, dtype=np.float64)
+    x = np.log2(1 + exponents)
     curves = []
-    for model, colour in zip(("phong", "phong_energy"), COLOURS):
-        values = [sum(_grey(part[None])[0] for part in furnace(dataclasses.replace(material, n=n), model))
-                  for n in exponents]
-        label = {"phong": 'normalization = "none"', "phong_energy": 'normalization = "energy"'}[model]
-        curves.append((label, np.log2(1 + exponents), np.array(values), colour))
+    for model, colour, label in zip(("phong", "phong_energy"), COLOURS,
+                                    ('normalization = "none"', 'normalization = "energy"')):
+        values = [float(np.mean(sum(furnace(dataclasses.replace(material, n=n), model)))) for n in exponents]
+        curves.append((label, x, np.array(values), colour))
     top = max(float(c[2].max()) for c in curves) * 1.1
     text = title or f"white furnace: light returned along N, kd = {material.kd:g}, ks = {material.ks:g}"
-    return line_plot(curves, (0, float(np.log2(1 + exponents[-1]))), (0, top), size, text,
-                     "log2(1 + n)", "returned")
+    return line_plot(curves, (0, float(x[-1])), (0, top), size, text, "n", "returned",
+                     x_ticks=[(v, f"{n:g}") for v, n in zip(x, exponents)])
