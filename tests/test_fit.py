@@ -276,7 +276,7 @@ def files(tmp_path):
     ("white.png", "materials.ball.ka", "{dir}/white.png: every pixel is clipped (1 in some channel): nothing is "
      "left to fit"),
     ("target.png", "materials.ball.shine", "{dir}/ball.toml: materials.ball.shine: unknown key (expected one of "
-     "color, specular_color, ki, ka, kd, ks, n, specular, kr, kt, ior)"),
+     "color, specular_color, ki, ka, kd, ks, n, specular, normalization, kr, kt, ior)"),
     ("target.png", "materials.other.ka", '{dir}/ball.toml: materials.other: no material named "other" (known: '
      '"ball", "unused")'),
     ("target.png", "camera.fov", "{dir}/ball.toml: camera.fov: cannot be fitted (the fields fitted are "

@@ -27,7 +27,9 @@ AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX 
             "or .npy, else pictures): intrinsic, ambient, "
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
             "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray and path "
-            "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all")
+            "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all; "
+            "and the rasterizer's signed derivatives dI/dp d_ka, d_kd, d_ks, d_n, d_Ia, d_Od, d_Os, d_IL_J "
+            "(pictures in a diverging colour map)")
 SET_HELP = ("KEY=VALUES: a field by its path (materials.NAME.ks, lights[0].intensity, camera.position, "
             "render.shading, ...) and its values: a,b,c, or a:b:k for k evenly spaced values from a to b (vectors "
             "component by component); each value as a scene file writes it, or a bare word; repeat for more keys "
@@ -260,6 +262,12 @@ def _render(args):
         if not re.fullmatch(r"\w+", name):
             raise SceneError(f"unknown term {quoted(name)} (a term is a word such as diffuse or fatt_0)", "--aov")
         check_output(_beside(output, name))
+    derivs = any(name.startswith("d_") for name in names)
+    if derivs and args.tiles is not None:
+        raise SceneError("derivative AOVs are not rendered in --tiles", "--aov")
+    if derivs and (args.renderer or scene.render.renderer) != "raster":
+        raise SceneError(f'derivative AOVs come from the rasterizer only (the renderer is '
+                         f'"{args.renderer or scene.render.renderer}")', "--aov")
     options = dict(shading=args.shading, width=args.width, height=args.height, renderer=args.renderer,
                    samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, denoise=args.denoise,
                    max_memory=args.max_memory, progress=not args.quiet)
@@ -283,7 +291,7 @@ def _render(args):
         save_image(rendered(), output)
         written = [output]
     else:
-        image, aovs = rendered(aovs=True)
+        image, aovs = rendered(aovs=True, **({"derivs": True} if derivs else {}))
         if names == ["all"]:
             names = list(aovs)
         unknown = [n for n in names if n not in aovs]

@@ -100,7 +100,9 @@ def decode(pixels, gamma="linear"):
 
 def aov_picture(values, name):
     """An AOV as a picture: terms as they are, normals as (N + 1) / 2, depth from near (white) to
-    far (black), masks and factors as grey levels."""
+    far (black), masks and factors as grey levels, derivatives (``d_...``) in ``diverging``."""
+    if name.startswith("d_"):
+        return diverging(values.mean(axis=-1) if values.ndim == 3 else values)
     if name == "normal":
         return np.where(np.any(values != 0, axis=-1, keepdims=True), (values + 1) / 2, 0)
     if name == "depth":
@@ -111,6 +113,19 @@ def aov_picture(values, name):
         scaled = np.where(hit, 1 - 0.8 * (values - near) / max(far - near, 1e-12), 0)
         return np.repeat(scaled[..., None], 3, axis=2)
     return values if values.ndim == 3 else np.repeat(values[..., None], 3, axis=2)
+
+
+DIVERGING = np.array([[0.23, 0.30, 0.75], [0.97, 0.97, 0.97], [0.71, 0.02, 0.15]])   # -1, 0, +1
+
+
+def diverging(values):
+    """(H, W) signed values -> (H, W, 3): blue below 0, white at 0, red above, scaled by the
+    largest magnitude (linear between the three colours of DIVERGING; NaN as 0)."""
+    values = np.nan_to_num(np.asarray(values, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+    top = np.abs(values).max() if values.size else 0.0
+    t = values / top if top > 0 else values
+    end = np.where(t[..., None] < 0, DIVERGING[0], DIVERGING[2])
+    return DIVERGING[1] + np.abs(t)[..., None] * (end - DIVERGING[1])
 
 
 def to_pil(image, gamma="linear"):

@@ -14,7 +14,7 @@ from .scene.scene import MAX_DEPTH, MAX_SAMPLES, MAX_SIZE, RENDERERS, SHADING_MO
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
            samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None, max_memory=None,
-           rows=None):
+           rows=None, derivs=False):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -66,6 +66,9 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     band = _rows(rows, height)
     if denoise and rows is not None:
         raise SceneError("the denoiser filters the whole image at once: it has no rows", "denoise")
+    if derivs and not (aovs and renderer == "raster"):
+        raise SceneError("derivative AOVs come with aovs=True, from the rasterizer only"
+                         f' (the renderer is "{renderer}")', "derivs")
     check(scene, renderer, width, height, aovs or denoise, max_memory)
     exact = renderer in TRACERS
     if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
@@ -83,7 +86,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
             if rows is not None:
                 result = _rows_of(result, aovs, *band)
         else:
-            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, band)
+            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, band,
+                                 derivs)
     _report_non_finite(result[0] if aovs else result, band[0])
     return result
 
@@ -127,8 +131,8 @@ def visibility(packed, width, height):
     return rasterize(packed, width, height)
 
 
-def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows):
-    from .model import surface_arrays
+def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows, derivs=False):
+    from .model import deriv_names, surface_arrays
     from .raster import SHADERS, VisibilityBuffer, rasterize, sample_points
 
     if buffer is None:
@@ -144,8 +148,8 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
         from .raster.shadows import visibility_at
 
         vis = visibility_at(packed, *sample_points(buffer, packed, mode, pixels=pixels), quiet=not progress)
-    terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis,
-                                   pixels=pixels)
+    terms, factors, *d = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis,
+                                       pixels=pixels, derivs=derivs)
     shape = (end - first, width)
     if not aovs:
         return Image(terms.reshape(shape + (3,)), settings.gamma)
@@ -156,7 +160,11 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     points, normals, _ = surface_arrays(band.ids.ravel(), band.b1.ravel(), band.b2.ravel(), packed,
                                         smooth=mode != "flat")
     depth = np.where(covered, packed.camera.depth(points), np.inf)
-    return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
+    out = _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
+    if derivs:
+        grid = np.ascontiguousarray(d[0].transpose(1, 0, 2), dtype=np.float32).reshape((-1,) + shape + (3,))
+        out.update(zip(deriv_names(packed.n_lights), grid))
+    return image, out
 
 
 def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, rows):

@@ -11,8 +11,10 @@ They differ only in where the lighting model runs (``model.shade_hits``, once pe
 Each returns ``(terms, factors)``: terms (H*W, T, 3), with T = 1 the float32 image (the
 background where no surface is), with ``split`` the model's T = term_count(J) separate terms
 in float64 (zero there); factors (H*W, J, FACTORS) with ``factors``, else None (see
-``model.shade``). Gouraud and flat interpolate or copy the factors like the terms, in the
-terms' dtype. With ``pixels`` (P,), flat indices row * W + col, each gives those P pixels
+``model.shade``); with ``derivs`` a third, the forward derivatives dI/dp (H*W, D, 3) (zero
+where no surface is; ``model.deriv_names``). Gouraud and flat interpolate or copy the factors
+and derivatives like the terms, in the terms' dtype (the derivative of an interpolated
+intensity is the interpolated derivative). With ``pixels`` (P,), flat indices row * W + col, each gives those P pixels
 only, each exactly as the whole image has it (Gouraud's vertices keep the sides and the
 triangles they take in the whole buffer), evaluating the model only where those pixels need
 it: so a probe reads one pixel, and an edit of one material shades its pixels again.
@@ -29,38 +31,38 @@ from ..model import FACTORS, shade_hits
 real = cython.fused_type(cython.float, cython.double)
 
 
-def phong(buffer, packed, background, split=False, factors=False, vis=None, pixels=None):
+def phong(buffer, packed, background, split=False, factors=False, vis=None, pixels=None, derivs=False):
     """Normals interpolated and renormalized, the model evaluated at every covered pixel.
 
     ``vis`` (H*W or P, K): visibility of each light row per pixel, or None."""
     ids, b1, b2 = _pixel_hits(buffer, pixels)
-    image, terms, fac = shade_hits(ids.reshape(-1), b1.reshape(-1), b2.reshape(-1), packed, True, vis=vis,
-                                   split=split, factors=factors, background=background)
-    return (terms if split else image[:, None]), fac
+    image, terms, fac, *d = shade_hits(ids.reshape(-1), b1.reshape(-1), b2.reshape(-1), packed, True, vis=vis,
+                                       split=split, factors=factors, background=background, derivs=derivs)
+    return ((terms if split else image[:, None]), fac, *d)
 
 
-def gouraud(buffer, packed, background, split=False, factors=False, vis=None, pixels=None):
+def gouraud(buffer, packed, background, split=False, factors=False, vis=None, pixels=None, derivs=False):
     """The model evaluated once at each vertex of the visible triangles with its vertex normal,
     the resulting intensities interpolated (perspective-correct) across each triangle. On a
     two-sided surface a vertex takes its side from the first visible triangle that uses it.
 
     ``vis`` (U, K): visibility per shaded vertex (see ``sample_points``)."""
     index, corner_rows, ids, b1, b2 = _shaded_vertices(buffer, packed, pixels)
-    values, empty, shape = _model_values(ids, b1, b2, True, packed, background, split, factors, vis)
+    values, empty, shape = _model_values(ids, b1, b2, True, packed, background, split, factors, vis, derivs)
     pixel_ids, pixel_b1, pixel_b2 = _pixel_hits(buffer, pixels)
     out = np.empty((pixel_ids.size, values.shape[1]), np.float64 if split else np.float32)
     interpolate_corners(pixel_ids, pixel_b1, pixel_b2, index, corner_rows, values, empty, out)
     return _unflatten(out, shape)
 
 
-def flat(buffer, packed, background, split=False, factors=False, vis=None, pixels=None):
+def flat(buffer, packed, background, split=False, factors=False, vis=None, pixels=None, derivs=False):
     """One intensity per triangle: the model at its centroid with the face normal.
 
     ``vis`` (V, K): visibility per centroid of the visible triangles (see ``sample_points``)."""
     pixel_ids = _pixel_hits(buffer, pixels)[0]
     visible, index = visible_triangles(pixel_ids, len(packed.triangles))
     values, empty, shape = _model_values(*sample_points(buffer, packed, "flat", visible), packed, background, split,
-                                         factors, vis)
+                                         factors, vis, derivs)
     out = np.empty((pixel_ids.size, values.shape[1]), np.float64 if split else np.float32)
     gather_faces(pixel_ids, index, values, empty, out)
     return _unflatten(out, shape)
@@ -108,28 +110,34 @@ def _shaded_vertices(buffer, packed, pixels):
     return index, renumbered[corner_rows], ids[used], b1[used], b2[used]
 
 
-def _model_values(ids, b1, b2, smooth, packed, background, split, factors, vis):
-    """The model at hits, terms and factors side by side in the columns of values (P, C)
-    float64; what an empty pixel holds, (C,): the background in a summed image (zero factors),
-    zeros in separate terms; and the shape for ``_unflatten``."""
-    image, terms, fac = shade_hits(ids, b1, b2, packed, smooth, vis=vis, split=split, factors=factors)
+def _model_values(ids, b1, b2, smooth, packed, background, split, factors, vis, derivs=False):
+    """The model at hits, terms, factors and derivatives side by side in the columns of values
+    (P, C) float64; what an empty pixel holds, (C,): the background in a summed image (zero
+    factors and derivatives), zeros in separate terms; and the shape for ``_unflatten``."""
+    image, terms, fac, *d = shade_hits(ids, b1, b2, packed, smooth, vis=vis, split=split, factors=factors,
+                                       derivs=derivs)
     terms = terms if split else image[:, None]
     count, n_terms = len(ids), terms.shape[1]
     columns = [terms.reshape(count, n_terms * 3)]
     if factors:
         columns.append(fac.reshape(count, packed.n_lights * FACTORS))
+    if derivs:
+        columns.append(d[0].reshape(count, -1))
     values = np.concatenate(columns, axis=1, dtype=np.float64)
     empty = np.zeros(values.shape[1])
     if not split:
         empty[:3] = background
-    return values, empty, (n_terms, packed.n_lights if factors else None)
+    return values, empty, (n_terms, packed.n_lights if factors else None, d[0].shape[1] if derivs else None)
 
 
 def _unflatten(values, shape):
-    n_terms, n_lights = shape
+    n_terms, n_lights, n_derivs = shape
     terms = values[:, :n_terms * 3].reshape(-1, n_terms, 3)
-    fac = values[:, n_terms * 3:].reshape(len(values), n_lights, FACTORS) if n_lights is not None else None
-    return terms, fac
+    end = n_terms * 3 + (n_lights or 0) * FACTORS
+    fac = values[:, n_terms * 3:end].reshape(len(values), n_lights, FACTORS) if n_lights is not None else None
+    if n_derivs is None:
+        return terms, fac
+    return terms, fac, values[:, end:].reshape(len(values), n_derivs, 3)
 
 
 def visible_triangles(ids: cython.int[:, ::1], count: cython.Py_ssize_t):
