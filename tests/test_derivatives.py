@@ -32,12 +32,14 @@ direction = [0.5, -0.8, -0.4]
 cutoff = 40
 exponent = 3
 intensity = 0.6
+attenuation = [1, 0.1, 0]
 [[lights]]
 type = "sphere"
 position = [0, 3, 1]
 radius = 0.5
 samples = 4
 intensity = 0.5
+attenuation = [1, 0, 0.03]
 [materials.a]
 color = [0.9, 0.5, 0.3]
 specular_color = [1, 0.9, 0.8]
@@ -105,10 +107,18 @@ def _nudged(packed, name, h):
     if name in columns:
         materials[:, columns[name]] += h
         return packed._replace(materials=materials)
-    j = int(name.rsplit("_", 1)[1])
-    rows = lights[:, pk.OWNER] == j
-    lights[rows, pk.IL:pk.IL + 3] += h * lights[rows, pk.WEIGHT][:, None]
+    name, j = name.rsplit("_", 1)
+    rows = lights[:, pk.OWNER] == int(j)
+    if name == "IL":
+        lights[rows, pk.IL:pk.IL + 3] += h * lights[rows, pk.WEIGHT][:, None]
+    else:
+        column = {"c1": pk.ATT, "c2": pk.ATT + 1, "c3": pk.ATT + 2, "exponent": pk.SPOT_EXP, "position_x": pk.POS,
+                  "position_y": pk.POS + 1, "position_z": pk.POS + 2}[name]
+        lights[rows, column] += h
     return packed._replace(lights=lights)
+
+
+NOT_SPOTS = {"d_exponent_0", "d_exponent_2"}    # a point and a sphere light: no spot exponent
 
 
 @pytest.mark.parametrize("mode", ["flat", "gouraud", "phong"])
@@ -117,13 +127,13 @@ def test_every_derivative_is_the_central_finite_difference(setup, mode):
     terms, _, d = SHADERS[mode](buffer, packed, np.zeros(3), split=True, derivs=True)
     assert np.allclose(terms.sum(axis=1), _image(packed, buffer, mode), rtol=0, atol=0)
     names = deriv_names(packed.n_lights)
-    assert d.shape == (terms.shape[0], len(names), 3) == (48 * 32, 7 + 3, 3)
+    assert d.shape == (terms.shape[0], len(names), 3) == (48 * 32, 7 + 3 * 8, 3)
     for slot, name in enumerate(names):
         h = 1e-4 if name[2:] == "n" else 1e-6
         key = name[2:]
         fd = (_image(_nudged(packed, key, h), buffer, mode) - _image(_nudged(packed, key, -h), buffer, mode)) / (2 * h)
         scale = np.abs(fd).max()
-        assert scale > 0, name
+        assert (scale == 0) == (name in NOT_SPOTS), name
         assert np.allclose(d[:, slot], fd, rtol=1e-4, atol=1e-7 * scale), name
 
 

@@ -29,6 +29,7 @@ MATERIALS = np.array([pk.material_row(m) for m in (
     shadelab.Material(ka=0.1, kd=0.5, ks=0.9, n=12, specular="blinn"),
     shadelab.Material(ka=0.0, kd=0.0, ks=0.6, n=0),         # 0^0 = 1: the highlight without a power
     shadelab.Material(ka=0.5, kd=0.0, ks=0.0),              # no light term at all
+    shadelab.Material(kd=0.6, ks=0.5, n=8, specular="blinn", normalization="energy"),
 )])
 
 
@@ -66,6 +67,19 @@ def test_shade(split, factors, with_vis):
     args = (points, normals, views, mat_ids, MATERIALS, [0.2, 0.3, 0.4], ROWS, len(LIGHTS), vis, split, factors)
     for compiled, uncompiled in zip(model.shade(*args), pure.model.shade(*args)):
         same(compiled, uncompiled)
+
+
+def test_shade_with_derivatives():
+    rng = np.random.default_rng(3)
+    count = 40
+    points = rng.uniform(-1.5, 1.5, (count, 3))
+    normals, views = random_units(rng, count), random_units(rng, count)
+    mat_ids = rng.integers(0, len(MATERIALS), count)
+    args = (points, normals, views, mat_ids, MATERIALS, [0.2, 0.3, 0.4], ROWS, len(LIGHTS))
+    compiled, uncompiled = model.shade(*args, derivs=True), pure.model.shade(*args, derivs=True)
+    assert np.abs(compiled[2]).max() > 0
+    for a, b in zip(compiled, uncompiled):
+        same(a, b)
 
 
 def packed_scene(camera):

@@ -28,7 +28,8 @@ AOV_HELP = ("comma-separated terms to write beside the image as OUT_NAME.SUFFIX 
             "diffuse, specular, diffuse_J, specular_J, n_dot_l_J, r_dot_v_J, fatt_J, spot_J "
             "(J = light index), normal, depth, coverage, clipped, reflected and transmitted (ray and path "
             "tracers), indirect, variance, albedo and noisy (path tracer; noisy with --denoise), or all; "
-            "and the rasterizer's signed derivatives dI/dp d_ka, d_kd, d_ks, d_n, d_Ia, d_Od, d_Os, d_IL_J "
+            "and the rasterizer's signed derivatives dI/dp d_ka, d_kd, d_ks, d_n, d_Ia, d_Od, d_Os, d_IL_J, "
+            "d_c1_J, d_c2_J, d_c3_J, d_exponent_J, d_position_x_J (_y_J, _z_J) "
             "(pictures in a diverging colour map)")
 SET_HELP = ("KEY=VALUES: a field by its path (materials.NAME.ks, lights[0].intensity, camera.position, "
             "render.shading, ...) and its values: a,b,c, or a:b:k for k evenly spaced values from a to b (vectors "

@@ -6,7 +6,7 @@ ctypedef (vec3, vec3, vec3) surface_t                  # p, N, V
 
 cdef Py_ssize_t KIND, POS, DIR, IL, ATT, COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT
 cdef Py_ssize_t OD, OS, KI, KA, KD, KS, N_EXP, MODEL, NORMALIZATION
-cdef Py_ssize_t D_KA, D_KD, D_KS, D_N, D_IA, D_OD, D_OS
+cdef Py_ssize_t D_KA, D_KD, D_KS, D_N, D_IA, D_OD, D_OS, LIGHT_DERIVS
 cdef int DIRECTIONAL, SPOT
 cdef Py_ssize_t INTRINSIC_SLOT, AMBIENT_SLOT
 cdef double INF, PI

@@ -65,11 +65,14 @@ INF, PI = math.inf, math.pi
 INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
 
 # Forward derivatives dI/dp (``shade(..., derivs=True)``), RGB each: of the material's ka, kd,
-# ks, n, of Ia, Od and Os channel by channel (dI_c / dIa_c), then per scene light j of its IL
-# channel by channel (slot ``deriv_slot(j)``, named IL_j).
+# ks, n, of Ia, Od and Os channel by channel (dI_c / dIa_c), then from slot ``deriv_slot(j)``
+# those of scene light j: its IL channel by channel, c1, c2, c3, the spot exponent and the
+# position's x, y, z (named IL_j, c1_j, ..., position_x_j). A derivative is that of the model
+# where it is smooth: 0 across a gate (N.L = 0, R.V = 0, the spot's edge, fatt's clamp at 1).
 DERIV_NAMES = ("ka", "kd", "ks", "n", "Ia", "Od", "Os")
 D_KA, D_KD, D_KS, D_N, D_IA, D_OD, D_OS = range(7)
-DERIV_LIGHT_NAMES = ("IL",)
+DERIV_LIGHT_NAMES = ("IL", "c1", "c2", "c3", "exponent", "position_x", "position_y", "position_z")
+LIGHT_DERIVS = len(DERIV_LIGHT_NAMES)
 
 
 @cython.ccall
@@ -84,8 +87,8 @@ def diffuse_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
 @cython.exceptval(check=False)
 @cython.nogil
 def deriv_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
-    """The derivative slot of dI/dIL of scene light j."""
-    return D_OS + 1 + j
+    """The first derivative slot of scene light j: dI/dIL, then c1, c2, c3, p, P (DERIV_LIGHT_NAMES)."""
+    return D_OS + 1 + LIGHT_DERIVS * j
 
 
 def deriv_count(n_lights):
@@ -94,8 +97,9 @@ def deriv_count(n_lights):
 
 
 def deriv_names(n_lights):
-    """The AOV name of each derivative slot: d_ka, ..., d_Os, then d_IL_0, d_IL_1, ..."""
-    return [f"d_{name}" for name in DERIV_NAMES] + [f"d_IL_{j}" for j in range(n_lights)]
+    """The AOV name of each derivative slot: d_ka, ..., d_Os, then d_IL_0, d_c1_0, ..., d_IL_1, ..."""
+    return [f"d_{name}" for name in DERIV_NAMES] + [f"d_{name}_{j}" for j in range(n_lights)
+                                                      for name in DERIV_LIGHT_NAMES]
 
 
 def term_count(n_lights):
@@ -189,6 +193,25 @@ def _albedo_many(materials: cython.double[:, ::1], ids: cython.longlong[::1], ou
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
+def attenuation_denominator(lights: cython.double[:, ::1], i: cython.Py_ssize_t, d: cython.double) -> cython.double:
+    """c1 + c2 d + c3 d^2 of light row i at distance d (lecture 9.2: fatt = min(1, 1 / that))."""
+    return lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def spot_cosine(lights: cython.double[:, ::1], i: cython.Py_ssize_t, L: vec3) -> cython.double:
+    """Warn's spot: -L.D, the cosine of the angle between the spot axis D of row i and the ray
+    towards the point (L towards the light)."""
+    return -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
 def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> incident_t:
     """What light row i of ``lights`` (K, LIGHT_COLUMNS) sends to point p (world space):
     (L, d, fatt, spot), L a unit vec3. (Tables and indices, not row views, in every compiled
@@ -205,13 +228,12 @@ def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> in
     inverse: cython.double = 1.0 / d          # one division, three products
     L: vec3 = (lx * inverse, ly * inverse, lz * inverse)
     # lecture 9.2: fatt = min(1, 1 / (c1 + c2 d + c3 d^2))
-    denominator: cython.double = lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
+    denominator: cython.double = attenuation_denominator(lights, i, d)
     fatt: cython.double = 1.0 if denominator <= 1.0 else 1.0 / denominator
     spot: cython.double = 1.0
     cos_angle: cython.double
     if kind == SPOT:
-        # Warn's spot: cos of the angle between the spot axis D and the ray towards p, -L.D
-        cos_angle = -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
+        cos_angle = spot_cosine(lights, i, L)
         if cos_angle >= lights[i, COS_CUTOFF] and cos_angle > 0.0:
             spot = power(cos_angle, lights[i, SPOT_EXP])
         else:
@@ -258,6 +280,75 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
     if two_sided and face_normals[t, 0] * V[0] + face_normals[t, 1] * V[1] + face_normals[t, 2] * V[2] < 0.0:
         nx, ny, nz = -nx, -ny, -nz
     return p, (nx, ny, nz), V
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.nogil
+def light_derivs(N: vec3, V: vec3, L: vec3, d: cython.double, lights: cython.double[:, ::1], i: cython.Py_ssize_t,
+                 materials: cython.double[:, ::1], m: cython.Py_ssize_t, kd_scaled: cython.double,
+                 ks_scaled: cython.double, n: cython.double, blinn: cython.bint, n_dot_l: cython.double,
+                 x: cython.double, highlight: cython.double, derivs: cython.double[:, :, ::1], k: cython.Py_ssize_t,
+                 slot: cython.Py_ssize_t) -> cython.void:
+    """Adds to derivs[k, slot + 1 ...] the derivatives of point k's I by light row i's c1, c2,
+    c3, spot exponent p and position P, where the light (L, d) falls at N.L = n_dot_l > 0 and
+    the highlight's cosine is x (R.V or N.H, highlight = x^n). kd_scaled and ks_scaled: the
+    (normalized) kd and ks times vis fatt spot. With I_c = vis fatt spot IL_c A_c:
+
+        dI/dc_k = -I d^(k-1) / den (den = c1 + c2 d + c3 d^2 > 1, else 0), dI/dp = I ln(-L.D),
+        dI/dP = I grad ln(fatt spot) + vis fatt spot IL (kd Od grad(N.L) + ks Os n x^(n-1) grad x)
+
+    with grad L = (1 - L L^T) / d, grad d = L. (Not inlined: it would make ``shade_point``
+    too large for the compiler to inline it where no derivative is asked for.)"""
+    c: cython.Py_ssize_t
+    contribution: cython.double
+    diffuse: cython.double
+    specular: cython.double
+    den: cython.double = attenuation_denominator(lights, i, d)
+    g: cython.double = -1.0 / den if den > 1.0 else 0.0
+    q: cython.double = g * (lights[i, ATT + 1] + 2.0 * lights[i, ATT + 2] * d)      # d ln fatt / dd
+    grad_log: vec3 = (q * L[0], q * L[1], q * L[2])                                  # grad ln(fatt spot)
+    grad_ndl: vec3 = ((N[0] - n_dot_l * L[0]) / d, (N[1] - n_dot_l * L[1]) / d, (N[2] - n_dot_l * L[2]) / d)
+    log_spot: cython.double = 0.0
+    cos_angle: cython.double
+    along: cython.double
+    w: cython.double
+    length: cython.double
+    u: vec3
+    x_power: cython.double = 0.0
+    if x > 0.0 and n != 0.0:
+        x_power = n * highlight / x            # n x^(n-1)
+    if lights[i, KIND] == SPOT:
+        cos_angle = spot_cosine(lights, i, L)
+        log_spot = log(cos_angle)
+        along = lights[i, DIR] * L[0] + lights[i, DIR + 1] * L[1] + lights[i, DIR + 2] * L[2]
+        w = lights[i, SPOT_EXP] / (cos_angle * d)     # grad ln (-L.D)^p = -p (D - (D.L) L) / (d (-L.D))
+        grad_log = (grad_log[0] - w * (lights[i, DIR] - along * L[0]),
+                    grad_log[1] - w * (lights[i, DIR + 1] - along * L[1]),
+                    grad_log[2] - w * (lights[i, DIR + 2] - along * L[2]))
+    if blinn:
+        u = (L[0] + V[0], L[1] + V[1], L[2] + V[2])
+        length = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        if length > 0.0:       # grad over L of N.H: (N - x H) / |L + V|
+            u = ((N[0] - x * u[0] / length) / length, (N[1] - x * u[1] / length) / length,
+                 (N[2] - x * u[2] / length) / length)
+    else:
+        w = 2.0 * (N[0] * V[0] + N[1] * V[1] + N[2] * V[2])     # grad over L of R.V = 2 (N.L)(N.V) - L.V
+        u = (w * N[0] - V[0], w * N[1] - V[1], w * N[2] - V[2])
+    along = u[0] * L[0] + u[1] * L[1] + u[2] * L[2]
+    u = ((u[0] - along * L[0]) / d, (u[1] - along * L[1]) / d, (u[2] - along * L[2]) / d)     # grad x over P
+    for c in range(3):
+        contribution = lights[i, IL + c] * (kd_scaled * n_dot_l * materials[m, OD + c]
+                                            + ks_scaled * highlight * materials[m, OS + c])
+        derivs[k, slot + 1, c] += contribution * g
+        derivs[k, slot + 2, c] += contribution * g * d
+        derivs[k, slot + 3, c] += contribution * g * d * d
+        derivs[k, slot + 4, c] += contribution * log_spot
+        diffuse = lights[i, IL + c] * kd_scaled * materials[m, OD + c]
+        specular = lights[i, IL + c] * ks_scaled * x_power * materials[m, OS + c]
+        derivs[k, slot + 5, c] += contribution * grad_log[0] + diffuse * grad_ndl[0] + specular * u[0]
+        derivs[k, slot + 6, c] += contribution * grad_log[1] + diffuse * grad_ndl[1] + specular * u[1]
+        derivs[k, slot + 7, c] += contribution * grad_log[2] + diffuse * grad_ndl[2] + specular * u[2]
 
 
 @cython.cfunc
@@ -383,14 +474,18 @@ def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::
             if differentiate:
                 # d/dn of ks norm(n) x^n = ks (norm'(n) + norm(n) ln x) x^n
                 dn = scale * ks * (ks_norm_dn + ks_norm * log(cosine)) * highlight if cosine > 0.0 else 0.0
+                slot = deriv_slot(j)
                 for c in range(3):
                     derivs[k, D_KD, c] += scale * kd_norm * n_dot_l * lights[i, IL + c] * materials[m, OD + c]
                     derivs[k, D_KS, c] += scale * ks_norm * highlight * lights[i, IL + c] * materials[m, OS + c]
                     derivs[k, D_N, c] += dn * lights[i, IL + c] * materials[m, OS + c]
                     derivs[k, D_OD, c] += diffuse * lights[i, IL + c]
                     derivs[k, D_OS, c] += specular * lights[i, IL + c]
-                    derivs[k, deriv_slot(j), c] += (diffuse * materials[m, OD + c] + specular * materials[m, OS + c]) \
+                    derivs[k, slot, c] += (diffuse * materials[m, OD + c] + specular * materials[m, OS + c]) \
                         * lights[i, WEIGHT]
+                if lights[i, KIND] != DIRECTIONAL:
+                    light_derivs(N, V, L, light[1], lights, i, materials, m, kd * kd_norm * scale,
+                                 ks * ks_norm * scale, n, blinn, n_dot_l, cosine, highlight, derivs, k, slot)
             r += lights[i, IL] * (diffuse * materials[m, OD] + specular * materials[m, OS])
             g += lights[i, IL + 1] * (diffuse * materials[m, OD + 1] + specular * materials[m, OS + 1])
             b += lights[i, IL + 2] * (diffuse * materials[m, OD + 2] + specular * materials[m, OS + 2])

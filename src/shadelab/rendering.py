@@ -36,6 +36,13 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     seconds its form factors took (0 when kept from an earlier render), its shots and whether
     it converged.
 
+    With ``aovs`` and ``derivs`` (the rasterizer's, in every shading mode) the dict also holds
+    the forward derivatives of the image, signed (H, W, 3) float32, computed with it by the
+    model: ``d_ka``, ``d_kd``, ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``,
+    ``d_Os`` channel by channel (dI_c / dIa_c), and for light j ``d_IL_j`` (channel by channel),
+    ``d_c1_j``, ``d_c2_j``, ``d_c3_j``, ``d_exponent_j`` (the spot's) and ``d_position_x_j``,
+    ``_y_j``, ``_z_j``; each 0 across a gate of the model (``model.DERIV_NAMES``).
+
     ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth``, ``shadows``
     and ``denoise`` override the scene's render settings, checked as the scene's keys are;
     ``packed`` reuses the arrays of an earlier ``pack(scene)`` (a packing for the ray tracer
@@ -134,6 +141,7 @@ def visibility(packed, width, height):
 def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows, derivs=False):
     from .model import deriv_names, surface_arrays
     from .raster import SHADERS, VisibilityBuffer, rasterize, sample_points
+    from .raster.modes import planes
 
     if buffer is None:
         buffer = rasterize(packed, width, height)
@@ -162,8 +170,7 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     depth = np.where(covered, packed.camera.depth(points), np.inf)
     out = _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
     if derivs:
-        grid = np.ascontiguousarray(d[0].transpose(1, 0, 2), dtype=np.float32).reshape((-1,) + shape + (3,))
-        out.update(zip(deriv_names(packed.n_lights), grid))
+        out.update(zip(deriv_names(packed.n_lights), planes(d[0]).reshape((-1,) + shape + (3,))))
     return image, out
 
 

@@ -237,6 +237,21 @@ def interpolate_corners(ids: cython.int[:, ::1], b1: cython.double[:, ::1], b2: 
                 out[k, c] = w0 * values[r0, c] + w1 * values[r1, c] + w2 * values[r2, c]
 
 
+def planes(values: cython.double[:, :, :]):
+    """(P, D, 3) float64, any strides -> (D, P, 3) float32: each of the D slots (derivatives)
+    a contiguous image, copied in parallel (NumPy's transposing copy takes several times longer)."""
+    out = np.empty((values.shape[1], values.shape[0], 3), np.float32)
+    planar: cython.float[:, :, ::1] = out
+    k: cython.Py_ssize_t
+    s: cython.Py_ssize_t
+    c: cython.Py_ssize_t
+    for k in prange(values.shape[0], nogil=True):
+        for s in range(values.shape[1]):
+            for c in range(3):
+                planar[s, k, c] = cython.cast(cython.float, values[k, s, c])
+    return out
+
+
 def gather_faces(ids: cython.int[:, ::1], face_index: cython.int[::1], face_values: cython.double[:, ::1],
                  empty: cython.double[::1], out: real[:, ::1]):
     """Flat: out[pixel] = face_values[face_index[triangle at that pixel]], face_values (V, C);
