@@ -201,3 +201,25 @@ def test_derivative_aovs_from_the_ray_tracer_exit_2(tmp_path, capsys):
     assert capsys.readouterr().err == ('shadelab: --aov: derivative AOVs come from the rasterizer only '
                                        '(the renderer is "raytrace")\n')
     assert not (tmp_path / "out.png").exists()
+
+
+def test_derivatives_asked_for_by_name_are_those_of_the_whole_set_alone(setup):
+    _, packed, buffer = setup
+    _, _, every = SHADERS["gouraud"](buffer, packed, np.zeros(3), split=True, derivs=True)
+    wanted = ["d_position_y_1", "d_ks", "d_c2_0"]
+    _, _, some = SHADERS["gouraud"](buffer, packed, np.zeros(3), split=True, derivs=wanted)
+    names = deriv_names(packed.n_lights)
+    assert some.shape == (every.shape[0], 3, 3)
+    assert np.array_equal(some, every[:, [names.index(n) for n in wanted]])
+    with pytest.raises(ValueError) as error:
+        SHADERS["phong"](buffer, packed, np.zeros(3), derivs=["d_shine"])
+    assert str(error.value) == f"derivs: no derivative 'd_shine' (known: {', '.join(names)})"
+
+
+def test_an_unknown_derivative_exits_2_naming_those_the_scene_has(tmp_path, capsys):
+    path = tmp_path / "scene.toml"
+    path.write_text(SCENE)
+    status = main(["render", str(path), "-o", str(tmp_path / "out.png"), "--aov", "d_ks,d_IL_5"])
+    assert status == 2
+    assert capsys.readouterr().err == ("shadelab: --aov: unknown derivative 'd_IL_5' (this scene has: "
+                                       f"{', '.join(deriv_names(3))})\n")

@@ -131,7 +131,8 @@ def test_furnace_of_the_lecture_phong_along_n_is_ks_2pi_over_n_plus_1():
 # --- the material field normalization, through the file, the packing and the model --------------
 
 @pytest.mark.parametrize("value, message", [
-    ('"physical"', 'scene.toml: materials.m.normalization: expected one of "none" | "energy", got the string "physical"'),
+    ('"physical"',
+     'scene.toml: materials.m.normalization: expected one of "none" | "energy", got the string "physical"'),
     ("1", 'scene.toml: materials.m.normalization: expected one of "none" | "energy", got 1'),
     ("true", 'scene.toml: materials.m.normalization: expected one of "none" | "energy", got the boolean true'),
 ])

@@ -237,6 +237,7 @@ def _render(args):
     _tune_process()
     from .budget import out_of_memory
     from .image import check_output, save_aov, save_image
+    from .model import deriv_names
     from .rendering import render
     from .scene.fields import integer
     from .scene.file import load_scene
@@ -263,7 +264,11 @@ def _render(args):
         if not re.fullmatch(r"\w+", name):
             raise SceneError(f"unknown term {quoted(name)} (a term is a word such as diffuse or fatt_0)", "--aov")
         check_output(_beside(output, name))
-    derivs = any(name.startswith("d_") for name in names)
+    derivs = [name for name in names if name.startswith("d_")]
+    known = deriv_names(len(scene.lights))
+    for name in derivs:
+        if name not in known:
+            raise SceneError(f"unknown derivative {name!r} (this scene has: {', '.join(known)})", "--aov")
     if derivs and args.tiles is not None:
         raise SceneError("derivative AOVs are not rendered in --tiles", "--aov")
     if derivs and (args.renderer or scene.render.renderer) != "raster":
@@ -292,7 +297,7 @@ def _render(args):
         save_image(rendered(), output)
         written = [output]
     else:
-        image, aovs = rendered(aovs=True, **({"derivs": True} if derivs else {}))
+        image, aovs = rendered(aovs=True, **({"derivs": derivs} if derivs else {}))
         if names == ["all"]:
             names = list(aovs)
         unknown = [n for n in names if n not in aovs]

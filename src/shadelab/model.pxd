@@ -25,4 +25,5 @@ cdef vec3 shade_point(vec3 p, vec3 N, vec3 V, double[:, ::1] materials, Py_ssize
                       double[:, :, ::1] factors) noexcept nogil
 cdef vec3 shade_point_derivs(vec3 p, vec3 N, vec3 V, double[:, ::1] materials, Py_ssize_t m, double[::1] Ia,
                              double[:, ::1] lights, double[:, ::1] vis, Py_ssize_t k, double[:, :, ::1] terms,
-                             double[:, :, ::1] factors, double[:, :, ::1] derivs, bint differentiate) noexcept nogil
+                             double[:, :, ::1] factors, double[:, :, ::1] derivs, double[::1] rows,
+                             bint differentiate) noexcept nogil

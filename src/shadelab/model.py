@@ -284,13 +284,25 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
 
 @cython.cfunc
 @cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def add_deriv(derivs: cython.double[:, :, ::1], rows: cython.double[::1], k: cython.Py_ssize_t,
+              s: cython.Py_ssize_t, c: cython.Py_ssize_t, value: cython.double) -> cython.void:
+    """derivs[k, rows[s], c] += value, where derivative slot s is asked for (rows[s] >= 0)."""
+    r: cython.Py_ssize_t = cython.cast(cython.Py_ssize_t, rows[s])
+    if r >= 0:
+        derivs[k, r, c] += value
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
 @cython.nogil
 def light_derivs(N: vec3, V: vec3, L: vec3, d: cython.double, lights: cython.double[:, ::1], i: cython.Py_ssize_t,
                  materials: cython.double[:, ::1], m: cython.Py_ssize_t, kd_scaled: cython.double,
                  ks_scaled: cython.double, n: cython.double, blinn: cython.bint, n_dot_l: cython.double,
-                 x: cython.double, highlight: cython.double, derivs: cython.double[:, :, ::1], k: cython.Py_ssize_t,
-                 slot: cython.Py_ssize_t) -> cython.void:
-    """Adds to derivs[k, slot + 1 ...] the derivatives of point k's I by light row i's c1, c2,
+                 x: cython.double, highlight: cython.double, derivs: cython.double[:, :, ::1],
+                 rows: cython.double[::1], k: cython.Py_ssize_t, slot: cython.Py_ssize_t) -> cython.void:
+    """Adds to derivs (see ``add_deriv``) at slots slot + 1 ... the derivatives of point k's I by light row i's c1, c2,
     c3, spot exponent p and position P, where the light (L, d) falls at N.L = n_dot_l > 0 and
     the highlight's cosine is x (R.V or N.H, highlight = x^n). kd_scaled and ks_scaled: the
     (normalized) kd and ks times vis fatt spot. With I_c = vis fatt spot IL_c A_c:
@@ -340,15 +352,15 @@ def light_derivs(N: vec3, V: vec3, L: vec3, d: cython.double, lights: cython.dou
     for c in range(3):
         contribution = lights[i, IL + c] * (kd_scaled * n_dot_l * materials[m, OD + c]
                                             + ks_scaled * highlight * materials[m, OS + c])
-        derivs[k, slot + 1, c] += contribution * g
-        derivs[k, slot + 2, c] += contribution * g * d
-        derivs[k, slot + 3, c] += contribution * g * d * d
-        derivs[k, slot + 4, c] += contribution * log_spot
+        add_deriv(derivs, rows, k, slot + 1, c, contribution * g)
+        add_deriv(derivs, rows, k, slot + 2, c, contribution * g * d)
+        add_deriv(derivs, rows, k, slot + 3, c, contribution * g * d * d)
+        add_deriv(derivs, rows, k, slot + 4, c, contribution * log_spot)
         diffuse = lights[i, IL + c] * kd_scaled * materials[m, OD + c]
         specular = lights[i, IL + c] * ks_scaled * x_power * materials[m, OS + c]
-        derivs[k, slot + 5, c] += contribution * grad_log[0] + diffuse * grad_ndl[0] + specular * u[0]
-        derivs[k, slot + 6, c] += contribution * grad_log[1] + diffuse * grad_ndl[1] + specular * u[1]
-        derivs[k, slot + 7, c] += contribution * grad_log[2] + diffuse * grad_ndl[2] + specular * u[2]
+        add_deriv(derivs, rows, k, slot + 5, c, contribution * grad_log[0] + diffuse * grad_ndl[0] + specular * u[0])
+        add_deriv(derivs, rows, k, slot + 6, c, contribution * grad_log[1] + diffuse * grad_ndl[1] + specular * u[1])
+        add_deriv(derivs, rows, k, slot + 7, c, contribution * grad_log[2] + diffuse * grad_ndl[2] + specular * u[2])
 
 
 @cython.cfunc
@@ -359,7 +371,7 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
                 Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
                 k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]) -> vec3:
     """The model's intensity I (RGB) at point k: ``shade_point_derivs`` without derivatives."""
-    return shade_point_derivs(p, N, V, materials, m, Ia, lights, vis, k, terms, factors, terms, False)
+    return shade_point_derivs(p, N, V, materials, m, Ia, lights, vis, k, terms, factors, terms, Ia, False)
 
 
 @cython.cfunc
@@ -369,7 +381,8 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
 def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: cython.Py_ssize_t,
                        Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
                        k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
-                       derivs: cython.double[:, :, ::1], differentiate: cython.bint) -> vec3:
+                       derivs: cython.double[:, :, ::1], rows: cython.double[::1],
+                       differentiate: cython.bint) -> vec3:
     """The model's intensity I (RGB) at point k and, with ``differentiate``, its derivatives.
 
     p, N, V : vec3, world space; N and V unit, N outward, V towards the eye. materials :
@@ -377,8 +390,9 @@ def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::
     (P, K) visibility of each row at each point, or (0, K) for all 1. terms : (P, T, 3),
     T = term_count(J), receiving each term at point k, or empty; factors : (P, J, FACTORS) or
     empty, receiving per scene light the weighted max(N.L, 0), max(R.V, 0), fatt and spot.
-    derivs : (P, deriv_count(J), 3), read only with ``differentiate``: receives dI/dp for each p of
-    ``DERIV_NAMES`` (see ``deriv_slot``).
+    derivs : (P, S, 3) and rows : (deriv_count(J),), read only with ``differentiate``: derivs
+    receives dI/dp in row rows[s] for each derivative slot s (see ``deriv_slot``) with
+    rows[s] >= 0; the others are not computed.
     """
     split: cython.bint = terms.shape[0] > 0
     record: cython.bint = factors.shape[0] > 0
@@ -424,9 +438,9 @@ def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::
             terms[k, INTRINSIC_SLOT, c] += ki * materials[m, OD + c]
             terms[k, AMBIENT_SLOT, c] += Ia[c] * ka * materials[m, OD + c]
         if differentiate:
-            derivs[k, D_KA, c] += Ia[c] * materials[m, OD + c]
-            derivs[k, D_IA, c] += ka * materials[m, OD + c]
-            derivs[k, D_OD, c] += ki + Ia[c] * ka
+            add_deriv(derivs, rows, k, D_KA, c, Ia[c] * materials[m, OD + c])
+            add_deriv(derivs, rows, k, D_IA, c, ka * materials[m, OD + c])
+            add_deriv(derivs, rows, k, D_OD, c, ki + Ia[c] * ka)
     if kd != 0.0 or ks != 0.0 or record or differentiate:
         for i in range(lights.shape[0]):
             light = incident(lights, i, p)
@@ -476,16 +490,18 @@ def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::
                 dn = scale * ks * (ks_norm_dn + ks_norm * log(cosine)) * highlight if cosine > 0.0 else 0.0
                 slot = deriv_slot(j)
                 for c in range(3):
-                    derivs[k, D_KD, c] += scale * kd_norm * n_dot_l * lights[i, IL + c] * materials[m, OD + c]
-                    derivs[k, D_KS, c] += scale * ks_norm * highlight * lights[i, IL + c] * materials[m, OS + c]
-                    derivs[k, D_N, c] += dn * lights[i, IL + c] * materials[m, OS + c]
-                    derivs[k, D_OD, c] += diffuse * lights[i, IL + c]
-                    derivs[k, D_OS, c] += specular * lights[i, IL + c]
-                    derivs[k, slot, c] += (diffuse * materials[m, OD + c] + specular * materials[m, OS + c]) \
-                        * lights[i, WEIGHT]
+                    add_deriv(derivs, rows, k, D_KD, c,
+                              scale * kd_norm * n_dot_l * lights[i, IL + c] * materials[m, OD + c])
+                    add_deriv(derivs, rows, k, D_KS, c,
+                              scale * ks_norm * highlight * lights[i, IL + c] * materials[m, OS + c])
+                    add_deriv(derivs, rows, k, D_N, c, dn * lights[i, IL + c] * materials[m, OS + c])
+                    add_deriv(derivs, rows, k, D_OD, c, diffuse * lights[i, IL + c])
+                    add_deriv(derivs, rows, k, D_OS, c, specular * lights[i, IL + c])
+                    add_deriv(derivs, rows, k, slot, c, (diffuse * materials[m, OD + c]
+                                                         + specular * materials[m, OS + c]) * lights[i, WEIGHT])
                 if lights[i, KIND] != DIRECTIONAL:
                     light_derivs(N, V, L, light[1], lights, i, materials, m, kd * kd_norm * scale,
-                                 ks * ks_norm * scale, n, blinn, n_dot_l, cosine, highlight, derivs, k, slot)
+                                 ks * ks_norm * scale, n, blinn, n_dot_l, cosine, highlight, derivs, rows, k, slot)
             r += lights[i, IL] * (diffuse * materials[m, OD] + specular * materials[m, OS])
             g += lights[i, IL + 1] * (diffuse * materials[m, OD + 1] + specular * materials[m, OS + 1])
             b += lights[i, IL + 2] * (diffuse * materials[m, OD + 2] + specular * materials[m, OS + 2])
@@ -496,14 +512,15 @@ def _shade_points(points: cython.double[:, ::1], normals: cython.double[:, ::1],
                   mat_ids: cython.longlong[::1], materials: cython.double[:, ::1], Ia: cython.double[::1],
                   lights: cython.double[:, ::1], vis: cython.double[:, ::1], image: cython.double[:, ::1],
                   terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
-                  derivs: cython.double[:, :, ::1]):
+                  derivs: cython.double[:, :, ::1], rows: cython.double[::1]):
     k: cython.Py_ssize_t
     I: vec3
     differentiate: cython.bint = derivs.shape[0] > 0
     for k in prange(points.shape[0], nogil=True):
         I = shade_point_derivs((points[k, 0], points[k, 1], points[k, 2]),
                                (normals[k, 0], normals[k, 1], normals[k, 2]), (views[k, 0], views[k, 1], views[k, 2]),
-                               materials, mat_ids[k], Ia, lights, vis, k, terms, factors, derivs, differentiate)
+                               materials, mat_ids[k], Ia, lights, vis, k, terms, factors, derivs, rows,
+                               differentiate)
         image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
 
 
@@ -513,7 +530,8 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
                 materials: cython.double[:, ::1], Ia: cython.double[::1], lights: cython.double[:, ::1],
                 eye: cython.double[::1], forward: cython.double[::1], ortho: cython.bint,
                 vis: cython.double[:, ::1], background: cython.double[::1], image: cython.float[:, ::1],
-                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1], derivs: cython.double[:, :, ::1]):
+                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1], derivs: cython.double[:, :, ::1],
+                rows: cython.double[::1]):
     k: cython.Py_ssize_t
     t: cython.Py_ssize_t
     where: surface_t
@@ -527,7 +545,7 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
         where = surface_point(t, b1[k], b2[k], smooth, triangles, vertex_normals, face_normals, two_sided[t],
                               (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]), ortho)
         I = shade_point_derivs(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
-                               factors, derivs, differentiate)
+                               factors, derivs, rows, differentiate)
         image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
 
 
@@ -543,6 +561,19 @@ def _outputs(count, n_lights, split, factors):
     return terms, np.zeros((count if factors else 0, n_lights, FACTORS))
 
 
+def _derivative_outputs(count, n_lights, derivs):
+    """(derivs (P, S, 3) zeros, or (0, 1, 3) for none; rows (deriv_count(n_lights),)), see
+    ``shade_point_derivs``; an unknown name is a ValueError naming the known ones."""
+    names = deriv_names(n_lights)
+    wanted = names if derivs is True else list(derivs or ())
+    rows = np.full(len(names), -1.0)
+    for r, name in enumerate(wanted):
+        if name not in names:
+            raise ValueError(f"derivs: no derivative {name!r} (known: {', '.join(names)})")
+        rows[names.index(name)] = r
+    return np.zeros((count if wanted else 0, max(len(wanted), 1), 3)), rows
+
+
 def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None, split=False, factors=False,
           derivs=False):
     """The model at P points.
@@ -552,18 +583,19 @@ def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=
     lights : (K, LIGHT_COLUMNS) rows of ``n_lights`` scene lights; vis : (P, K) or None.
     Returns terms (P, T, 3) float64 (T = 1, the sum, or term_count(n_lights) with ``split``)
     and, with ``factors``, (P, n_lights, FACTORS) per-light N.L, R.V, fatt and spot (else None);
-    with ``derivs`` a third array, (P, deriv_count(n_lights), 3) the derivatives dI/dp named by
-    ``deriv_names``.
+    with ``derivs`` a third array, (P, S, 3) the derivatives dI/dp: all S = deriv_count(n_lights)
+    of them, named by ``deriv_names``, for True, else those named in the sequence ``derivs``
+    (``d_ks``, ...), in its order, the others not computed.
     """
     count = len(points)
     lights, vis = _lights_and_vis(lights, vis, count)
     terms, fac = _outputs(count, n_lights, split, factors)
-    d = np.zeros((count if derivs else 0, deriv_count(n_lights), 3))
+    d, rows = _derivative_outputs(count, n_lights, derivs)
     image = np.empty((count, 3))
     _shade_points(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
                   np.ascontiguousarray(views, dtype=np.float64), np.ascontiguousarray(mat_ids, dtype=np.int64),
                   np.ascontiguousarray(materials, dtype=np.float64), np.ascontiguousarray(Ia, dtype=np.float64),
-                  lights, vis, image, terms, fac, d)
+                  lights, vis, image, terms, fac, d, rows)
     result = (terms if split else image[:, None]), (fac if factors else None)
     return result + (d,) if derivs else result
 
@@ -581,7 +613,7 @@ def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=Fa
     count = len(ids)
     lights, vis = _lights_and_vis(packed.lights if lights is None else lights, vis, count)
     terms, fac = _outputs(count, packed.n_lights, split, factors)
-    d = np.zeros((count if derivs else 0, deriv_count(packed.n_lights), 3))
+    d, rows = _derivative_outputs(count, packed.n_lights, derivs)
     image = np.empty((count, 3), np.float32)
     camera = packed.camera
     _shade_hits(np.ascontiguousarray(ids, dtype=np.int32).reshape(-1),
@@ -590,7 +622,7 @@ def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=Fa
                 packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8), packed.material_ids,
                 packed.materials, np.asarray(packed.ambient, dtype=np.float64), lights,
                 np.asarray(camera.position, dtype=np.float64), camera.basis()[2], camera.orthographic, vis,
-                np.asarray(background, dtype=np.float64), image, terms, fac, d)
+                np.asarray(background, dtype=np.float64), image, terms, fac, d, rows)
     result = image, (terms if split else None), (fac if factors else None)
     return result + (d,) if derivs else result
 

@@ -37,8 +37,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     it converged.
 
     With ``aovs`` and ``derivs`` (the rasterizer's, in every shading mode) the dict also holds
-    the forward derivatives of the image, signed (H, W, 3) float32, computed with it by the
-    model: ``d_ka``, ``d_kd``, ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``,
+    forward derivatives of the image, signed (H, W, 3) float32, computed with it by the model:
+    all of them for True, else those named in the sequence ``derivs``: ``d_ka``, ``d_kd``, ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``,
     ``d_Os`` channel by channel (dI_c / dIa_c), and for light j ``d_IL_j`` (channel by channel),
     ``d_c1_j``, ``d_c2_j``, ``d_c3_j``, ``d_exponent_j`` (the spot's) and ``d_position_x_j``,
     ``_y_j``, ``_z_j``; each 0 across a gate of the model (``model.DERIV_NAMES``).
@@ -170,7 +170,8 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     depth = np.where(covered, packed.camera.depth(points), np.inf)
     out = _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
     if derivs:
-        out.update(zip(deriv_names(packed.n_lights), planes(d[0]).reshape((-1,) + shape + (3,))))
+        names = deriv_names(packed.n_lights) if derivs is True else derivs
+        out.update(zip(names, planes(d[0]).reshape((-1,) + shape + (3,))))
     return image, out
 
 
