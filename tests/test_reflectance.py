@@ -231,3 +231,22 @@ def test_the_albedo_picture_shows_each_model_and_its_specular_part():
     picture = rf.albedo_image(Material(kd=0.4, ks=0.8, n=10), ("phong", "phong_energy", "threejs"))
     for colour in COLOURS[:3]:
         assert (np.abs(picture * 255 - colour).max(axis=2) < 20).sum() > 200
+
+
+def test_the_lobe_mesh_lies_at_the_reflected_intensity_in_each_direction():
+    m = Material(kd=0.4, ks=0.8, n=10)
+    vertices, faces = rf.lobe_mesh(m, math.radians(40), "blinn", resolution=12)
+    directions = vertices / np.linalg.norm(vertices, axis=1, keepdims=True)
+    expected = rf.reflection(m, rf.in_plane([math.radians(40)])[0], directions, "blinn").intensity.mean(axis=1)
+    assert np.allclose(np.linalg.norm(vertices, axis=1), expected, rtol=1e-12)
+    assert len(vertices) == 1 + 12 * 48 and faces.min() == 0 and faces.max() == len(vertices) - 1
+    # counter-clockwise seen from outside: each face's normal points away from the origin
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    assert np.all(np.einsum("ij,ij->i", np.cross(b - a, c - a), a + b + c) > 0)
+
+
+def test_the_lobe_image_is_rendered_by_shadelab():
+    image = rf.lobe_image(Material(kd=0.4, ks=0.8, n=10), math.radians(45), size=(64, 48), resolution=12)
+    assert image.shape == (48, 64, 3)
+    background = np.all(np.isclose(image, [0.98, 0.98, 0.97]), axis=-1)
+    assert 0.05 < 1 - background.mean() < 0.9

@@ -187,9 +187,16 @@ def reflectance_lobes():
     theta_l = math.radians(45)
     rows = [[_reflection_panel(Material(**SLIDE14, n=n), theta_l, f"n = {n}, {caption}", _polar((model,)))
              for n in (1, 10, 100)] for model, caption in (("phong", "the lecture"), ("phong_energy", "normalized"))]
+    rows.append([_reflection_panel(Material(**SLIDE14, n=n), theta_l, f"n = {n}, the lecture's lobe in 3D", _lobe)
+                 for n in (1, 10, 100)])
     return Figure("Reflectance: the Phong lobe in the plane of incidence, I / IL = kd (N.L) + ks (R.V)^n against the "
                   "view angle, light at 45 degrees (kd = 0.4, ks = 0.8); below, energy-normalized (kd / pi, "
-                  "ks (n + 2) / (2 pi)): the narrower lobe grows taller", rows, ("materials.ball.n",))
+                  "ks (n + 2) / (2 pi)): the narrower lobe grows taller; last, the lecture's lobe over the whole "
+                  "hemisphere, rendered by the rasterizer", rows, ("materials.ball.n",))
+
+
+def _lobe(material, theta_l, size):
+    return np.asarray(reflectance.lobe_image(material, theta_l, size=size))
 
 
 def reflectance_grazing():

@@ -5,7 +5,8 @@
 
 Products of colours are channel by channel (9.3). With ``specular = "blinn"`` the highlight is
 max(N.H, 0)^n with H = (L + V) / |L + V| (N.H taken as 0 where L = -V). ``vis`` is the renderer's visibility factor for the
-light (1 without shadows).
+light (1 without shadows). A material of ``normalization = "energy"`` has kd / pi for kd and
+ks (n + 2) / (2 pi) for ks, ks (n + 8) / (8 pi) with Blinn's highlight (``reflectance``).
 
 What arrives from a light row (``incident``): the unit vector L towards it, the distance d (inf
 for a light at infinity), fatt = min(1, 1 / (c1 + c2 d + c3 d^2)) and Warn's spot factor
@@ -34,7 +35,9 @@ calls one of these, and nothing else computes ka, kd, ks, n or R.V.
 Each returns the sum I and, asked for, the terms separately, ``terms[k, slot, rgb]``: slot
 ``INTRINSIC`` holds ki Od, ``AMBIENT`` Ia ka Od, and for scene light j slot ``diffuse_slot(j)``
 its diffuse and ``diffuse_slot(j) + 1`` its specular part. ``FACTOR_NAMES`` are the per-light
-factors recorded beside them.
+factors recorded beside them. Asked for, the same evaluation gives the forward derivatives
+dI/dp of the sum by the material's and each light's parameters (``deriv_names``), from the
+same intermediate values (``shade_point_derivs``, ``light_derivs``).
 """
 
 from __future__ import annotations

@@ -254,3 +254,49 @@ def furnace_image(material, exponents=FURNACE_EXPONENTS, size=(480, 320), title=
     text = title or f"white furnace: light returned along N, kd = {material.kd:g}, ks = {material.ks:g}"
     return line_plot(curves, (0, float(x[-1])), (0, top), size, text, "n", "returned",
                      x_ticks=[(v, f"{n:g}") for v, n in zip(x, exponents)])
+
+
+def lobe_mesh(material, theta_l, model="phong", resolution=48, phi_l=0.0):
+    """The lobe as a surface: over the hemisphere about N = +z, the point at distance I / IL
+    (channels averaged) in each view direction w, the light at theta_l, phi_l (radians).
+    Returns vertices (Q, 3) and faces (F, 3) of a (resolution x 4 resolution) grid in
+    (theta, phi), counter-clockwise seen from outside, the pole one vertex."""
+    theta = np.linspace(0, math.pi / 2, resolution + 1)[1:]
+    phi = np.arange(4 * resolution) * (math.pi / (2 * resolution))
+    s = np.sin(theta)[:, None]
+    directions = np.stack(np.broadcast_arrays(s * np.cos(phi), s * np.sin(phi), np.cos(theta)[:, None]), axis=-1)
+    directions = np.concatenate([[[0.0, 0.0, 1.0]], directions.reshape(-1, 3)])
+    L = in_plane([theta_l], phi_l)[0]
+    r = _grey(reflection(material, L, directions, model).intensity)
+    ring = 4 * resolution
+    index = 1 + np.arange(resolution * ring).reshape(resolution, ring)
+    after = np.roll(index, -1, axis=1)
+    cap = np.stack([np.zeros(ring, np.int64), index[0], after[0]], axis=1)
+    lower = np.stack([index[:-1], index[1:], after[1:]], axis=-1).reshape(-1, 3)
+    upper = np.stack([index[:-1], after[1:], after[:-1]], axis=-1).reshape(-1, 3)
+    return directions * np.maximum(r, 1e-9)[:, None], np.concatenate([cap, lower, upper])
+
+
+def lobe_image(material, theta_l, model="phong", size=(320, 240), azimuth=-60.0, elevation=25.0, resolution=48):
+    """The 3D lobe rendered by shadelab's rasterizer (Phong shading, a white light at the
+    camera): ``lobe_mesh`` seen from ``azimuth`` and ``elevation`` degrees about N, the light
+    at theta_l in the x-z plane. Returns the Image (H, W, 3)."""
+    from .rendering import render
+    from .scene.camera import Camera
+    from .scene.lights import DirectionalLight
+    from .scene.material import Material
+    from .scene.objects import MeshObject
+    from .scene.scene import RenderSettings, Scene
+
+    vertices, faces = lobe_mesh(material, theta_l, model, resolution)
+    centre = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+    extent = float(np.linalg.norm(vertices - centre, axis=1).max())
+    a, e = math.radians(azimuth), math.radians(elevation)
+    toward = np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+    camera = Camera(position=centre + 3.0 * extent * toward, look_at=centre, up=[0, 0, 1], fov=40)
+    lobe = MeshObject.from_arrays(vertices, faces, closed=False,
+                                  material=Material(color=[0.85, 0.45, 0.3], ka=0.35, kd=0.65, ks=0.2, n=30))
+    scene = Scene(render=RenderSettings(width=size[0], height=size[1], background=[0.98, 0.98, 0.97]),
+                  camera=camera, ambient=1.0, lights=[DirectionalLight(direction=-toward, intensity=0.8)],
+                  objects=[lobe])
+    return render(scene, progress=False)
