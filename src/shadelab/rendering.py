@@ -38,10 +38,11 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
 
     With ``aovs`` and ``derivs`` (the rasterizer's, in every shading mode) the dict also holds
     forward derivatives of the image, signed (H, W, 3) float32, computed with it by the model:
-    all of them for True, else those named in the sequence ``derivs``: ``d_ka``, ``d_kd``, ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``,
-    ``d_Os`` channel by channel (dI_c / dIa_c), and for light j ``d_IL_j`` (channel by channel),
-    ``d_c1_j``, ``d_c2_j``, ``d_c3_j``, ``d_exponent_j`` (the spot's) and ``d_position_x_j``,
-    ``_y_j``, ``_z_j``; each 0 across a gate of the model (``model.DERIV_NAMES``).
+    all of them for True, else those named in the sequence ``derivs``: ``d_ka``, ``d_kd``,
+    ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``, ``d_Os`` channel by channel
+    (dI_c / dIa_c), and for light j ``d_IL_j`` (channel by channel), ``d_c1_j``, ``d_c2_j``,
+    ``d_c3_j``, ``d_exponent_j`` (the spot's) and ``d_position_x_j``, ``_y_j``, ``_z_j``; each 0
+    across a gate of the model (``model.DERIV_NAMES``).
 
     ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth``, ``shadows``
     and ``denoise`` override the scene's render settings, checked as the scene's keys are;
