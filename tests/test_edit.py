@@ -40,8 +40,8 @@ def test_a_mesh_path_is_relative_to_the_base_folder(examples_dir):
 
 BAD = [
     ("materials.left.nn", 1,
-     "materials.left.nn: unknown key (expected one of color, specular_color, ki, ka, kd, ks, n, specular, kr, kt, "
-     "ior)"),
+     "materials.left.nn: unknown key (expected one of color, specular_color, ki, ka, kd, ks, n, specular, normalization, "
+     "kr, kt, ior)"),
     ("materials.shiny.n", 1, 'materials.shiny: no material named "shiny" (known: "left", "center", "right")'),
     ("lights[3].intensity", 1, "lights[3]: no such light (the scene has 1)"),
     ("objects[9].center", [0, 0, 0], "objects[9]: no such object (the scene has 3)"),

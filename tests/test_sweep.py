@@ -90,8 +90,8 @@ def test_each_frame_is_the_render_of_its_own_scene(spheres, key, values):
 
 BAD_SETS = [
     (["materials.left.nn=1,5"],
-     "materials.left.nn: unknown key (expected one of color, specular_color, ki, ka, kd, ks, n, specular, kr, kt, "
-     "ior)"),
+     "materials.left.nn: unknown key (expected one of color, specular_color, ki, ka, kd, ks, n, specular, normalization, "
+     "kr, kt, ior)"),
     (["materials.shiny.n=1,5"], 'materials.shiny: no material named "shiny" (known: "left", "center", "right")'),
     (["lights[1].intensity=1"], "lights[1]: no such light (the scene has 1)"),
     (["shading=flat"], "shading: unknown field (expected one of ambient.intensity, render.*, radiosity.*, camera.*, "
