@@ -250,3 +250,20 @@ def test_the_lobe_image_is_rendered_by_shadelab():
     assert image.shape == (48, 64, 3)
     background = np.all(np.isclose(image, [0.98, 0.98, 0.97]), axis=-1)
     assert 0.05 < 1 - background.mean() < 0.9
+
+
+def test_a_picture_of_one_channel_draws_that_channel_s_lobe():
+    """Os = (1, 0, 0): the red channel's lobe fills the rim, the blue one's is the diffuse alone."""
+    m = Material(kd=0.2, ks=0.8, n=50, color=[1, 1, 1], specular_color=[1, 0, 0])
+    red = rf.polar_image(m, math.radians(30), channel=0, radius=1.0)
+    blue = rf.polar_image(m, math.radians(30), channel=2, radius=1.0)
+    from shadelab.plot import COLOURS
+
+    def reach(picture):
+        ys, xs = np.nonzero(np.abs(picture * 255 - COLOURS[0]).max(axis=2) < 40)
+        keep = (ys > 60) | (xs > 60)
+        return np.hypot(xs[keep] + 0.5 - 240, 300 - 26 - (ys[keep] + 0.5)).max()
+
+    rim = min(480 / 2 - 20, 300 - 60)
+    assert reach(red) == pytest.approx(rim * (0.8 + 0.2 * math.cos(math.radians(30))), abs=3)
+    assert reach(blue) == pytest.approx(rim * 0.2 * math.cos(math.radians(30)), abs=3)

@@ -190,21 +190,25 @@ def furnace(material, model="phong", nodes=96, V=Z):
 
 # --- pictures (no plotting library: ``plot`` draws with Pillow) -------------------------------
 
-def _grey(values):
-    """(P, 3) -> (P,): the mean of the channels (a plot draws one curve per model)."""
-    return np.asarray(values).mean(axis=1)
+def _grey(values, channel=None):
+    """(P, 3) -> (P,): the mean of the channels (a plot draws one curve per model), or one
+    channel (0, 1, 2: red, green, blue)."""
+    values = np.asarray(values)
+    return values.mean(axis=1) if channel is None else values[:, channel]
 
 
-def polar_image(material, theta_l, models=("phong",), size=(480, 300), view=None, radius=None, title=None):
+def polar_image(material, theta_l, models=("phong",), size=(480, 300), view=None, radius=None, title=None,
+                channel=None):
     """A picture (H, W, 3) float of the reflected intensity per unit IL against the view angle
-    in the plane of incidence, one curve per model (channels averaged), light at theta_l
-    (radians), with N, the mirror direction R, L and, given, the view angle ``view`` marked."""
+    in the plane of incidence, one curve per model (channels averaged, or ``channel`` alone),
+    light at theta_l (radians), with N, the mirror direction R, L and, given, the view angle
+    ``view`` marked."""
     from .plot import COLOURS, INK, polar_plot
 
     curves = []
     for model, colour in zip(models, COLOURS):
         theta_v, r = polar(material, theta_l, model)
-        curves.append((model, theta_v, _grey(r.intensity), colour))
+        curves.append((model, theta_v, _grey(r.intensity, channel), colour))
     top = radius or max(max(float(c[2].max()) for c in curves), 1e-6)
     marks = [(0.0, "N", INK), (-theta_l, "R", (90, 90, 90)), (theta_l, "L", (200, 150, 0))]
     if view is not None:
@@ -213,20 +217,20 @@ def polar_image(material, theta_l, models=("phong",), size=(480, 300), view=None
     return polar_plot(curves, top, size, text, marks)
 
 
-def albedo_image(material, models=("phong", "phong_energy"), size=(600, 320), count=90, title=None):
+def albedo_image(material, models=("phong", "phong_energy"), size=(600, 320), count=90, title=None, channel=None):
     """A picture (H, W, 3) float of the albedo against theta_i (degrees), one curve per model's
-    total and a dashed one for its specular part (channels averaged); the axis reaches 1.5
-    times the largest value below 60 degrees (the lecture's specular, having no N.L, grows
-    as 1 / cos(theta_i) towards grazing light)."""
+    total and a dashed one for its specular part (channels averaged, or ``channel`` alone); the
+    axis reaches 1.5 times the largest value below 60 degrees (the lecture's specular, having
+    no N.L, grows as 1 / cos(theta_i) towards grazing light)."""
     from .plot import COLOURS, line_plot
 
     theta = np.radians(np.linspace(0, 89, count))
     curves, top = [], 0.0
     for model, colour in zip(models, COLOURS):
         a = albedo(material, theta, model)
-        total = _grey(a.diffuse + a.specular)
+        total = _grey(a.diffuse + a.specular, channel)
         curves.append((model, np.degrees(theta), total, colour))
-        curves.append((f"{model} specular", np.degrees(theta), _grey(a.specular), colour, True))
+        curves.append((f"{model} specular", np.degrees(theta), _grey(a.specular, channel), colour, True))
         top = max(top, 1.5 * float(total[theta <= math.radians(60)].max()))
     text = title or f"albedo against theta_i: kd = {material.kd:g}, ks = {material.ks:g}, n = {material.n:g}"
     return line_plot(curves, (0, 90), (0, top or 1.0), size, text, "theta_i (degrees)", "albedo",
