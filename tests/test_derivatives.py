@@ -223,3 +223,13 @@ def test_an_unknown_derivative_exits_2_naming_those_the_scene_has(tmp_path, caps
     assert status == 2
     assert capsys.readouterr().err == ("shadelab: --aov: unknown derivative 'd_IL_5' (this scene has: "
                                        f"{', '.join(deriv_names(3))})\n")
+
+
+@pytest.mark.parametrize("mode", ["flat", "gouraud", "phong"])
+def test_a_band_of_rows_has_the_whole_image_s_derivatives(setup, mode):
+    scene, _, _ = setup
+    names = ["d_n", "d_position_z_1"]
+    _, whole = shadelab.render(scene, aovs=True, derivs=names, shading=mode, progress=False)
+    _, band = shadelab.render(scene, aovs=True, derivs=names, shading=mode, progress=False, rows=(5, 17))
+    for name in names:
+        assert np.array_equal(whole[name][5:17], band[name]), name
