@@ -267,3 +267,29 @@ def test_a_picture_of_one_channel_draws_that_channel_s_lobe():
     rim = min(480 / 2 - 20, 300 - 60)
     assert reach(red) == pytest.approx(rim * (0.8 + 0.2 * math.cos(math.radians(30))), abs=3)
     assert reach(blue) == pytest.approx(rim * 0.2 * math.cos(math.radians(30)), abs=3)
+
+
+def test_the_log_scale_polar_picture_puts_the_diffuse_floor_at_its_decade():
+    """kd = 0.4, ks = 0.8, n = 100, light at 30 degrees: the lobe's tip at the rim, and at 60
+    degrees, where the highlight is gone, the diffuse 0.4 cos 30 at log10(its value / floor)
+    / LOG_DECADES of the way out."""
+    from shadelab.plot import COLOURS
+
+    def reach(picture, angle=None):
+        ys, xs = np.nonzero(np.abs(picture * 255 - COLOURS[0]).max(axis=2) < 40)
+        keep = (ys > 60) | (xs > 60)
+        dx, dy = xs[keep] + 0.5 - 240, 300 - 26 - (ys[keep] + 0.5)
+        if angle is not None:
+            near = np.abs(np.degrees(np.arctan2(dx, dy)) - angle) < 1.5
+            dx, dy = dx[near], dy[near]
+        return np.hypot(dx, dy).max()
+
+    rim = min(480 / 2 - 20, 300 - 60)
+    theta = math.radians(30)
+    m = Material(kd=0.4, ks=0.8, n=100)
+    picture = rf.polar_image(m, theta, log=True)
+    top = 0.4 * math.cos(theta) + 0.8
+    assert reach(picture) == pytest.approx(rim, abs=3)
+    floor = top * 10.0 ** -rf.LOG_DECADES
+    expected = math.log10(0.4 * math.cos(theta) / floor) / rf.LOG_DECADES * rim
+    assert reach(picture, angle=60) == pytest.approx(expected, abs=3)

@@ -109,10 +109,11 @@ def line_plot(series, x_range, y_range, size=(480, 320), title="", x_label="", y
     return canvas.array()
 
 
-def polar_plot(series, radius, size=(480, 300), title="", marks=()):
+def polar_plot(series, radius, size=(480, 300), title="", marks=(), rings=None):
     """Polar curves in the upper half disk: each series is (label, theta (K,) radians from the
     vertical N, positive to the right, r (K,), colour[, dashed]), ``radius`` the value at the
-    rim; ``marks`` [(theta, text, colour)] are rays from the centre (N, R, V, L).
+    rim; ``marks`` [(theta, text, colour)] are rays from the centre (N, R, V, L); ``rings``
+    [(r, text)] the circles drawn (default: quarters of the radius, labelled by value).
     Returns (H, W, 3) float."""
     canvas = _Canvas(size)
     cx, cy = size[0] / 2, size[1] - 26
@@ -121,10 +122,10 @@ def polar_plot(series, radius, size=(480, 300), title="", marks=()):
     def at(theta, r):
         return cx + r * scale * np.sin(theta), cy - r * scale * np.cos(theta)
 
-    for fraction in (0.25, 0.5, 0.75, 1.0):
-        r = fraction * radius * scale
-        canvas.arc([cx - r, cy - r, cx + r, cy + r], 180, 360, GRID if fraction < 1 else INK)
-        canvas.text((cx + r, cy + 4), f"{fraction * radius:.3g}", anchor="mt")
+    for value, text in rings or [(f * radius, f"{f * radius:.3g}") for f in (0.25, 0.5, 0.75, 1.0)]:
+        r = value * scale
+        canvas.arc([cx - r, cy - r, cx + r, cy + r], 180, 360, GRID if value < radius else INK)
+        canvas.text((cx + r, cy + 4), text, anchor="mt")
     canvas.line([(cx - radius * scale, cy), (cx + radius * scale, cy)], INK)
     for theta, text, colour in marks:
         canvas.line([(cx, cy), at(theta, radius * 1.04)], colour)

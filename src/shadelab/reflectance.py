@@ -197,12 +197,16 @@ def _grey(values, channel=None):
     return values.mean(axis=1) if channel is None else values[:, channel]
 
 
+LOG_DECADES = 3       # a log-scale polar plot shows the top three decades of I / IL
+
+
 def polar_image(material, theta_l, models=("phong",), size=(480, 300), view=None, radius=None, title=None,
-                channel=None):
+                channel=None, log=False):
     """A picture (H, W, 3) float of the reflected intensity per unit IL against the view angle
     in the plane of incidence, one curve per model (channels averaged, or ``channel`` alone),
     light at theta_l (radians), with N, the mirror direction R, L and, given, the view angle
-    ``view`` marked."""
+    ``view`` marked. ``radius``: the value at the rim (default the largest); ``log``: the
+    radius is log10(I / IL), the rim at that value and the centre LOG_DECADES decades below."""
     from .plot import COLOURS, INK, polar_plot
 
     curves = []
@@ -210,11 +214,18 @@ def polar_image(material, theta_l, models=("phong",), size=(480, 300), view=None
         theta_v, r = polar(material, theta_l, model)
         curves.append((model, theta_v, _grey(r.intensity, channel), colour))
     top = radius or max(max(float(c[2].max()) for c in curves), 1e-6)
+    rings = None
+    if log:
+        floor = top * 10.0 ** -LOG_DECADES
+        curves = [(m, t, np.log10(np.maximum(r, floor) / floor), c) for m, t, r, c in curves]
+        rings = [(k, f"{floor * 10.0 ** k:.2g}") for k in range(1, LOG_DECADES + 1)]
+        top = LOG_DECADES
     marks = [(0.0, "N", INK), (-theta_l, "R", (90, 90, 90)), (theta_l, "L", (200, 150, 0))]
     if view is not None:
         marks.append((view, "V", (0, 120, 160)))
-    text = title or f"I / IL in the plane of incidence, theta_L = {math.degrees(theta_l):.0f} deg, n = {material.n:g}"
-    return polar_plot(curves, top, size, text, marks)
+    text = title or (f"I / IL in the plane of incidence, theta_L = {math.degrees(theta_l):.0f} deg, "
+                     f"n = {material.n:g}{', log scale' if log else ''}")
+    return polar_plot(curves, top, size, text, marks, rings)
 
 
 def albedo_image(material, models=("phong", "phong_energy"), size=(600, 320), count=90, title=None, channel=None):
