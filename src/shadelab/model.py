@@ -5,7 +5,8 @@
 
 Products of colours are channel by channel (9.3). With ``specular = "blinn"`` the highlight is
 max(N.H, 0)^n with H = (L + V) / |L + V| (N.H taken as 0 where L = -V). ``vis`` is the renderer's visibility factor for the
-light (1 without shadows).
+light (1 without shadows). A material of ``normalization = "energy"`` has kd / pi for kd and
+ks (n + 2) / (2 pi) for ks, ks (n + 8) / (8 pi) with Blinn's highlight (``reflectance``).
 
 What arrives from a light row (``incident``): the unit vector L towards it, the distance d (inf
 for a light at infinity), fatt = min(1, 1 / (c1 + c2 d + c3 d^2)) and Warn's spot factor
@@ -35,6 +36,9 @@ Each returns the sum I and, asked for, the terms separately, ``terms[k, slot, rg
 ``INTRINSIC`` holds ki Od, ``AMBIENT`` Ia ka Od, and for scene light j slot ``diffuse_slot(j)``
 its diffuse and ``diffuse_slot(j) + 1`` its specular part. ``TERMS`` names them (with their
 AOVs, slots and notation); ``FACTOR_NAMES`` are the per-light factors recorded beside them.
+Asked for, the same evaluation gives the forward derivatives dI/dp of the sum by the
+material's and each light's parameters (``deriv_names``), from the same intermediate values
+(``shade_point_derivs``, ``light_derivs``).
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ import math
 
 import cython
 import numpy as np
-from cython.cimports.libc.math import floor, pow, sqrt
+from cython.cimports.libc.math import floor, log, pow, sqrt
 from cython.cimports.shadelab.pointers import table, table3
 from cython.parallel import prange
 
@@ -124,8 +128,19 @@ COS_CUTOFF, SPOT_EXP, OWNER, WEIGHT = pk.COS_CUTOFF, pk.SPOT_EXP, pk.OWNER, pk.W
 DIRECTIONAL, SPOT = pk.DIRECTIONAL, pk.SPOT
 OD, OS, KI, KA, KD, KS, N_EXP, MODEL = pk.OD, pk.OS, pk.KI, pk.KA, pk.KD, pk.KS, pk.N_EXP, pk.MODEL
 MATERIAL_COLUMNS = pk.MATERIAL_COLUMNS
-INF = math.inf
+NORMALIZATION = pk.NORMALIZATION
+INF, PI = math.inf, math.pi
 INTRINSIC_SLOT, AMBIENT_SLOT = INTRINSIC, AMBIENT
+
+# Forward derivatives dI/dp (``shade(..., derivs=True)``), RGB each: of the material's ka, kd,
+# ks, n, of Ia, Od and Os channel by channel (dI_c / dIa_c), then from slot ``deriv_slot(j)``
+# those of scene light j: its IL channel by channel, c1, c2, c3, the spot exponent and the
+# position's x, y, z (named IL_j, c1_j, ..., position_x_j). A derivative is that of the model
+# where it is smooth: 0 across a gate (N.L = 0, R.V = 0, the spot's edge, fatt's clamp at 1).
+DERIV_NAMES = ("ka", "kd", "ks", "n", "Ia", "Od", "Os")
+D_KA, D_KD, D_KS, D_N, D_IA, D_OD, D_OS = range(7)
+DERIV_LIGHT_NAMES = ("IL", "c1", "c2", "c3", "exponent", "position_x", "position_y", "position_z")
+LIGHT_DERIVS = len(DERIV_LIGHT_NAMES)
 
 
 @cython.ccall
@@ -135,6 +150,25 @@ def diffuse_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
     """The term slot of scene light j's diffuse part, the first of its LIGHT_SLOTS (its
     specular part is the next one)."""
     return 2 + LIGHT_STRIDE * j
+
+
+@cython.ccall
+@cython.exceptval(check=False)
+@cython.nogil
+def deriv_slot(j: cython.Py_ssize_t) -> cython.Py_ssize_t:
+    """The first derivative slot of scene light j: dI/dIL, then c1, c2, c3, p, P (DERIV_LIGHT_NAMES)."""
+    return D_OS + 1 + LIGHT_DERIVS * j
+
+
+def deriv_count(n_lights):
+    """Derivative slots for ``n_lights`` scene lights."""
+    return deriv_slot(n_lights)
+
+
+def deriv_names(n_lights):
+    """The AOV name of each derivative slot: d_ka, ..., d_Os, then d_IL_0, d_c1_0, ..., d_IL_1, ..."""
+    return [f"d_{name}" for name in DERIV_NAMES] + [f"d_{name}_{j}" for j in range(n_lights)
+                                                      for name in DERIV_LIGHT_NAMES]
 
 
 def term_count(n_lights):
@@ -234,6 +268,25 @@ def _albedo_many(materials: cython.double[:, ::1], ids: cython.longlong[::1], ou
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
+def attenuation_denominator(lights: cython.double[:, ::1], i: cython.Py_ssize_t, d: cython.double) -> cython.double:
+    """c1 + c2 d + c3 d^2 of light row i at distance d (lecture 9.2: fatt = min(1, 1 / that))."""
+    return lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def spot_cosine(lights: cython.double[:, ::1], i: cython.Py_ssize_t, L: vec3) -> cython.double:
+    """Warn's spot: -L.D, the cosine of the angle between the spot axis D of row i and the ray
+    towards the point (L towards the light)."""
+    return -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
 def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> incident_t:
     """What light row i of ``lights`` (K, LIGHT_COLUMNS) sends to point p (world space):
     (L, d, fatt, spot), L a unit vec3. (Tables and indices, not row views, in every compiled
@@ -250,13 +303,12 @@ def incident(lights: cython.double[:, ::1], i: cython.Py_ssize_t, p: vec3) -> in
     inverse: cython.double = 1.0 / d          # one division, three products
     L: vec3 = (lx * inverse, ly * inverse, lz * inverse)
     # lecture 9.2: fatt = min(1, 1 / (c1 + c2 d + c3 d^2))
-    denominator: cython.double = lights[i, ATT] + lights[i, ATT + 1] * d + lights[i, ATT + 2] * d * d
+    denominator: cython.double = attenuation_denominator(lights, i, d)
     fatt: cython.double = 1.0 if denominator <= 1.0 else 1.0 / denominator
     spot: cython.double = 1.0
     cos_angle: cython.double
     if kind == SPOT:
-        # Warn's spot: cos of the angle between the spot axis D and the ray towards p, -L.D
-        cos_angle = -(L[0] * lights[i, DIR] + L[1] * lights[i, DIR + 1] + L[2] * lights[i, DIR + 2])
+        cos_angle = spot_cosine(lights, i, L)
         if cos_angle >= lights[i, COS_CUTOFF] and cos_angle > 0.0:
             spot = power(cos_angle, lights[i, SPOT_EXP])
         else:
@@ -313,16 +365,113 @@ def surface_point(t: cython.Py_ssize_t, b1: cython.double, b2: cython.double, sm
 @cython.exceptval(check=False)
 @cython.inline
 @cython.nogil
+def add_deriv(derivs: cython.double[:, :, ::1], rows: cython.double[::1], k: cython.Py_ssize_t,
+              s: cython.Py_ssize_t, c: cython.Py_ssize_t, value: cython.double) -> cython.void:
+    """derivs[k, rows[s], c] += value, where derivative slot s is asked for (rows[s] >= 0)."""
+    r: cython.Py_ssize_t = cython.cast(cython.Py_ssize_t, rows[s])
+    if r >= 0:
+        derivs[k, r, c] += value
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.nogil
+def light_derivs(N: vec3, V: vec3, L: vec3, d: cython.double, lights: cython.double[:, ::1], i: cython.Py_ssize_t,
+                 materials: cython.double[:, ::1], m: cython.Py_ssize_t, kd_scaled: cython.double,
+                 ks_scaled: cython.double, n: cython.double, blinn: cython.bint, n_dot_l: cython.double,
+                 x: cython.double, highlight: cython.double, derivs: cython.double[:, :, ::1],
+                 rows: cython.double[::1], k: cython.Py_ssize_t, slot: cython.Py_ssize_t) -> cython.void:
+    """Adds to derivs (see ``add_deriv``) at slots slot + 1 ... the derivatives of point k's I by light row i's c1, c2,
+    c3, spot exponent p and position P, where the light (L, d) falls at N.L = n_dot_l > 0 and
+    the highlight's cosine is x (R.V or N.H, highlight = x^n). kd_scaled and ks_scaled: the
+    (normalized) kd and ks times vis fatt spot. With I_c = vis fatt spot IL_c A_c:
+
+        dI/dc_k = -I d^(k-1) / den (den = c1 + c2 d + c3 d^2 > 1, else 0), dI/dp = I ln(-L.D),
+        dI/dP = I grad ln(fatt spot) + vis fatt spot IL (kd Od grad(N.L) + ks Os n x^(n-1) grad x)
+
+    with grad L = (1 - L L^T) / d, grad d = L. (Not inlined: it would make ``shade_point``
+    too large for the compiler to inline it where no derivative is asked for.)"""
+    c: cython.Py_ssize_t
+    contribution: cython.double
+    diffuse: cython.double
+    specular: cython.double
+    den: cython.double = attenuation_denominator(lights, i, d)
+    g: cython.double = -1.0 / den if den > 1.0 else 0.0
+    q: cython.double = g * (lights[i, ATT + 1] + 2.0 * lights[i, ATT + 2] * d)      # d ln fatt / dd
+    grad_log: vec3 = (q * L[0], q * L[1], q * L[2])                                  # grad ln(fatt spot)
+    grad_ndl: vec3 = ((N[0] - n_dot_l * L[0]) / d, (N[1] - n_dot_l * L[1]) / d, (N[2] - n_dot_l * L[2]) / d)
+    log_spot: cython.double = 0.0
+    cos_angle: cython.double
+    along: cython.double
+    w: cython.double
+    length: cython.double
+    u: vec3
+    x_power: cython.double = 0.0
+    if x > 0.0 and n != 0.0:
+        x_power = n * highlight / x            # n x^(n-1)
+    if lights[i, KIND] == SPOT:
+        cos_angle = spot_cosine(lights, i, L)
+        log_spot = log(cos_angle)
+        along = lights[i, DIR] * L[0] + lights[i, DIR + 1] * L[1] + lights[i, DIR + 2] * L[2]
+        w = lights[i, SPOT_EXP] / (cos_angle * d)     # grad ln (-L.D)^p = -p (D - (D.L) L) / (d (-L.D))
+        grad_log = (grad_log[0] - w * (lights[i, DIR] - along * L[0]),
+                    grad_log[1] - w * (lights[i, DIR + 1] - along * L[1]),
+                    grad_log[2] - w * (lights[i, DIR + 2] - along * L[2]))
+    if blinn:
+        u = (L[0] + V[0], L[1] + V[1], L[2] + V[2])
+        length = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+        if length > 0.0:       # grad over L of N.H: (N - x H) / |L + V|
+            u = ((N[0] - x * u[0] / length) / length, (N[1] - x * u[1] / length) / length,
+                 (N[2] - x * u[2] / length) / length)
+    else:
+        w = 2.0 * (N[0] * V[0] + N[1] * V[1] + N[2] * V[2])     # grad over L of R.V = 2 (N.L)(N.V) - L.V
+        u = (w * N[0] - V[0], w * N[1] - V[1], w * N[2] - V[2])
+    along = u[0] * L[0] + u[1] * L[1] + u[2] * L[2]
+    u = ((u[0] - along * L[0]) / d, (u[1] - along * L[1]) / d, (u[2] - along * L[2]) / d)     # grad x over P
+    for c in range(3):
+        contribution = lights[i, IL + c] * (kd_scaled * n_dot_l * materials[m, OD + c]
+                                            + ks_scaled * highlight * materials[m, OS + c])
+        add_deriv(derivs, rows, k, slot + 1, c, contribution * g)
+        add_deriv(derivs, rows, k, slot + 2, c, contribution * g * d)
+        add_deriv(derivs, rows, k, slot + 3, c, contribution * g * d * d)
+        add_deriv(derivs, rows, k, slot + 4, c, contribution * log_spot)
+        diffuse = lights[i, IL + c] * kd_scaled * materials[m, OD + c]
+        specular = lights[i, IL + c] * ks_scaled * x_power * materials[m, OS + c]
+        add_deriv(derivs, rows, k, slot + 5, c, contribution * grad_log[0] + diffuse * grad_ndl[0] + specular * u[0])
+        add_deriv(derivs, rows, k, slot + 6, c, contribution * grad_log[1] + diffuse * grad_ndl[1] + specular * u[1])
+        add_deriv(derivs, rows, k, slot + 7, c, contribution * grad_log[2] + diffuse * grad_ndl[2] + specular * u[2])
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
 def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: cython.Py_ssize_t,
                 Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
                 k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]) -> vec3:
-    """The model's intensity I (RGB) at point k.
+    """The model's intensity I (RGB) at point k: ``shade_point_derivs`` without derivatives."""
+    return shade_point_derivs(p, N, V, materials, m, Ia, lights, vis, k, terms, factors, terms, Ia, False)
+
+
+@cython.cfunc
+@cython.exceptval(check=False)
+@cython.inline
+@cython.nogil
+def shade_point_derivs(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: cython.Py_ssize_t,
+                       Ia: cython.double[::1], lights: cython.double[:, ::1], vis: cython.double[:, ::1],
+                       k: cython.Py_ssize_t, terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
+                       derivs: cython.double[:, :, ::1], rows: cython.double[::1],
+                       differentiate: cython.bint) -> vec3:
+    """The model's intensity I (RGB) at point k and, with ``differentiate``, its derivatives.
 
     p, N, V : vec3, world space; N and V unit, N outward, V towards the eye. materials :
     (M, MATERIAL_COLUMNS), m the point's row; Ia : (3,). lights : (K, LIGHT_COLUMNS); vis :
     (P, K) visibility of each row at each point, or (0, K) for all 1. terms : (P, T, 3),
     T = term_count(J), receiving each term at point k, or empty; factors : (P, J, FACTORS) or
     empty, receiving per scene light the weighted max(N.L, 0), max(R.V, 0), fatt and spot.
+    derivs : (P, S, 3) and rows : (deriv_count(J),), read only with ``differentiate``: derivs
+    receives dI/dp in row rows[s] for each derivative slot s (see ``deriv_slot``) with
+    rows[s] >= 0; the others are not computed.
     """
     split: cython.bint = terms.shape[0] > 0
     record: cython.bint = factors.shape[0] > 0
@@ -332,6 +481,14 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
     ks: cython.double = materials[m, KS]
     n: cython.double = materials[m, N_EXP]
     blinn: cython.bint = materials[m, MODEL] != 0.0
+    # energy normalization: kd / pi, ks (n + 2) / (2 pi) (Phong) or (n + 8) / (8 pi) (Blinn)
+    kd_norm: cython.double = 1.0
+    ks_norm: cython.double = 1.0
+    ks_norm_dn: cython.double = 0.0
+    if materials[m, NORMALIZATION] != 0.0:
+        kd_norm = 1.0 / PI
+        ks_norm_dn = 1.0 / (8.0 * PI) if blinn else 1.0 / (2.0 * PI)
+        ks_norm = (n + 8.0) * ks_norm_dn if blinn else (n + 2.0) * ks_norm_dn
     c: cython.Py_ssize_t
     i: cython.Py_ssize_t
     j: cython.Py_ssize_t
@@ -349,6 +506,8 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
     diffuse: cython.double
     specular: cython.double
     w: cython.double
+    highlight: cython.double
+    dn: cython.double
     # lecture 9.2: I = ki (intrinsic) and Ia ka (ambient), coloured by Od (9.3)
     r = (ki + Ia[0] * ka) * materials[m, OD]
     g = (ki + Ia[1] * ka) * materials[m, OD + 1]
@@ -357,7 +516,11 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
         if split:
             terms[k, INTRINSIC_SLOT, c] += ki * materials[m, OD + c]
             terms[k, AMBIENT_SLOT, c] += Ia[c] * ka * materials[m, OD + c]
-    if kd != 0.0 or ks != 0.0 or record:
+        if differentiate:
+            add_deriv(derivs, rows, k, D_KA, c, Ia[c] * materials[m, OD + c])
+            add_deriv(derivs, rows, k, D_IA, c, ka * materials[m, OD + c])
+            add_deriv(derivs, rows, k, D_OD, c, ki + Ia[c] * ka)
+    if kd != 0.0 or ks != 0.0 or record or differentiate:
         for i in range(lights.shape[0]):
             light = incident(lights, i, p)
             L = light[0]
@@ -388,18 +551,36 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
                 continue
             # lecture 9.2: fatt IL (kd (N.L) + ks (R.V)^n), colours channel by channel (9.3);
             # max(R.V, 0)^n with 0^0 = 1, the power skipped where it is plainly 0
-            diffuse = scale * kd * n_dot_l
-            if cosine > 0.0 and ks != 0.0:
-                specular = scale * ks * power(cosine, n)
+            diffuse = scale * kd * kd_norm * n_dot_l
+            if cosine > 0.0 and (ks != 0.0 or differentiate):
+                highlight = power(cosine, n)
             elif n == 0.0:
-                specular = scale * ks
+                highlight = 1.0
             else:
-                specular = 0.0
+                highlight = 0.0
+            specular = scale * ks * ks_norm * highlight
             if split:
                 slot = diffuse_slot(j)
                 for c in range(3):
                     terms[k, slot, c] += diffuse * lights[i, IL + c] * materials[m, OD + c]
                     terms[k, slot + 1, c] += specular * lights[i, IL + c] * materials[m, OS + c]
+            if differentiate:
+                # d/dn of ks norm(n) x^n = ks (norm'(n) + norm(n) ln x) x^n
+                dn = scale * ks * (ks_norm_dn + ks_norm * log(cosine)) * highlight if cosine > 0.0 else 0.0
+                slot = deriv_slot(j)
+                for c in range(3):
+                    add_deriv(derivs, rows, k, D_KD, c,
+                              scale * kd_norm * n_dot_l * lights[i, IL + c] * materials[m, OD + c])
+                    add_deriv(derivs, rows, k, D_KS, c,
+                              scale * ks_norm * highlight * lights[i, IL + c] * materials[m, OS + c])
+                    add_deriv(derivs, rows, k, D_N, c, dn * lights[i, IL + c] * materials[m, OS + c])
+                    add_deriv(derivs, rows, k, D_OD, c, diffuse * lights[i, IL + c])
+                    add_deriv(derivs, rows, k, D_OS, c, specular * lights[i, IL + c])
+                    add_deriv(derivs, rows, k, slot, c, (diffuse * materials[m, OD + c]
+                                                         + specular * materials[m, OS + c]) * lights[i, WEIGHT])
+                if lights[i, KIND] != DIRECTIONAL:
+                    light_derivs(N, V, L, light[1], lights, i, materials, m, kd * kd_norm * scale,
+                                 ks * ks_norm * scale, n, blinn, n_dot_l, cosine, highlight, derivs, rows, k, slot)
             r += lights[i, IL] * (diffuse * materials[m, OD] + specular * materials[m, OS])
             g += lights[i, IL + 1] * (diffuse * materials[m, OD + 1] + specular * materials[m, OS + 1])
             b += lights[i, IL + 2] * (diffuse * materials[m, OD + 2] + specular * materials[m, OS + 2])
@@ -409,13 +590,16 @@ def shade_point(p: vec3, N: vec3, V: vec3, materials: cython.double[:, ::1], m: 
 def _shade_points(points: cython.double[:, ::1], normals: cython.double[:, ::1], views: cython.double[:, ::1],
                   mat_ids: cython.longlong[::1], materials: cython.double[:, ::1], Ia: cython.double[::1],
                   lights: cython.double[:, ::1], vis: cython.double[:, ::1], image: cython.double[:, ::1],
-                  terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]):
+                  terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1],
+                  derivs: cython.double[:, :, ::1], rows: cython.double[::1]):
     k: cython.Py_ssize_t
     I: vec3
+    differentiate: cython.bint = derivs.shape[0] > 0
     for k in prange(points.shape[0], nogil=True):
-        I = shade_point((points[k, 0], points[k, 1], points[k, 2]), (normals[k, 0], normals[k, 1], normals[k, 2]),
-                        (views[k, 0], views[k, 1], views[k, 2]), materials, mat_ids[k], Ia, lights, vis, k, terms,
-                        factors)
+        I = shade_point_derivs((points[k, 0], points[k, 1], points[k, 2]),
+                               (normals[k, 0], normals[k, 1], normals[k, 2]), (views[k, 0], views[k, 1], views[k, 2]),
+                               materials, mat_ids[k], Ia, lights, vis, k, terms, factors, derivs, rows,
+                               differentiate)
         image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
 
 
@@ -425,7 +609,8 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
                 materials: cython.double[:, ::1], Ia: cython.double[::1], lights: cython.double[:, ::1],
                 eye: cython.double[::1], forward: cython.double[::1], ortho: cython.bint,
                 vis: cython.double[:, ::1], background: cython.double[::1], image: cython.float[:, ::1],
-                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1]):
+                terms: cython.double[:, :, ::1], factors: cython.double[:, :, ::1], derivs: cython.double[:, :, ::1],
+                rows: cython.double[::1]):
     k: cython.Py_ssize_t
     t: cython.Py_ssize_t
     where: surface_t
@@ -433,6 +618,7 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
     corners: cython.p_const_double = table3(triangles)
     smooth_normals: cython.p_const_double = table3(vertex_normals)
     flat_normals: cython.p_const_double = table(face_normals)
+    differentiate: cython.bint = derivs.shape[0] > 0
     for k in prange(ids.shape[0], nogil=True, schedule="static", chunksize=4096):
         t = ids[k]
         if t < 0:
@@ -440,8 +626,8 @@ def _shade_hits(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[
             continue
         where = surface_point(t, b1[k], b2[k], smooth, corners, smooth_normals, flat_normals, two_sided[t],
                               (eye[0], eye[1], eye[2]), (forward[0], forward[1], forward[2]), ortho)
-        I = shade_point(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
-                        factors)
+        I = shade_point_derivs(where[0], where[1], where[2], materials, material_ids[t], Ia, lights, vis, k, terms,
+                               factors, derivs, rows, differentiate)
         image[k, 0], image[k, 1], image[k, 2] = I[0], I[1], I[2]
 
 
@@ -457,38 +643,59 @@ def _outputs(count, n_lights, split, factors):
     return terms, np.zeros((count if factors else 0, n_lights, FACTORS))
 
 
-def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None, split=False, factors=False):
+def _derivative_outputs(count, n_lights, derivs):
+    """(derivs (P, S, 3) zeros, or (0, 1, 3) for none; rows (deriv_count(n_lights),)), see
+    ``shade_point_derivs``; an unknown name is a ValueError naming the known ones."""
+    names = deriv_names(n_lights)
+    wanted = names if derivs is True else list(derivs or ())
+    rows = np.full(len(names), -1.0)
+    for r, name in enumerate(wanted):
+        if name not in names:
+            raise ValueError(f"derivs: no derivative {name!r} (known: {', '.join(names)})")
+        rows[names.index(name)] = r
+    return np.zeros((count if wanted else 0, max(len(wanted), 1), 3)), rows
+
+
+def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=None, split=False, factors=False,
+          derivs=False):
     """The model at P points.
 
     points, normals, views : (P, 3) float, world space (normals, views unit).
     mat_ids : (P,) int indices into materials (M, MATERIAL_COLUMNS); Ia : (3,).
     lights : (K, LIGHT_COLUMNS) rows of ``n_lights`` scene lights; vis : (P, K) or None.
     Returns terms (P, T, 3) float64 (T = 1, the sum, or term_count(n_lights) with ``split``)
-    and, with ``factors``, (P, n_lights, FACTORS) per-light N.L, R.V, fatt and spot (else None).
+    and, with ``factors``, (P, n_lights, FACTORS) per-light N.L, R.V, fatt and spot (else None);
+    with ``derivs`` a third array, (P, S, 3) the derivatives dI/dp: all S = deriv_count(n_lights)
+    of them, named by ``deriv_names``, for True, else those named in the sequence ``derivs``
+    (``d_ks``, ...), in its order, the others not computed.
     """
     count = len(points)
     lights, vis = _lights_and_vis(lights, vis, count)
     terms, fac = _outputs(count, n_lights, split, factors)
+    d, rows = _derivative_outputs(count, n_lights, derivs)
     image = np.empty((count, 3))
     _shade_points(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
                   np.ascontiguousarray(views, dtype=np.float64), np.ascontiguousarray(mat_ids, dtype=np.int64),
                   np.ascontiguousarray(materials, dtype=np.float64), np.ascontiguousarray(Ia, dtype=np.float64),
-                  lights, vis, image, terms, fac)
-    return (terms if split else image[:, None]), (fac if factors else None)
+                  lights, vis, image, terms, fac, d, rows)
+    result = (terms if split else image[:, None]), (fac if factors else None)
+    return result + (d,) if derivs else result
 
 
 def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=False, factors=False,
-               background=(0.0, 0.0, 0.0)):
+               background=(0.0, 0.0, 0.0), derivs=False):
     """The model at P hit records on ``packed``'s triangles (ids (P,), -1 for none; b1, b2
     (P,)), seen from packed.camera, with interpolated normals (``smooth``) or face normals.
 
     ``lights`` defaults to packed.lights. Returns the image (P, 3) float32 (``background``
     where the id is -1), the terms (P, T, 3) float64 with ``split`` (else None; zero where the
-    id is -1) and the factors (P, J, FACTORS) or None (see ``shade``).
+    id is -1) and the factors (P, J, FACTORS) or None, and with ``derivs`` the derivatives (see
+    ``shade``; zero where the id is -1).
     """
     count = len(ids)
     lights, vis = _lights_and_vis(packed.lights if lights is None else lights, vis, count)
     terms, fac = _outputs(count, packed.n_lights, split, factors)
+    d, rows = _derivative_outputs(count, packed.n_lights, derivs)
     image = np.empty((count, 3), np.float32)
     camera = packed.camera
     _shade_hits(np.ascontiguousarray(ids, dtype=np.int32).reshape(-1),
@@ -497,8 +704,9 @@ def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=Fa
                 packed.vertex_normals, packed.face_normals, packed.two_sided.view(np.uint8), packed.material_ids,
                 packed.materials, np.asarray(packed.ambient, dtype=np.float64), lights,
                 camera.eye, camera.forward, camera.orthographic, vis,
-                np.asarray(background, dtype=np.float64), image, terms, fac)
-    return image, (terms if split else None), (fac if factors else None)
+                np.asarray(background, dtype=np.float64), image, terms, fac, d, rows)
+    result = image, (terms if split else None), (fac if factors else None)
+    return result + (d,) if derivs else result
 
 
 def _surface_many(ids: cython.int[::1], b1: cython.double[::1], b2: cython.double[::1], smooth: cython.bint,

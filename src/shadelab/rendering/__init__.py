@@ -15,7 +15,7 @@ from .budget import check
 
 def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=None, renderer=None,
            samples=None, max_depth=None, shadows=None, progress=True, buffer=None, denoise=None, max_memory=None,
-           rows=None):
+           rows=None, derivs=False):
     """Render ``scene``; returns an ``Image`` (H, W, 3) float32, linear and unclamped.
 
     With ``aovs=True`` returns ``(image, aovs)``, aovs a dict of (H, W, 3) or (H, W) float32
@@ -36,6 +36,14 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     dict is an ``AOVs``, whose ``stats`` give its patch count, patch size, hemicube, the
     seconds its form factors took (0 when kept from an earlier render), its shots and whether
     it converged.
+
+    With ``aovs`` and ``derivs`` (the rasterizer's, in every shading mode) the dict also holds
+    forward derivatives of the image, signed (H, W, 3) float32, computed with it by the model:
+    all of them for True, else those named in the sequence ``derivs``: ``d_ka``, ``d_kd``,
+    ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``, ``d_Os`` channel by channel
+    (dI_c / dIa_c), and for light j ``d_IL_j`` (channel by channel), ``d_c1_j``, ``d_c2_j``,
+    ``d_c3_j``, ``d_exponent_j`` (the spot's) and ``d_position_x_j``, ``_y_j``, ``_z_j``; each 0
+    across a gate of the model (``model.DERIV_NAMES``).
 
     ``shading``, ``width``, ``height``, ``renderer``, ``samples``, ``max_depth``, ``shadows``
     and ``denoise`` override the scene's render settings, checked as the scene's keys are;
@@ -67,6 +75,9 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     band = _rows(rows, height)
     if denoise and rows is not None:
         raise SceneError("the denoiser filters the whole image at once: it has no rows", "denoise")
+    if derivs and not (aovs and renderer == "raster"):
+        raise SceneError("derivative AOVs come with aovs=True, from the rasterizer only"
+                         f' (the renderer is "{renderer}")', "derivs")
     check(scene, renderer, width, height, aovs or denoise, max_memory)
     exact = renderer in TRACERS
     if packed is None or (packed.exact and not exact and (len(packed.spheres) or len(packed.planes))):
@@ -84,7 +95,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
             if rows is not None:
                 result = _rows_of(result, aovs, *band)
         else:
-            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, band)
+            result = _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, band,
+                                 derivs)
     _report_non_finite(result[0] if aovs else result, band[0])
     return result
 
@@ -128,9 +140,10 @@ def visibility(packed, width, height):
     return rasterize(packed, width, height)
 
 
-def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows):
-    from ..model import surface_arrays
+def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, buffer, rows, derivs=False):
+    from ..model import deriv_names, surface_arrays
     from ..raster import SHADERS, VisibilityBuffer, rasterize, sample_points
+    from ..raster.modes import planes
 
     if buffer is None:
         buffer = rasterize(packed, width, height)
@@ -145,8 +158,8 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
         from ..raster.shadows import visibility_at
 
         vis = visibility_at(packed, *sample_points(buffer, packed, mode, pixels=pixels), quiet=not progress)
-    terms, factors = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis,
-                                   pixels=pixels)
+    terms, factors, *d = SHADERS[mode](buffer, packed, settings.background, split=aovs, factors=aovs, vis=vis,
+                                       pixels=pixels, derivs=derivs)
     shape = (end - first, width)
     if not aovs:
         return Image(terms.reshape(shape + (3,)), settings.gamma)
@@ -157,7 +170,11 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     points, normals, _ = surface_arrays(band.ids.ravel(), band.b1.ravel(), band.b2.ravel(), packed,
                                         smooth=mode != "flat")
     depth = np.where(covered, packed.camera.depth(points), np.inf)
-    return image, _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
+    out = _aovs(image, terms, factors, packed.n_lights, normals, depth, covered, shape)
+    if derivs:
+        names = deriv_names(packed.n_lights) if derivs is True else derivs
+        out.update(zip(names, planes(d[0]).reshape((-1,) + shape + (3,))))
+    return image, out
 
 
 def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, rows):
