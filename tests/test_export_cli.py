@@ -34,7 +34,7 @@ def test_unknown_suffix(capsys, tmp_path, spheres):
     status, out, err = run(capsys, "export", spheres, "-o", tmp_path / "out.png")
     assert (status, out) == (2, "")
     assert err == (f'shadelab: output: cannot write "{tmp_path / "out.png"}": ".png" is not an export format '
-                   "(use .pov, .xml, .obj, .gltf, .glb)\n")
+                   "(use .pov, .xml, .obj, .gltf, .glb, .html)\n")
     assert list(tmp_path.iterdir()) == []
 
 

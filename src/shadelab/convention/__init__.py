@@ -1,9 +1,10 @@
-"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba, as OBJ/MTL or glTF,
-every term of the lecture's model marked exact, approximate (with its error) or dropped.
+"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba, as OBJ/MTL, glTF or a
+three.js page, every term of the lecture's model marked exact, approximate (with its error) or dropped.
 
-    shadelab.export(scene, "out.pov")   # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL, .gltf / .glb
+    shadelab.export(scene, "out.pov")   # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL, .gltf / .glb,
+                                        # .html three.js
 
-One module per target (``pov``, ``mitsuba``, ``obj``, ``gltf``), each with ``convert``; ``terms`` holds
+One module per target (``pov``, ``mitsuba``, ``obj``, ``gltf``, ``three``), each with ``convert``; ``terms`` holds
 the records and the reference sphere on which approximate terms are measured.
 """
 
@@ -11,7 +12,7 @@ import importlib
 from pathlib import Path
 from typing import NamedTuple
 
-TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj", ".gltf": "gltf", ".glb": "gltf"}
+TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj", ".gltf": "gltf", ".glb": "gltf", ".html": "three"}
 
 
 class Export(NamedTuple):

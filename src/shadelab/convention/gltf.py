@@ -25,11 +25,10 @@ import numpy as np
 
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
-from .terms import (DROPPED, EXACT, Term, inverse_square, light_name, sample_points_term, uniform_cone,
+from .terms import (CONE_EDGE, DROPPED, EXACT, Term, inverse_square, light_name, sample_points_term, uniform_cone,
                     used_materials)
 
 TARGET = "glTF 2.0"
-CONE_EDGE = 1e-3      # radians between innerConeAngle and outerConeAngle: the cone's edge is that sharp
 
 
 def document(scene):

@@ -21,6 +21,7 @@ from ..model import shade
 
 EXACT, APPROXIMATE, DROPPED = "exact", "approximate", "dropped"
 REFERENCE_POINTS = 16384
+CONE_EDGE = 1e-3      # radians over which a target's smoothed spot cone falls from 1 to 0: its edge is that sharp
 
 
 class Term(NamedTuple):
