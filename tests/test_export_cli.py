@@ -9,7 +9,8 @@ from conftest import run
 
 
 @pytest.mark.parametrize("suffix, names", [(".pov", ["out.pov"]), (".xml", ["out.xml"]),
-                                           (".obj", ["out.obj", "out.mtl"])])
+                                           (".obj", ["out.obj", "out.mtl"]), (".html", ["out.html"]),
+                                           (".gl.json", ["out.gl.json"]), (".GL.JSON", ["out.GL.JSON"])])
 def test_export_writes_the_target_and_prints_its_files(capsys, tmp_path, spheres, suffix, names):
     status, out, err = run(capsys, "export", spheres, "-o", tmp_path / f"out{suffix}")
     assert (status, err) == (0, "")
@@ -34,7 +35,15 @@ def test_unknown_suffix(capsys, tmp_path, spheres):
     status, out, err = run(capsys, "export", spheres, "-o", tmp_path / "out.png")
     assert (status, out) == (2, "")
     assert err == (f'shadelab: output: cannot write "{tmp_path / "out.png"}": ".png" is not an export format '
-                   "(use .pov, .xml, .obj, .gltf, .glb, .html)\n")
+                   "(use .pov, .xml, .obj, .gltf, .glb, .html, .gl.json)\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_json_without_gl_is_no_target(capsys, tmp_path, spheres):
+    status, out, err = run(capsys, "export", spheres, "-o", tmp_path / "out.json")
+    assert (status, out) == (2, "")
+    assert err == (f'shadelab: output: cannot write "{tmp_path / "out.json"}": ".json" is not an export format '
+                   "(use .pov, .xml, .obj, .gltf, .glb, .html, .gl.json)\n")
     assert list(tmp_path.iterdir()) == []
 
 

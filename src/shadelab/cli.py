@@ -112,7 +112,7 @@ def main(argv=None):
 
     export = commands.add_parser("export", help="write a scene in another renderer's convention: .pov (POV-Ray "
                                  "3.7), .xml (Mitsuba 3), .obj (Wavefront OBJ with its MTL), .gltf or .glb (glTF 2.0), .html (a three.js "
-                                 "page)")
+                                 "page), .gl.json (OpenGL's fixed-function glLight and glMaterial values)")
     export.add_argument("scene", help="the scene file (TOML)")
     export.add_argument("-o", "--output", required=True, help="the file to write; its suffix names the target")
     export.add_argument("--explain", action="store_true", help="print each term of each material and light, how "

@@ -1,18 +1,20 @@
-"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba, as OBJ/MTL, glTF or a
-three.js page, every term of the lecture's model marked exact, approximate (with its error) or dropped.
+"""shadelab in the other tools' conventions: a scene written for POV-Ray, Mitsuba, as OBJ/MTL, glTF, a
+three.js page or OpenGL's fixed-function state, every term of the lecture's model marked exact,
+approximate (with its error) or dropped.
 
     shadelab.export(scene, "out.pov")   # .pov POV-Ray 3.7, .xml Mitsuba 3, .obj Wavefront OBJ + MTL, .gltf / .glb,
-                                        # .html three.js
+                                        # .html three.js, .gl.json OpenGL's fixed function
 
-One module per target (``pov``, ``mitsuba``, ``obj``, ``gltf``, ``three``), each with ``convert``; ``terms`` holds
-the records and the reference sphere on which approximate terms are measured.
+One module per target (``pov``, ``mitsuba``, ``obj``, ``gltf``, ``three``, ``gl``), each with
+``convert``; ``terms`` holds the records and the reference sphere on which approximate terms are measured.
 """
 
 import importlib
 from pathlib import Path
 from typing import NamedTuple
 
-TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj", ".gltf": "gltf", ".glb": "gltf", ".html": "three"}
+TARGETS = {".pov": "pov", ".xml": "mitsuba", ".obj": "obj", ".gltf": "gltf", ".glb": "gltf", ".html": "three",
+           ".gl.json": "gl"}
 
 
 class Export(NamedTuple):
@@ -24,11 +26,17 @@ class Export(NamedTuple):
 
 
 def target(path):
-    """The target module for ``path``'s suffix, or the SceneError (field "output") naming it."""
+    """The target module for the end of ``path``'s name (a key of TARGETS, the longest that
+    fits), or the SceneError (field "output") naming it."""
     from ..image import check_output
 
-    path = check_output(path, TARGETS, "an export format")
-    return path, importlib.import_module(f".{TARGETS[path.suffix.lower()]}", __name__)
+    path = Path(path)
+    ends = [key for key in TARGETS if path.name.lower().endswith(key) and len(path.name) > len(key)]
+    if not ends:
+        check_output(path, TARGETS, "an export format")      # raises: no target's suffix
+    key = max(ends, key=len)
+    return check_output(path, [path.suffix.lower()], "an export format"), importlib.import_module(
+        f".{TARGETS[key]}", __name__)
 
 
 def export(scene, path):

@@ -25,8 +25,8 @@ import numpy as np
 
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
-from .terms import (CONE_EDGE, DROPPED, EXACT, Term, inverse_square, light_name, sample_points_term, uniform_cone,
-                    used_materials)
+from .terms import (CONE_EDGE, DROPPED, EXACT, Term, column_major, inverse_square, light_name, sample_points_term,
+                    uniform_cone, used_materials)
 
 TARGET = "glTF 2.0"
 
@@ -71,14 +71,14 @@ def document(scene):
         terms += material_terms
     nodes = [{"mesh": 0}] if primitives else []
     camera, camera_terms = _camera(scene)
-    nodes.append({"camera": 0, "matrix": _column_major(np.linalg.inv(scene.camera.view_matrix()))})
+    nodes.append({"camera": 0, "matrix": column_major(np.linalg.inv(scene.camera.view_matrix()))})
     terms += camera_terms
     lights = []
     for j, light in enumerate(scene.lights):
         light_rows = packed.lights[packed.lights[:, pk.OWNER] == j]
         for entry, matrix in _lights(scene, j, light, light_rows, materials, terms):
             lights.append(entry)
-            nodes.append({"matrix": _column_major(matrix),
+            nodes.append({"matrix": column_major(matrix),
                           "extensions": {"KHR_lights_punctual": {"light": len(lights) - 1}}})
     if lights:
         extensions.add("KHR_lights_punctual")
@@ -189,7 +189,3 @@ def _frame(position, direction):
         right /= np.linalg.norm(right)
         matrix[:3, 0], matrix[:3, 1], matrix[:3, 2] = right, np.cross(back, right), back
     return matrix
-
-
-def _column_major(matrix):
-    return [float(x) for x in np.asarray(matrix).T.ravel()]

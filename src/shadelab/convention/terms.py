@@ -186,6 +186,11 @@ def uniform_cone(scene, j, light, materials, mapping):
                 worst(scene.camera, [m for _, m in materials], [light], [target], scene.ambient))
 
 
+def column_major(matrix):
+    """A (4, 4) matrix as the 16 numbers OpenGL, glTF and three.js take, column by column."""
+    return [float(x) for x in np.asarray(matrix).T.ravel()]
+
+
 def _rows_of(light, seed, s, owner):
     rows = pk.light_rows(light, (seed, s, owner))
     rows[:, pk.OWNER] = owner

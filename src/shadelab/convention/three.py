@@ -39,8 +39,8 @@ import numpy as np
 from .. import packed as pk
 from ..model import diffuse_slot, incident_arrays, shade
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
-from .terms import (APPROXIMATE, CONE_EDGE, DROPPED, EXACT, Term, inverse_square, light_name, reference_radius,
-                    reference_sphere, sample_points_term, uniform_cone, used_materials)
+from .terms import (APPROXIMATE, CONE_EDGE, DROPPED, EXACT, Term, column_major, explanation, inverse_square, light_name,
+                    reference_radius, reference_sphere, sample_points_term, uniform_cone, used_materials)
 
 TARGET = "three.js"
 THREE_VERSION = "0.188.0"       # the CDN's version where no npm package is found
@@ -214,8 +214,9 @@ function draw(id, material, lights) {{
 
 const lecture = data.lecture;
 draw("lecture", (mesh) => {{
-  const uniforms = {{ Ia: {{ value: new THREE.Vector3(...lecture.Ia) }}, eye: {{ value: new THREE.Vector3(...lecture.eye) }},
-    forward: {{ value: new THREE.Vector3(...lecture.forward) }}, orthographic: {{ value: lecture.orthographic }} }};
+  const uniforms = {{ Ia: {{ value: new THREE.Vector3(...lecture.Ia) }},
+    eye: {{ value: new THREE.Vector3(...lecture.eye) }}, forward: {{ value: new THREE.Vector3(...lecture.forward) }},
+    orthographic: {{ value: lecture.orthographic }} }};
   for (const [key, value] of Object.entries(mesh.lecture)) {{
     uniforms[key] = {{ value: Array.isArray(value) ? new THREE.Vector3(...value) : value }};
   }}
@@ -286,8 +287,6 @@ def import_map(package=None):
 def convert(scene, file_name):
     """({``file_name``: bytes}, terms): the page of ``scene`` and its [Term]."""
     from ..packed import pack
-    from .terms import explanation
-
     packed = pack(scene, "raster")
     materials = used_materials(packed)
     terms = [Term("scene", "shading", f"{scene.render.shading}: the ShaderMaterial evaluates the model where the "
@@ -317,14 +316,15 @@ def convert(scene, file_name):
         "width": scene.render.width, "height": scene.render.height, "shading": scene.render.shading,
         "background": [float(c) for c in np.broadcast_to(scene.render.background, 3)],
         "camera": {"orthographic": camera.orthographic,
-                   "world": _column_major(np.linalg.inv(camera.view_matrix())),
-                   "projection": _column_major(camera.projection_matrix(scene.render.width / scene.render.height))},
+                   "world": column_major(np.linalg.inv(camera.view_matrix())),
+                   "projection": column_major(camera.projection_matrix(scene.render.width / scene.render.height))},
         "meshes": meshes, "phong": phong_lights,
         "lecture": {"Ia": packed.ambient.tolist(), "eye": camera.position.tolist(),
                     "forward": camera.basis()[2].tolist(), "orthographic": float(camera.orthographic),
                     "defines": {"LIGHTS": len(rows), "SHADING": SHADING[scene.render.shading],
                                 "DIRECTIONAL": f"{pk.DIRECTIONAL:.1f}", "SPOT": f"{pk.SPOT:.1f}"},
-                    "lights": {"lightKind": rows[:, pk.KIND].tolist(), "lightCosCutoff": rows[:, pk.COS_CUTOFF].tolist(),
+                    "lights": {"lightKind": rows[:, pk.KIND].tolist(),
+                               "lightCosCutoff": rows[:, pk.COS_CUTOFF].tolist(),
                                "lightExponent": rows[:, pk.SPOT_EXP].tolist(),
                                "lightPosition": rows[:, pk.POS:pk.POS + 3].ravel().tolist(),
                                "lightDirection": rows[:, pk.DIR:pk.DIR + 3].ravel().tolist(),
@@ -473,7 +473,3 @@ def _light(scene, j, light, rows, materials):
 def _colour(intensity):
     peak = float(np.max(intensity))
     return {"color": (intensity / peak if peak > 0 else np.ones(3)).tolist(), "intensity": peak}
-
-
-def _column_major(matrix):
-    return [float(x) for x in np.asarray(matrix).T.ravel()]
