@@ -1,17 +1,25 @@
-"""The glTF 2.0 export: trimesh loads it with the triangles and base colours written; the lights
-are KHR_lights_punctual's in the physical units; .gltf and .glb hold the same document."""
+"""The glTF 2.0 export and import: trimesh loads the export with the triangles and base colours
+written; the lights are KHR_lights_punctual's in the physical units; .gltf and .glb hold the same
+document; reading it back gives the scene wherever glTF holds the value; every bad file is one
+line naming the file and the field."""
 
+import base64
+import dataclasses
 import json
 import math
 import struct
+import warnings
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 import shadelab
-from shadelab.convention import gltf
+from shadelab import packed as pk
+from shadelab.convention import gltf, import_scene
 from shadelab.packed import pack
+
+from conftest import run
 
 trimesh = pytest.importorskip("trimesh")
 
@@ -93,3 +101,145 @@ def test_the_highlight_and_the_ambient_are_dropped_and_other_attenuations_measur
     assert status[("scene", "Ia")].status == "dropped"
     fatt = status[("lights[0] (point)", "fatt")]
     assert fatt.status == "approximate" and fatt.error > 1
+
+
+def round_trip(tmp_path, the_scene, suffix):
+    shadelab.export(the_scene, tmp_path / f"scene{suffix}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # the export's own values need no warning
+        return import_scene(tmp_path / f"scene{suffix}")
+
+
+def sorted_faces(packed):
+    """(T, 3, 3) corners, (T, 3, 3) normals, (T, 3) kd Od, (T, 3) ki Od, (T,) two-sided, by corners."""
+    rows = packed.materials[packed.material_ids]
+    albedo = rows[:, pk.KD, None] * rows[:, pk.OD:pk.OD + 3]
+    glow = rows[:, pk.KI, None] * rows[:, pk.OD:pk.OD + 3]
+    order = np.lexsort(np.round(packed.triangles.reshape(-1, 9), 5).T)
+    return (packed.triangles[order], packed.vertex_normals[order], albedo[order], glow[order],
+            packed.two_sided[order])
+
+
+@pytest.mark.parametrize("suffix", [".gltf", ".glb"])
+def test_round_trip_gives_back_what_gltf_holds(tmp_path, suffix):
+    the_scene = scene()
+    the_scene.objects.append(shadelab.Plane(point=[0, -0.6, 0], size=3, material="grey"))     # an open surface
+    back = round_trip(tmp_path, the_scene, suffix)
+    before, after = sorted_faces(pack(the_scene, "raster")), sorted_faces(pack(back, "raster"))
+    for mine, theirs in zip(before[:2], after[:2]):                # float32 corners and normals
+        assert_allclose(theirs, mine, atol=1e-6)
+    for mine, theirs in zip(before[2:], after[2:]):                # kd Od, ki Od, the sides exactly
+        assert_allclose(theirs, mine, rtol=1e-12)
+    assert [type(light) for light in back.lights] == [type(light) for light in the_scene.lights]
+    for mine, theirs in zip(the_scene.lights, back.lights):
+        assert_allclose(theirs.intensity, mine.intensity, rtol=1e-12)
+        for key in ("position", "attenuation", "cutoff", "exponent"):
+            if hasattr(mine, key):
+                assert_allclose(getattr(theirs, key), getattr(mine, key), rtol=1e-12, atol=1e-12)
+        if hasattr(mine, "direction"):
+            assert_allclose(theirs.direction, mine.direction / np.linalg.norm(mine.direction), atol=1e-12)
+    camera = the_scene.camera
+    assert_allclose(back.camera.position, camera.position, atol=1e-12)
+    assert_allclose(back.camera.basis(), camera.basis(), atol=1e-12)
+    assert back.camera.fov == pytest.approx(camera.fov, rel=1e-12)
+    assert back.render.width / back.render.height == the_scene.render.width / the_scene.render.height
+
+
+def test_the_round_trip_renders_the_same_image(tmp_path):
+    the_scene = scene()         # ka = ks = 0, Ia = 0 and inverse-square lights: all glTF holds
+    back = round_trip(tmp_path, the_scene, ".glb")
+    back = dataclasses.replace(back, render=the_scene.render)
+    difference = np.abs(np.asarray(shadelab.render(back, progress=False), dtype=np.float64)
+                        - np.asarray(shadelab.render(the_scene, progress=False), dtype=np.float64))
+    assert difference.max() < 1e-4
+
+
+def minimal(tmp_path, **changes):
+    """A one-triangle glTF file with a point light, with top-level entries changed."""
+    blob = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32).tobytes()
+    document = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1]}],
+                "nodes": [{"mesh": 0}, {"translation": [0, 0, 2], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+                "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+                "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
+                "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": len(blob)}],
+                "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64,"
+                             + base64.b64encode(blob).decode()}],
+                "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": math.pi}]}}}
+    document.update(changes)
+    (tmp_path / "a.gltf").write_text(json.dumps(document))
+    return tmp_path / "a.gltf"
+
+
+def test_a_minimal_file_reads_as_the_specification_says(tmp_path):
+    read = import_scene(minimal(tmp_path))
+    (light,) = read.lights
+    assert_allclose(light.position, [0, 0, 2]) and assert_allclose(light.intensity, [1, 1, 1])
+    (obj,) = read.objects
+    assert_allclose(obj.mesh.vertices, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    assert read.materials["glTF default"].kd == 1.0 and obj.mesh.closed      # doubleSided false: culled
+
+
+def test_trs_nodes_compose_as_the_specification_says(tmp_path):
+    # a parent turned 90 degrees about z, a child moved by x: the child is at y in the world
+    quarter = [0, 0, math.sin(math.pi / 4), math.cos(math.pi / 4)]
+    path = minimal(tmp_path, scenes=[{"nodes": [0]}], nodes=[
+        {"rotation": quarter, "children": [1]},
+        {"translation": [1, 0, 0], "scale": [2, 2, 2], "mesh": 0}])
+    (obj,) = import_scene(path).objects
+    assert_allclose(obj.mesh.vertices, [[0, 1, 0], [0, 3, 0], [-2, 1, 0]], atol=1e-12)
+
+
+def test_an_emission_that_is_not_a_multiple_of_the_base_colour_is_a_warning_line(tmp_path):
+    path = minimal(tmp_path, materials=[{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.5, 0.25, 1]},
+                                         "emissiveFactor": [0.1, 0.2, 0.3]}])
+    document = json.loads(path.read_text())
+    document["meshes"][0]["primitives"][0]["material"] = 0
+    path.write_text(json.dumps(document))
+    with pytest.warns(UserWarning) as caught:
+        import_scene(path)
+    assert [str(w.message) for w in caught] == [
+        f"{path}: materials[0].emissiveFactor: the emission [0.1, 0.2, 0.3] is not a multiple of the base colour "
+        "[0.5, 0.5, 0.25]; taken as 0.3 times Od = [0.3, 0.3, 0.15]"]
+
+
+BAD = {
+    "not JSON": (lambda p: p.write_text("nope"), "not glTF: not JSON (Expecting value: line 1 column 1 (char 0))"),
+    "glTF 1": (lambda p: p.write_text('{"asset": {"version": "1.0"}}'), "asset.version: not glTF 2.0: no "
+               "asset.version 2.0"),
+    "a light type": ({"extensions": {"KHR_lights_punctual": {"lights": [{"type": "area"}]}}},
+                     'extensions.KHR_lights_punctual.lights[0].type: "area" is not a KHR_lights_punctual light type '
+                     "(use point, spot, directional)"),
+    "lines": ({"meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "mode": 1}]}]},
+              "meshes[0].primitives[0].mode: mode 1: only triangles (mode 4) are read"),
+    "a short view": ({"bufferViews": [{"buffer": 0, "byteLength": 24}]},
+                     "accessors[0]: 3 elements from byte 0 reach past its bufferView"),
+    "a missing buffer file": ({"buffers": [{"byteLength": 36, "uri": "missing.bin"}]},
+                              'buffers[0].uri: cannot read "{folder}/missing.bin": no such file or directory'),
+    "a light index": ({"nodes": [{"mesh": 0}, {"extensions": {"KHR_lights_punctual": {"light": 3}}}]},
+                      "nodes[1].extensions.KHR_lights_punctual.light: light 3 is not one of the 1 lights"),
+    "a spot too wide": ({"extensions": {"KHR_lights_punctual": {"lights": [
+        {"type": "spot", "spot": {"outerConeAngle": 2.0, "innerConeAngle": 2.0}}]}}},
+        "extensions.KHR_lights_punctual.lights[0].cutoff: must be greater than 0 and at most 90, got 114.592"),
+}
+
+
+@pytest.mark.parametrize("name", BAD)
+def test_bad_gltf_is_one_line_naming_the_file_and_the_field(capsys, tmp_path, name):
+    change, message = BAD[name]
+    path = tmp_path / "a.gltf"
+    if callable(change):
+        change(path)
+    else:
+        minimal(tmp_path, **change)
+    status, out, err = run(capsys, "export", path, "-o", tmp_path / "out.pov")
+    assert (status, out) == (2, "")
+    assert err == f"shadelab: {path}: {message.format(folder=tmp_path)}\n"
+    assert not (tmp_path / "out.pov").exists()
+
+
+def test_a_glb_that_is_not_glTF_2(capsys, tmp_path):
+    (tmp_path / "a.glb").write_bytes(struct.pack("<IIIII", 0x46546C67, 1, 20, 0, 0))
+    status, _, err = run(capsys, "export", tmp_path / "a.glb", "-o", tmp_path / "out.pov")
+    assert status == 2
+    assert err == (f"shadelab: {tmp_path / 'a.glb'}: not a glTF 2.0 binary: version 1, first chunk 0x0 of 0 bytes "
+                   "in 20\n")

@@ -125,3 +125,21 @@ def test_ka_that_is_a_multiple_of_kd_is_silent():
 def test_obj_holds_no_lights_and_says_so():
     _, terms = obj.convert(blinn_scene(), "x.obj")
     assert [t.status for t in terms if t.part.startswith("lights")] == ["dropped"]
+
+
+def test_an_obj_file_is_a_scene_to_export(capsys, tmp_path):
+    (tmp_path / "a.mtl").write_text("newmtl odd\nKa 0.1 0.2 0.3\nKd 0.5 0.5 0.5\nKs 0.4 0.4 0.4\nNs 30\nillum 3\n")
+    (tmp_path / "a.obj").write_text("mtllib a.mtl\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nusemtl odd\nf 1 2 3\n")
+    status, out, err = run(capsys, "export", tmp_path / "a.obj", "-o", tmp_path / "out.pov", "--explain")
+    assert status == 0 and "kr: reflection { kr }" in out
+    assert err == (f'shadelab: warning: mesh file "{tmp_path / "a.obj"}", material "odd": Ka [0.1, 0.2, 0.3] is not '
+                   "a multiple of Kd [0.5, 0.5, 0.5]; taken as 0.3 times Od = Kd / 0.5 = [0.3, 0.3, 0.3]\n")
+    pov = (tmp_path / "out.pov").read_text()
+    # illum 3: Blinn's highlight (N.H)^Ns and a mirror of kr = Ks
+    assert "diffuse 0.5 specular 0.4 roughness 0.03333333333 reflection { 0.4 }" in pov
+
+
+def test_a_missing_obj_file_is_one_line(capsys, tmp_path):
+    status, out, err = run(capsys, "export", tmp_path / "none.obj", "-o", tmp_path / "out.pov")
+    assert (status, out) == (2, "")
+    assert err.count("\n") == 1 and err.startswith(f"shadelab: {tmp_path / 'none.obj'}: ")

@@ -113,7 +113,8 @@ def main(argv=None):
     export = commands.add_parser("export", help="write a scene in another renderer's convention: .pov (POV-Ray "
                                  "3.7), .xml (Mitsuba 3), .obj (Wavefront OBJ with its MTL), .gltf or .glb (glTF 2.0), .html (a three.js "
                                  "page), .gl.json (OpenGL's fixed-function glLight and glMaterial values)")
-    export.add_argument("scene", help="the scene file (TOML)")
+    export.add_argument("scene", help="the scene file (TOML), or a glTF (.gltf, .glb) or OBJ file whose lights, "
+                        "camera and materials are read into a scene")
     export.add_argument("-o", "--output", required=True, help="the file to write; its suffix names the target")
     export.add_argument("--explain", action="store_true", help="print each term of each material and light, how "
                         "it maps, and whether exactly, approximately (its largest difference on a reference "

@@ -39,17 +39,38 @@ def target(path):
         f".{TARGETS[key]}", __name__)
 
 
-def export(scene, path):
-    """Write ``scene`` (a Scene or a scene file) for the target ``path``'s suffix names; files
-    beside it where the target needs them (the .mtl of an .obj, a Mitsuba scene's meshes).
-    The output path is checked before the scene is read, and every file's before any is
-    written. Returns an Export."""
-    from ..image import check_output, replace_file
+def import_scene(path):
+    """The Scene of a file: a glTF 2.0 file (.gltf, .glb: ``gltf.read_scene``, its lights,
+    camera and materials), an OBJ file (.obj: its triangles and its MTL's materials by
+    ``Material.from_mtl``, no lights), or else a shadelab scene file (TOML)."""
     from ..scene.file import load_scene
+    from ..scene.objects import MeshObject
+    from ..scene.scene import Scene
+    from .gltf import read_scene
+
+    suffix = Path(path).suffix.lower()
+    if suffix in (".gltf", ".glb"):
+        return read_scene(path)
+    if suffix == ".obj":
+        from ..scene.fields import SceneError
+
+        try:
+            return Scene(objects=[MeshObject(path=str(path))])
+        except SceneError as error:
+            raise (error if error.source else SceneError(error.reason, error.field, Path(path))) from None
+    return load_scene(path)
+
+
+def export(scene, path):
+    """Write ``scene`` (a Scene, a scene file, or a file ``import_scene`` reads) for the target
+    ``path``'s suffix names; files beside it where the target needs them (the .mtl of an .obj,
+    a Mitsuba scene's meshes). The output path is checked before the scene is read, and every
+    file's before any is written. Returns an Export."""
+    from ..image import check_output, replace_file
     from ..scene.scene import Scene
 
     path, module = target(path)
-    scene = scene if isinstance(scene, Scene) else load_scene(scene)
+    scene = scene if isinstance(scene, Scene) else import_scene(scene)
     files, terms = module.convert(scene, path.name)
     written = [check_output(path.with_name(name), [Path(name).suffix.lower()], "an export format") for name in files]
     for beside, content in zip(written, files.values()):
