@@ -118,6 +118,32 @@ def test_the_mesh_phong_page_differs_by_the_predicted_error(tmp_path, monkeypatc
 
 
 @needs_chromium
+@pytest.mark.parametrize("term, light", [
+    ("fatt", shadelab.PointLight(position=[2, 2, 3], intensity=0.8, attenuation=[1, 0.3, 0])),
+    ("spot", shadelab.SpotLight(position=[0.5, 1, 4], direction=[-0.5, -1, -4], cutoff=20, exponent=30,
+                                intensity=1.0, attenuation=[1, 0, 0]))])
+def test_an_approximate_light_differs_by_the_predicted_error(tmp_path, monkeypatch, browser, three_modules, term,
+                                                             light):
+    monkeypatch.setenv("NODE_PATH", str(three_modules))
+    scene = reference_scene(shadelab.Material(color=[0.8, 0.7, 0.5], ka=0.2, kd=0.8, ks=0.0), light)
+    written = shadelab.export(scene, tmp_path / "ball.html")
+    (predicted,) = [t for t in written.terms if t.status != EXACT]
+    assert (predicted.term, predicted.status) == (term, APPROXIMATE) and predicted.error > 5
+    theirs = page_images(browser, tmp_path / "ball.html")["phong"]
+    difference = np.abs(theirs - shadelab_image(scene)).max(axis=-1)[interior(scene)]
+    assert predicted.error - 2 <= difference.max() <= predicted.error + 1, (difference.max(), predicted.error)
+
+
+@needs_chromium
+def test_an_orthographic_camera(tmp_path, monkeypatch, browser, three_modules):
+    monkeypatch.setenv("NODE_PATH", str(three_modules))
+    scene = lecture_scene()
+    scene.camera = shadelab.Camera(position=[0, 1.5, 5], look_at=[0, 0, 0], projection="orthographic", ortho_height=3)
+    shadelab.export(scene, tmp_path / "scene.html")
+    assert_within_a_level(page_images(browser, tmp_path / "scene.html")["lecture"], scene)
+
+
+@needs_chromium
 def test_the_mesh_phong_page_is_exact_without_a_highlight(tmp_path, monkeypatch, browser, three_modules):
     monkeypatch.setenv("NODE_PATH", str(three_modules))
     scene = lecture_scene()
