@@ -5,6 +5,7 @@ in every shading mode; the MeshPhongMaterial canvas differs by what --explain pr
 import base64
 import dataclasses
 import io
+import json
 import math
 import shutil
 import subprocess
@@ -190,9 +191,27 @@ def test_without_three_installed_the_page_imports_it_from_the_cdn(tmp_path, monk
     assert f'{{"imports": {{"three": "{url}"}}}}' in page.decode()
 
 
+def page_data(page):
+    """The scene data a page carries (its script of type application/json)."""
+    text = page.decode().split('<script type="application/json" id="shadelab-scene">', 1)[1].split("</script>", 1)[0]
+    return json.loads(text)
+
+
 def test_the_spot_cone_is_uniform_but_for_its_edge():
-    # three's smoothstep(cos angle, cos(angle (1 - penumbra)), cos): 1 inside, 0 outside
+    # three's smoothstep(cos angle, cos(angle (1 - penumbra)), cos): 1 inside the edge, 0 outside the cone
     scene = reference_scene(shadelab.Material(), shadelab.SpotLight(position=[0, 0, 3], direction=[0, 0, -1],
                                                                     cutoff=30, exponent=0))
-    document = three.convert(scene, "a.html")[0]["a.html"].decode()
-    assert f'"penumbra": {three.CONE_EDGE / math.radians(30)!r}' in document
+    (spot,) = page_data(three.convert(scene, "a.html")[0]["a.html"])["phong"]
+    assert spot["angle"] == pytest.approx(math.radians(30))
+    low, high = math.cos(spot["angle"]), math.cos(spot["angle"] * (1 - spot["penumbra"]))
+    angles = np.linspace(0, math.radians(40), 4001)
+    t = np.clip((np.cos(angles) - low) / (high - low), 0, 1)
+    factor = t * t * (3 - 2 * t)
+    edge = spot["angle"] - three.CONE_EDGE
+    assert np.all(factor[angles <= edge - 1e-12] == 1) and np.all(factor[angles >= spot["angle"]] == 0)
+
+
+@pytest.mark.parametrize("shading, status", [("phong", EXACT), ("gouraud", "dropped"), ("flat", "dropped")])
+def test_mesh_phong_material_shades_per_fragment(shading, status):
+    (term,) = [t for t in three.convert(lecture_scene(shading), "a.html")[1] if t.term == "shading"]
+    assert term.status == status

@@ -46,6 +46,12 @@ TARGET = "three.js"
 THREE_VERSION = "0.188.0"       # the CDN's version where no npm package is found
 PHONG_TO_BLINN = 4.0            # as in obj.py: (N.H)^(4n) for the lecture's (R.V)^n
 SHADING = {"flat": 0, "gouraud": 1, "phong": 2}
+SHADING_TERMS = {      # the ShaderMaterial evaluates the model where each mode does, MeshPhongMaterial per fragment
+    "phong": Term("scene", "shading", "phong: per fragment, the normal interpolated", EXACT),
+    "gouraud": Term("scene", "shading", "gouraud: not written for MeshPhongMaterial, which shades per fragment (the "
+                    "ShaderMaterial canvas shades per vertex)", DROPPED),
+    "flat": Term("scene", "shading", "flat: flatShading takes the face normal but evaluates each fragment, not the "
+                 "centroid (the ShaderMaterial canvas evaluates the centroid)", DROPPED)}
 
 # model.shade_point in GLSL: I = ki Od + Ia ka Od + sum of lights fatt spot IL (kd Od N.L + ks Os cos^n)
 LECTURE_GLSL = """
@@ -289,8 +295,7 @@ def convert(scene, file_name):
     from ..packed import pack
     packed = pack(scene, "raster")
     materials = used_materials(packed)
-    terms = [Term("scene", "shading", f"{scene.render.shading}: the ShaderMaterial evaluates the model where the "
-                  "lecture's mode does", EXACT)]
+    terms = [SHADING_TERMS[scene.render.shading]]
     if scene.render.casts_shadows("raster"):
         terms.append(Term("scene", "shadows", "not drawn: neither page casts shadows", DROPPED))
     by_row = dict(zip(np.unique(np.concatenate([packed.material_ids, packed.sphere_material_ids,
