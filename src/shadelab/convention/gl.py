@@ -28,7 +28,7 @@ import numpy as np
 
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
-from .obj import PHONG_TO_BLINN
+from .obj import PHONG_TO_BLINN, blinn_exponent
 from .terms import (APPROXIMATE, DROPPED, EXACT, Term, column_major, difference, light_name, reference_radius,
                     reference_sphere, sample_points_term, used_materials, worst)
 
@@ -97,7 +97,7 @@ def parameters(scene):
 
 def shininess(material):
     """GL_SHININESS for a Material: n, or PHONG_TO_BLINN n for (R.V)^n, at most GL_MAX."""
-    return min(GL_MAX, material.n * (PHONG_TO_BLINN if material.specular == "phong" else 1.0))
+    return min(GL_MAX, blinn_exponent(material))
 
 
 def material_values(material):
@@ -121,7 +121,7 @@ def _shading_term(shading):
 def _material_terms(scene, name, material):
     terms = [Term(name, "ki", "GL_EMISSION = ki Od", EXACT), Term(name, "ka", "GL_AMBIENT = ka Od", EXACT),
              Term(name, "kd", "GL_DIFFUSE = kd Od", EXACT), Term(name, "ks, Os", "GL_SPECULAR = ks Os", EXACT)]
-    wanted = material.n * (PHONG_TO_BLINN if material.specular == "phong" else 1.0)
+    wanted = blinn_exponent(material)
     if material.ks == 0 or (material.specular == "blinn" and wanted <= GL_MAX):
         terms.append(Term(name, "n", f"GL_SHININESS = {shininess(material):.6g}: (N.H)^n", EXACT))
     else:

@@ -28,7 +28,6 @@ sets ``document.body.dataset.rendered``.
 """
 
 import base64
-import dataclasses
 import json
 import math
 import os
@@ -39,12 +38,12 @@ import numpy as np
 from .. import packed as pk
 from ..model import diffuse_slot, incident_arrays, shade
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
+from .obj import PHONG_TO_BLINN, blinn_exponent
 from .terms import (APPROXIMATE, CONE_EDGE, DROPPED, EXACT, Term, column_major, explanation, inverse_square, light_name,
                     reference_radius, reference_sphere, sample_points_term, uniform_cone, used_materials)
 
 TARGET = "three.js"
 THREE_VERSION = "0.188.0"       # the CDN's version where no npm package is found
-PHONG_TO_BLINN = 4.0            # as in obj.py: (N.H)^(4n) for the lecture's (R.V)^n
 SHADING = {"flat": 0, "gouraud": 1, "phong": 2}
 SHADING_TERMS = {      # the ShaderMaterial evaluates the model where each mode does, MeshPhongMaterial per fragment
     "phong": Term("scene", "shading", "phong: per fragment, the normal interpolated", EXACT),
@@ -364,15 +363,10 @@ def _mesh(packed, faces, material, two_sided):
             "phong": phong_parameters(material, packed.ambient)}
 
 
-def shininess(material):
-    """MeshPhongMaterial's shininess s for a Material: n, or PHONG_TO_BLINN n for (R.V)^n."""
-    return material.n * (PHONG_TO_BLINN if material.specular == "phong" else 1.0)
-
-
 def phong_parameters(material, ambient):
     """MeshPhongMaterial's color pi kd Od, emissive ki Od + Ia ka Od (``ambient`` Ia, (3,)),
     specular 4 pi / (s/2 + 1) ks Os and shininess s."""
-    s = shininess(material)
+    s = blinn_exponent(material)
     emissive = (material.ki + np.asarray(ambient) * material.ka) * material.color
     return {"color": (math.pi * material.kd * material.color).tolist(), "emissive": emissive.tolist(),
             "specular": (4 * math.pi / (s / 2 + 1) * material.ks * material.specular_color).tolist(),
@@ -405,7 +399,7 @@ def _material_terms(scene, name, material):
     if material.ks == 0:
         terms.append(Term(name, "ks, n", "specular 0 (no highlight: ks = 0)", EXACT))
     else:
-        s = shininess(material)
+        s = blinn_exponent(material)
         points, normals, views = reference_sphere(scene.camera, reference_radius(scene.camera, scene.lights))
         table = pk.light_table(scene.lights)
         row = pk.material_row(material)[None]
