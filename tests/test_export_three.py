@@ -58,8 +58,8 @@ def page_images(browser, path):
     page.on("console", lambda message: errors.append(message.text) if message.type == "error" else None)
     try:
         page.goto(path.as_uri())
-        page.wait_for_function("document.body.dataset.rendered === 'yes' || window.__failed", timeout=60_000)
-        assert not errors, errors
+        page.wait_for_function("document.body.dataset.rendered", timeout=60_000)
+        assert (page.evaluate("document.body.dataset.rendered"), errors) == ("yes", [])
         images = {}
         for name in ("lecture", "phong"):
             url = page.evaluate(f"document.getElementById('{name}').toDataURL('image/png')")

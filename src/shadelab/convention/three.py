@@ -24,7 +24,7 @@ its build/three.module.js and three.core.js are inlined into the page as data: U
 import map, so that the page works offline; otherwise the import map names
 ``https://cdn.jsdelivr.net/npm/three@THREE_VERSION/build/three.module.js``. The page renders
 once, with ColorManagement off and linear output (the canvases hold 255 clamp(I)), and then
-sets ``document.body.dataset.rendered``.
+sets ``document.body.dataset.rendered`` to "yes" (or "failed").
 """
 
 import base64
@@ -176,86 +176,91 @@ pre {{ font-size: 12px; max-height: 20em; overflow: auto; background: #f6f6f6; p
 <script type="module">
 import * as THREE from "three";
 
-const data = JSON.parse(document.getElementById("shadelab-scene").textContent);
-const floats = (text) => new Float32Array(Uint8Array.from(atob(text), (c) => c.charCodeAt(0)).buffer);
-THREE.ColorManagement.enabled = false;
+try {{
+  const data = JSON.parse(document.getElementById("shadelab-scene").textContent);
+  const floats = (text) => new Float32Array(Uint8Array.from(atob(text), (c) => c.charCodeAt(0)).buffer);
+  THREE.ColorManagement.enabled = false;
 
-function camera() {{
-  const view = data.camera.orthographic ? new THREE.OrthographicCamera() : new THREE.PerspectiveCamera();
-  view.matrixAutoUpdate = false;
-  view.matrix.fromArray(data.camera.world);
-  view.matrixWorld.fromArray(data.camera.world);
-  view.projectionMatrix.fromArray(data.camera.projection);
-  view.projectionMatrixInverse.copy(view.projectionMatrix).invert();
-  return view;
-}}
-
-function geometry(mesh) {{
-  const shape = new THREE.BufferGeometry();
-  for (const name of ["position", "normal", "faceNormal", "faceCentre"]) {{
-    shape.setAttribute(name, new THREE.BufferAttribute(floats(mesh[name]), 3));
+  function camera() {{
+    const view = data.camera.orthographic ? new THREE.OrthographicCamera() : new THREE.PerspectiveCamera();
+    view.matrixAutoUpdate = false;
+    view.matrix.fromArray(data.camera.world);
+    view.matrixWorld.fromArray(data.camera.world);
+    view.projectionMatrix.fromArray(data.camera.projection);
+    view.projectionMatrixInverse.copy(view.projectionMatrix).invert();
+    return view;
   }}
-  shape.setAttribute("twoSided", new THREE.BufferAttribute(new Float32Array(floats(mesh.position).length / 3)
-    .fill(mesh.twoSided ? 1 : 0), 1));
-  return shape;
-}}
 
-function draw(id, material, lights) {{
-  const renderer = new THREE.WebGLRenderer({{ canvas: document.getElementById(id), antialias: false,
-    preserveDrawingBuffer: true }});
-  renderer.setPixelRatio(1);
-  renderer.setSize(data.width, data.height, false);
-  renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
-  renderer.setClearColor(new THREE.Color(...data.background), 1);
-  const scene = new THREE.Scene();
-  for (const mesh of data.meshes) {{
-    const object = new THREE.Mesh(geometry(mesh), material(mesh));
-    object.frustumCulled = false;
-    scene.add(object);
-  }}
-  lights(scene);
-  renderer.render(scene, camera());
-}}
-
-const lecture = data.lecture;
-draw("lecture", (mesh) => {{
-  const uniforms = {{ Ia: {{ value: new THREE.Vector3(...lecture.Ia) }},
-    eye: {{ value: new THREE.Vector3(...lecture.eye) }}, forward: {{ value: new THREE.Vector3(...lecture.forward) }},
-    orthographic: {{ value: lecture.orthographic }} }};
-  for (const [key, value] of Object.entries(mesh.lecture)) {{
-    uniforms[key] = {{ value: Array.isArray(value) ? new THREE.Vector3(...value) : value }};
-  }}
-  for (const [key, value] of Object.entries(lecture.lights)) {{
-    uniforms[key] = {{ value: new Float32Array(value) }};
-  }}
-  return new THREE.ShaderMaterial({{ glslVersion: THREE.GLSL3, uniforms, defines: lecture.defines,
-    vertexShader: lecture.glsl + lecture.vertex, fragmentShader: lecture.glsl + lecture.fragment,
-    side: mesh.twoSided ? THREE.DoubleSide : THREE.FrontSide }});
-}}, () => {{}});
-
-draw("phong", (mesh) => new THREE.MeshPhongMaterial({{ color: new THREE.Color(...mesh.phong.color),
-  emissive: new THREE.Color(...mesh.phong.emissive), specular: new THREE.Color(...mesh.phong.specular),
-  shininess: mesh.phong.shininess, flatShading: data.shading === "flat",
-  side: mesh.twoSided ? THREE.DoubleSide : THREE.FrontSide }}), (scene) => {{
-  for (const light of data.phong) {{
-    const colour = new THREE.Color(...light.color);
-    let made;
-    if (light.type === "directional") {{
-      made = new THREE.DirectionalLight(colour, light.intensity);
-    }} else if (light.type === "spot") {{
-      made = new THREE.SpotLight(colour, light.intensity, 0, light.angle, light.penumbra, light.decay);
-    }} else {{
-      made = new THREE.PointLight(colour, light.intensity, 0, light.decay);
+  function geometry(mesh) {{
+    const shape = new THREE.BufferGeometry();
+    for (const name of ["position", "normal", "faceNormal", "faceCentre"]) {{
+      shape.setAttribute(name, new THREE.BufferAttribute(floats(mesh[name]), 3));
     }}
-    made.position.set(...light.position);
-    if (made.target) {{
-      made.target.position.set(...light.target);
-      scene.add(made.target);
-    }}
-    scene.add(made);
+    shape.setAttribute("twoSided", new THREE.BufferAttribute(new Float32Array(floats(mesh.position).length / 3)
+      .fill(mesh.twoSided ? 1 : 0), 1));
+    return shape;
   }}
-}});
-document.body.dataset.rendered = "yes";
+
+  function draw(id, material, lights) {{
+    const renderer = new THREE.WebGLRenderer({{ canvas: document.getElementById(id), antialias: false,
+      preserveDrawingBuffer: true }});
+    renderer.setPixelRatio(1);
+    renderer.setSize(data.width, data.height, false);
+    renderer.outputColorSpace = THREE.LinearSRGBColorSpace;
+    renderer.setClearColor(new THREE.Color(...data.background), 1);
+    const scene = new THREE.Scene();
+    for (const mesh of data.meshes) {{
+      const object = new THREE.Mesh(geometry(mesh), material(mesh));
+      object.frustumCulled = false;
+      scene.add(object);
+    }}
+    lights(scene);
+    renderer.render(scene, camera());
+  }}
+
+  const lecture = data.lecture;
+  draw("lecture", (mesh) => {{
+    const uniforms = {{ Ia: {{ value: new THREE.Vector3(...lecture.Ia) }},
+      eye: {{ value: new THREE.Vector3(...lecture.eye) }}, forward: {{ value: new THREE.Vector3(...lecture.forward) }},
+      orthographic: {{ value: lecture.orthographic }} }};
+    for (const [key, value] of Object.entries(mesh.lecture)) {{
+      uniforms[key] = {{ value: Array.isArray(value) ? new THREE.Vector3(...value) : value }};
+    }}
+    for (const [key, value] of Object.entries(lecture.lights)) {{
+      uniforms[key] = {{ value: new Float32Array(value) }};
+    }}
+    return new THREE.ShaderMaterial({{ glslVersion: THREE.GLSL3, uniforms, defines: lecture.defines,
+      vertexShader: lecture.glsl + lecture.vertex, fragmentShader: lecture.glsl + lecture.fragment,
+      side: mesh.twoSided ? THREE.DoubleSide : THREE.FrontSide }});
+  }}, () => {{}});
+
+  draw("phong", (mesh) => new THREE.MeshPhongMaterial({{ color: new THREE.Color(...mesh.phong.color),
+    emissive: new THREE.Color(...mesh.phong.emissive), specular: new THREE.Color(...mesh.phong.specular),
+    shininess: mesh.phong.shininess, flatShading: data.shading === "flat",
+    side: mesh.twoSided ? THREE.DoubleSide : THREE.FrontSide }}), (scene) => {{
+    for (const light of data.phong) {{
+      const colour = new THREE.Color(...light.color);
+      let made;
+      if (light.type === "directional") {{
+        made = new THREE.DirectionalLight(colour, light.intensity);
+      }} else if (light.type === "spot") {{
+        made = new THREE.SpotLight(colour, light.intensity, 0, light.angle, light.penumbra, light.decay);
+      }} else {{
+        made = new THREE.PointLight(colour, light.intensity, 0, light.decay);
+      }}
+      made.position.set(...light.position);
+      if (made.target) {{
+        made.target.position.set(...light.target);
+        scene.add(made.target);
+      }}
+      scene.add(made);
+    }}
+  }});
+  document.body.dataset.rendered = "yes";
+}} catch (error) {{
+  document.body.dataset.rendered = "failed";
+  throw error;
+}}
 </script>
 </body>
 </html>
