@@ -16,7 +16,6 @@ def shadelab_image(scene):
 
 
 CONE_MARGIN = 1e-5      # |cos - cos cutoff| within which a single-precision vertex may see the other side
-SUBPIXEL = 1 / 16       # pixels: SwiftShader snaps vertices to 4 bits below the pixel, shifting its samples
 
 
 def interior(scene):
@@ -51,22 +50,24 @@ def interior(scene):
     return same
 
 
-def within_a_level(theirs, ours, inside):
+def within_a_level(theirs, ours, inside, subpixel_bits):
     """The largest difference inside, in 8-bit levels, beyond one level and what the samples'
-    shift by up to SUBPIXEL of a pixel explains (the image's largest step to a 4-neighbour there)."""
+    shift explains: a rasterizer of ``subpixel_bits`` (GL_SUBPIXEL_BITS) snaps each vertex to
+    within 2^-(bits + 1) of a pixel in x and in y, so by at most 2^-bits of the image's largest
+    step to a 4-neighbour there."""
     padded = np.pad(ours, ((1, 1), (1, 1), (0, 0)), mode="edge")
     slope = np.max([np.abs(padded[1 + dr:1 + dr + ours.shape[0], 1 + dc:1 + dc + ours.shape[1]] - ours)
                     for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))], axis=0)
-    excess = np.abs(theirs - ours) - 1.0 - SUBPIXEL * slope
+    excess = np.abs(theirs - ours) - 1.0 - 2.0 ** -subpixel_bits * slope
     return float(np.max(excess.max(axis=-1)[inside], initial=-1.0))
 
 
-def assert_within_a_level(theirs, scene):
+def assert_within_a_level(theirs, scene, subpixel_bits):
     """Another renderer's image of ``scene`` agrees with shadelab's inside (``interior``): within
     one level but for the sample shift (``within_a_level``), and within one level at 99 % of them."""
     ours, inside = shadelab_image(scene), interior(scene)
     assert inside.mean() > 0.6
-    assert within_a_level(theirs, ours, inside) <= 0
+    assert within_a_level(theirs, ours, inside, subpixel_bits) <= 0
     assert np.mean(np.abs(theirs - ours).max(axis=-1)[inside] <= 1) > 0.99
 
 

@@ -160,7 +160,7 @@ def test_opengl_renders_the_export_as_the_gouraud_raster(tmp_path, context):
     assert written.files == [tmp_path / "scene.gl.json"]
     assert {t.status for t in written.terms} == {EXACT}, [t.line() for t in written.terms if t.status != EXACT]
     theirs = opengl_image(context, json.loads((tmp_path / "scene.gl.json").read_text()))
-    assert_within_a_level(theirs, scene)
+    assert_within_a_level(theirs, scene, context.info["GL_SUBPIXEL_BITS"])
 
 
 def gouraud(material, light):

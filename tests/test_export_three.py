@@ -51,7 +51,8 @@ def browser():
 
 
 def page_images(browser, path):
-    """{canvas id: (H, W, 3) float 8-bit levels} of the exported page at ``path``, once it has rendered."""
+    """{canvas id: (H, W, 3) float 8-bit levels} of the exported page at ``path``, once it has
+    rendered, and "bits": its WebGL's SUBPIXEL_BITS."""
     page = browser.new_page()
     errors = []
     page.on("pageerror", lambda error: errors.append(str(error)))
@@ -65,6 +66,8 @@ def page_images(browser, path):
             url = page.evaluate(f"document.getElementById('{name}').toDataURL('image/png')")
             data = base64.b64decode(url.split(",", 1)[1])
             images[name] = np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=np.float64)
+        context = "document.getElementById('lecture').getContext('webgl2')"
+        images["bits"] = page.evaluate(f"{context}.getParameter({context}.SUBPIXEL_BITS)")
         return images
     finally:
         page.close()
@@ -95,8 +98,8 @@ def test_the_shader_page_renders_as_shadelabs_raster(tmp_path, monkeypatch, brow
     scene = lecture_scene(shading)
     shadelab.export(scene, tmp_path / "scene.html")
     assert "data:text/javascript;base64," in (tmp_path / "scene.html").read_text()      # three, inlined
-    theirs = page_images(browser, tmp_path / "scene.html")["lecture"]
-    assert_within_a_level(theirs, scene)
+    images = page_images(browser, tmp_path / "scene.html")
+    assert_within_a_level(images["lecture"], scene, images["bits"])
 
 
 @needs_chromium
@@ -112,7 +115,7 @@ def test_the_mesh_phong_page_differs_by_the_predicted_error(tmp_path, monkeypatc
     images = page_images(browser, tmp_path / "ball.html")
     ours = shadelab_image(scene)
     inside = interior(scene)
-    assert within_a_level(images["lecture"], ours, inside) <= 0
+    assert within_a_level(images["lecture"], ours, inside, images["bits"]) <= 0
     difference = np.abs(images["phong"] - ours).max(axis=-1)[inside]
     # the pixels sample the sphere at other points than the prediction's lattice
     assert term.error - 2 <= difference.max() <= term.error + 1
@@ -141,7 +144,8 @@ def test_an_orthographic_camera(tmp_path, monkeypatch, browser, three_modules):
     scene = lecture_scene()
     scene.camera = shadelab.Camera(position=[0, 1.5, 5], look_at=[0, 0, 0], projection="orthographic", ortho_height=3)
     shadelab.export(scene, tmp_path / "scene.html")
-    assert_within_a_level(page_images(browser, tmp_path / "scene.html")["lecture"], scene)
+    images = page_images(browser, tmp_path / "scene.html")
+    assert_within_a_level(images["lecture"], scene, images["bits"])
 
 
 @needs_chromium
@@ -154,8 +158,8 @@ def test_the_mesh_phong_page_is_exact_without_a_highlight(tmp_path, monkeypatch,
                     shadelab.DirectionalLight(direction=[-1, -2, -1], intensity=[0.3, 0.3, 0.35])]
     written = shadelab.export(scene, tmp_path / "scene.html")
     assert {t.status for t in written.terms} == {EXACT}, [t.line() for t in written.terms if t.status != EXACT]
-    theirs = page_images(browser, tmp_path / "scene.html")["phong"]
-    assert within_a_level(theirs, shadelab_image(scene), interior(scene)) <= 0
+    images = page_images(browser, tmp_path / "scene.html")
+    assert within_a_level(images["phong"], shadelab_image(scene), interior(scene), images["bits"]) <= 0
 
 
 def test_the_highlight_prediction_is_threes_formula_at_the_mirror_direction():
