@@ -243,3 +243,28 @@ def test_a_glb_that_is_not_glTF_2(capsys, tmp_path):
     assert status == 2
     assert err == (f"shadelab: {tmp_path / 'a.glb'}: not a glTF 2.0 binary: version 1, first chunk 0x0 of 0 bytes "
                    "in 20\n")
+
+
+def test_a_range_and_a_soft_cone_edge_are_warning_lines(tmp_path):
+    path = minimal(tmp_path, nodes=[{"mesh": 0}, {"extensions": {"KHR_lights_punctual": {"light": 0}}}],
+                   extensions={"KHR_lights_punctual": {"lights": [
+                       {"type": "spot", "range": 5.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}}]}})
+    with pytest.warns(UserWarning) as caught:
+        (light,) = import_scene(path).lights
+    field = f"{path}: extensions.KHR_lights_punctual.lights[0]"
+    assert [str(w.message) for w in caught] == [
+        f"{field}.range: not read: the lecture's lights reach everywhere",
+        f"{field}.spot.innerConeAngle: not read: the lecture's spot cone has a sharp edge (here within 0.001 rad of "
+        "outerConeAngle)"]
+    assert light.cutoff == pytest.approx(math.degrees(0.5)) and light.exponent == 0
+    assert_allclose(light.direction, [0, 0, -1])            # a light node shines along its -z
+
+
+def test_an_orthographic_camera_round_trips(tmp_path):
+    the_scene = scene()
+    the_scene.camera = shadelab.Camera(position=[1, 2, 6], look_at=[0, 0, 0], projection="orthographic",
+                                       ortho_height=3.0)
+    back = round_trip(tmp_path, the_scene, ".gltf")
+    assert back.camera.orthographic and back.camera.ortho_height == pytest.approx(3.0, rel=1e-12)
+    assert_allclose(back.camera.basis(), the_scene.camera.basis(), atol=1e-12)
+    assert back.render.width / back.render.height == pytest.approx(40 / 30, rel=1e-12)
