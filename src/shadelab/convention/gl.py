@@ -29,8 +29,8 @@ import numpy as np
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .obj import PHONG_TO_BLINN, blinn_exponent
-from .terms import (APPROXIMATE, DROPPED, EXACT, Term, column_major, difference, light_name, reference_radius,
-                    reference_sphere, sample_points_term, used_materials, worst)
+from .terms import (APPROXIMATE, DROPPED, EXACT, Term, column_major, difference, light_name, materials_by_row,
+                    reference_radius, reference_sphere, sample_points_term, used_materials, worst)
 
 TARGET = "OpenGL fixed function"
 GL_MAX = 128.0          # the largest GL_SHININESS and GL_SPOT_EXPONENT
@@ -79,8 +79,7 @@ def parameters(scene):
     if len(document["lights"]) > GL_MAX_LIGHTS:
         terms.append(Term("scene", "lights", f"{len(document['lights'])} lights: exact where GL_MAX_LIGHTS is at "
                           f"least that (the specification's least is {GL_MAX_LIGHTS})", EXACT))
-    by_row = dict(zip(np.unique(np.concatenate([packed.material_ids, packed.sphere_material_ids,
-                                                packed.plane_material_ids])), materials))
+    by_row = materials_by_row(packed)
     for m in np.unique(packed.material_ids):
         name, material = by_row[m]
         document["materials"][f"m{m}"] = material_values(material)

@@ -28,7 +28,7 @@ import numpy as np
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .terms import (CONE_EDGE, DROPPED, EXACT, INVERSE_SQUARE, Term, column_major, inverse_square, light_name,
-                    sample_points_term, uniform_cone, used_materials)
+                    materials_by_row, sample_points_term, uniform_cone, used_materials)
 
 TARGET = "glTF 2.0"
 
@@ -53,8 +53,7 @@ def document(scene):
         accessors.append(entry)
         return len(accessors) - 1
 
-    by_row = dict(zip(np.unique(np.concatenate([packed.material_ids, packed.sphere_material_ids,
-                                                packed.plane_material_ids])), materials))
+    by_row = materials_by_row(packed)
     names = {row: name for name, row in packed.material_rows.items()}
     primitives, gltf_materials, terms, extensions = [], [], [], set()
     for m in rows:

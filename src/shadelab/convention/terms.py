@@ -119,6 +119,12 @@ def used_materials(packed):
     return result
 
 
+def materials_by_row(packed):
+    """{material row: (name, Material)} of the rows ``used_materials`` gives."""
+    used = np.unique(np.concatenate([packed.material_ids, packed.sphere_material_ids, packed.plane_material_ids]))
+    return dict(zip(used.tolist(), used_materials(packed)))
+
+
 def light_name(j, light):
     kinds = {"PointLight": "point", "DirectionalLight": "directional", "SpotLight": "spot", "SphereLight": "sphere",
              "LineLight": "line"}

@@ -29,6 +29,7 @@ sets ``document.body.dataset.rendered`` to "yes" (or "failed").
 
 import base64
 import json
+from html import escape
 import math
 import os
 from pathlib import Path
@@ -40,7 +41,8 @@ from ..model import diffuse_slot, incident_arrays, shade
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .obj import PHONG_TO_BLINN, blinn_exponent
 from .terms import (APPROXIMATE, CONE_EDGE, DROPPED, EXACT, Term, column_major, explanation, inverse_square, light_name,
-                    reference_radius, reference_sphere, sample_points_term, uniform_cone, used_materials)
+                    materials_by_row, reference_radius, reference_sphere, sample_points_term, uniform_cone,
+                    used_materials)
 
 TARGET = "three.js"
 THREE_VERSION = "0.188.0"       # the CDN's version where no npm package is found
@@ -297,13 +299,13 @@ def import_map(package=None):
 def convert(scene, file_name):
     """({``file_name``: bytes}, terms): the page of ``scene`` and its [Term]."""
     from ..packed import pack
+
     packed = pack(scene, "raster")
     materials = used_materials(packed)
     terms = [SHADING_TERMS[scene.render.shading]]
     if scene.render.casts_shadows("raster"):
         terms.append(Term("scene", "shadows", "not drawn: neither page casts shadows", DROPPED))
-    by_row = dict(zip(np.unique(np.concatenate([packed.material_ids, packed.sphere_material_ids,
-                                                packed.plane_material_ids])), materials))
+    by_row = materials_by_row(packed)
     meshes = []
     for m in np.unique(packed.material_ids):
         name, material = by_row[m]
@@ -341,8 +343,6 @@ def convert(scene, file_name):
                                "lightAttenuation": rows[:, pk.ATT:pk.ATT + 3].ravel().tolist()},
                     "glsl": LECTURE_GLSL, "vertex": _VERTEX, "fragment": _FRAGMENT},
     }
-    from html import escape
-
     page = _PAGE.format(title=f"{escape(file_name)}: the lecture's model and three.js's MeshPhongMaterial",
                         width=scene.render.width, height=scene.render.height, shading=scene.render.shading,
                         import_map=json.dumps(import_map(find_three())).replace("</", "<\\/"),
