@@ -25,10 +25,13 @@ NPM_TIMEOUT = 300      # seconds for one npm install of three
 
 
 @pytest.fixture(scope="session")
-def three_modules(request):
+def three_modules(request, tmp_path_factory):
     """A node_modules folder holding three@THREE_VERSION from the npm registry, installed once into
-    pytest's cache (skipped where npm is missing or the registry cannot be reached)."""
-    folder = request.config.cache.mkdir(f"npm-three-{three.THREE_VERSION}")
+    pytest's cache (a session folder where the cache is off; skipped where npm is missing or the
+    registry cannot be reached)."""
+    name = f"npm-three-{three.THREE_VERSION}"
+    cache = getattr(request.config, "cache", None)
+    folder = cache.mkdir(name) if cache is not None else tmp_path_factory.mktemp(name)
     modules = folder / "node_modules"
     if not (modules / "three" / "build" / "three.module.js").is_file():
         if shutil.which("npm") is None:
