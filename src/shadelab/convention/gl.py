@@ -29,8 +29,8 @@ import numpy as np
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .obj import PHONG_TO_BLINN, blinn_exponent
-from .terms import (APPROXIMATE, DROPPED, EXACT, Term, column_major, difference, light_name, materials_by_row,
-                    reference_radius, reference_sphere, sample_points_term, used_materials, worst)
+from .terms import (APPROXIMATE, DROPPED, EXACT, Term, column_major, difference, light_name, material_groups,
+                    materials_by_row, reference_radius, reference_sphere, sample_points_term, used_materials, worst)
 
 TARGET = "OpenGL fixed function"
 GL_MAX = 128.0          # the largest GL_SHININESS and GL_SPOT_EXPONENT
@@ -80,17 +80,14 @@ def parameters(scene):
         terms.append(Term("scene", "lights", f"{len(document['lights'])} lights: exact where GL_MAX_LIGHTS is at "
                           f"least that (the specification's least is {GL_MAX_LIGHTS})", EXACT))
     by_row = materials_by_row(packed)
-    for m in np.unique(packed.material_ids):
-        name, material = by_row[m]
-        document["materials"][f"m{m}"] = material_values(material)
-        terms += _material_terms(scene, name, material)
-        for sided in (False, True):
-            faces = np.flatnonzero((packed.material_ids == m) & (packed.two_sided == sided))
-            if len(faces):
-                document["meshes"].append({
-                    "material": f"m{m}", "GL_CULL_FACE": not sided,
-                    "positions": np.round(packed.triangles[faces].reshape(-1), 9).tolist(),
-                    "normals": np.round(packed.vertex_normals[faces].reshape(-1), 9).tolist()})
+    for m, sided, faces in material_groups(packed):
+        if f"m{m}" not in document["materials"]:
+            name, material = by_row[m]
+            document["materials"][f"m{m}"] = material_values(material)
+            terms += _material_terms(scene, name, material)
+        document["meshes"].append({"material": f"m{m}", "GL_CULL_FACE": not sided,
+                                   "positions": np.round(packed.triangles[faces].reshape(-1), 9).tolist(),
+                                   "normals": np.round(packed.vertex_normals[faces].reshape(-1), 9).tolist()})
     return document, terms
 
 

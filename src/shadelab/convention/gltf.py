@@ -28,7 +28,7 @@ import numpy as np
 from .. import packed as pk
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .terms import (CONE_EDGE, DROPPED, EXACT, INVERSE_SQUARE, Term, column_major, inverse_square, light_name,
-                    materials_by_row, sample_points_term, uniform_cone, used_materials)
+                    material_groups, materials_by_row, sample_points_term, uniform_cone, used_materials)
 
 TARGET = "glTF 2.0"
 
@@ -39,7 +39,6 @@ def document(scene):
 
     packed = pack(scene, "raster")
     materials = used_materials(packed)
-    rows = np.unique(packed.material_ids)
     blob, views, accessors = bytearray(), [], []
 
     def accessor(array, kind, component, target=None):
@@ -56,22 +55,18 @@ def document(scene):
     by_row = materials_by_row(packed)
     names = {row: name for name, row in packed.material_rows.items()}
     primitives, gltf_materials, terms, extensions = [], [], [], set()
-    for m in rows:
+    for m, sided, faces in material_groups(packed):     # an open surface's material is doubleSided
         name, material = by_row[m]
-        for sided in (False, True):      # an open surface's material is doubleSided, a closed one's not
-            faces = np.flatnonzero((packed.material_ids == m) & (packed.two_sided == sided))
-            if not len(faces):
-                continue
-            positions = packed.triangles[faces].reshape(-1, 3).astype(np.float32)
-            normals = packed.vertex_normals[faces].reshape(-1, 3).astype(np.float32)
-            primitives.append({"attributes": {"POSITION": accessor(positions, "VEC3", 5126, 34962),
-                                              "NORMAL": accessor(normals, "VEC3", 5126, 34962)},
-                               "indices": accessor(np.arange(len(positions), dtype=np.uint32), "SCALAR", 5125,
-                                                   34963),
-                               "material": len(gltf_materials)})
-            entry = _material(material, names.get(int(m), f"material row {int(m)}"), sided)
-            extensions.update(entry.get("extensions", {}))
-            gltf_materials.append(entry)
+        positions = packed.triangles[faces].reshape(-1, 3).astype(np.float32)
+        normals = packed.vertex_normals[faces].reshape(-1, 3).astype(np.float32)
+        primitives.append({"attributes": {"POSITION": accessor(positions, "VEC3", 5126, 34962),
+                                          "NORMAL": accessor(normals, "VEC3", 5126, 34962)},
+                           "indices": accessor(np.arange(len(positions), dtype=np.uint32), "SCALAR", 5125, 34963),
+                           "material": len(gltf_materials)})
+        entry = _material(material, names.get(m, f"material row {m}"), sided)
+        extensions.update(entry.get("extensions", {}))
+        gltf_materials.append(entry)
+    for name, material in (by_row[m] for m in np.unique(packed.material_ids)):
         terms += _material_terms(name, material)
     nodes = [{"mesh": 0}] if primitives else []
     camera, camera_terms = _camera(scene)

@@ -125,6 +125,18 @@ def materials_by_row(packed):
     return dict(zip(used.tolist(), used_materials(packed)))
 
 
+def material_groups(packed):
+    """[(material row, two_sided, face indices)]: packed's triangles by material and by side
+    (closed surfaces first), the groups that hold any."""
+    groups = []
+    for m in np.unique(packed.material_ids):
+        for sided in (False, True):
+            faces = np.flatnonzero((packed.material_ids == m) & (packed.two_sided == sided))
+            if len(faces):
+                groups.append((int(m), sided, faces))
+    return groups
+
+
 def light_name(j, light):
     kinds = {"PointLight": "point", "DirectionalLight": "directional", "SpotLight": "spot", "SphereLight": "sphere",
              "LineLight": "line"}

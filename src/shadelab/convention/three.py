@@ -41,8 +41,8 @@ from ..model import diffuse_slot, incident_arrays, shade
 from ..scene.lights import DirectionalLight, LineLight, PointLight, SphereLight, SpotLight
 from .obj import PHONG_TO_BLINN, blinn_exponent
 from .terms import (APPROXIMATE, CONE_EDGE, DROPPED, EXACT, Term, column_major, explanation, inverse_square, light_name,
-                    materials_by_row, reference_radius, reference_sphere, sample_points_term, uniform_cone,
-                    used_materials)
+                    material_groups, materials_by_row, reference_radius, reference_sphere, sample_points_term,
+                    uniform_cone, used_materials)
 
 TARGET = "three.js"
 THREE_VERSION = "0.188.0"       # the CDN's version where no npm package is found
@@ -306,13 +306,7 @@ def convert(scene, file_name):
     if scene.render.casts_shadows("raster"):
         terms.append(Term("scene", "shadows", "not drawn: neither page casts shadows", DROPPED))
     by_row = materials_by_row(packed)
-    meshes = []
-    for m in np.unique(packed.material_ids):
-        name, material = by_row[m]
-        for two_sided in (False, True):
-            faces = np.flatnonzero((packed.material_ids == m) & (packed.two_sided == two_sided))
-            if len(faces):
-                meshes.append(_mesh(packed, faces, material, two_sided))
+    meshes = [_mesh(packed, faces, by_row[m][1], sided) for m, sided, faces in material_groups(packed)]
     for name, material in materials:
         terms += _material_terms(scene, name, material)
     phong_lights = []
