@@ -118,7 +118,9 @@ def _material_terms(scene, name, material):
     terms = [Term(name, "ki", "GL_EMISSION = ki Od", EXACT), Term(name, "ka", "GL_AMBIENT = ka Od", EXACT),
              Term(name, "kd", "GL_DIFFUSE = kd Od", EXACT), Term(name, "ks, Os", "GL_SPECULAR = ks Os", EXACT)]
     wanted = blinn_exponent(material)
-    if material.ks == 0 or (material.specular == "blinn" and wanted <= GL_MAX):
+    if material.ks == 0:
+        terms.append(Term(name, "n", f"GL_SHININESS = {shininess(material):.6g} (no highlight: ks = 0)", EXACT))
+    elif material.specular == "blinn" and wanted <= GL_MAX:
         terms.append(Term(name, "n", f"GL_SHININESS = {shininess(material):.6g}: (N.H)^n", EXACT))
     else:
         target = dataclasses.replace(material, specular="blinn", n=shininess(material))
