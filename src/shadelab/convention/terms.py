@@ -21,6 +21,7 @@ from ..model import shade
 
 EXACT, APPROXIMATE, DROPPED = "exact", "approximate", "dropped"
 REFERENCE_POINTS = 16384
+CONE_EDGE = 1e-3      # radians over which a target's smoothed spot cone falls from 1 to 0: its edge is that sharp
 
 
 class Term(NamedTuple):
@@ -118,6 +119,24 @@ def used_materials(packed):
     return result
 
 
+def materials_by_row(packed):
+    """{material row: (name, Material)} of the rows ``used_materials`` gives."""
+    used = np.unique(np.concatenate([packed.material_ids, packed.sphere_material_ids, packed.plane_material_ids]))
+    return dict(zip(used.tolist(), used_materials(packed)))
+
+
+def material_groups(packed):
+    """[(material row, two_sided, face indices)]: packed's triangles by material and by side
+    (closed surfaces first), the groups that hold any."""
+    groups = []
+    for m in np.unique(packed.material_ids):
+        for sided in (False, True):
+            faces = np.flatnonzero((packed.material_ids == m) & (packed.two_sided == sided))
+            if len(faces):
+                groups.append((int(m), sided, faces))
+    return groups
+
+
 def light_name(j, light):
     kinds = {"PointLight": "point", "DirectionalLight": "directional", "SpotLight": "spot", "SphereLight": "sphere",
              "LineLight": "line"}
@@ -183,6 +202,11 @@ def uniform_cone(scene, j, light, materials, mapping):
     target = dataclasses.replace(light, exponent=0.0)
     return Term(light_name(j, light), "spot", mapping + ", (-L.D)^0 for (-L.D)^p", APPROXIMATE,
                 worst(scene.camera, [m for _, m in materials], [light], [target], scene.ambient))
+
+
+def column_major(matrix):
+    """A (4, 4) matrix as the 16 numbers OpenGL, glTF and three.js take, column by column."""
+    return [float(x) for x in np.asarray(matrix).T.ravel()]
 
 
 def _rows_of(light, seed, s, owner):
