@@ -178,17 +178,20 @@ def test_a_link_restores_the_state_it_was_made_of(state, tmp_path):
     assert link.query(other) == query
 
 
-def test_a_link_rounds_the_camera_and_opens_scene_files_by_name(state, tmp_path):
+def test_a_link_restores_the_camera_exactly_and_opens_scene_files_by_name(state, tmp_path):
     (tmp_path / "two.toml").write_text(dump_scene(small_default()))
     sent(state, op="open", path="two.toml")
     sent(state, op="camera", orbit=[30, 10])
+    sent(state, op="camera", orbit=[0.37, -0.21], pan=[0.013, 0.007], zoom=1.0123)     # what a drag leaves
     query = link.query(state)
-    position = ",".join(f"{v:.6g}" for v in state.scene.camera.position)
-    assert query == f"scene=two.toml&camera.position=[{position}]"
+    camera = state.scene.camera
+    position, look_at = (",".join(repr(float(v)) for v in vector) for vector in (camera.position, camera.look_at))
+    assert query.startswith(f"scene=two.toml&camera.position=[{position}]&camera.look_at=[{look_at}]")
     other = ExplorerState(small_default(), tmp_path)
     sent(other, op="link", query=query)
     assert other.base == ("scene", "two.toml")
-    assert np.allclose(other.scene.camera.position, state.scene.camera.position, rtol=1e-5)
+    assert dump_scene(other.scene) == dump_scene(state.scene), "every number read back as the same float"
+    assert np.array_equal(shadelab.render(other.scene), shadelab.render(state.scene)), "the same picture, exactly"
     assert link.query(other) == query
     sent(state, op="remove_light", index=0)
     assert link.query(state).startswith("scene=two.toml&lights=0&")

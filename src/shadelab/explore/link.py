@@ -6,9 +6,9 @@ First the base: ``lesson=NAME`` (and ``panel=K`` past the first panel), ``scene=
 file under the root folder), or nothing for the scene the explorer started with; then
 ``lights=N`` where lights were added or removed; then every field whose value differs from the
 base's, as ``ExplorerState.set`` names it, ``field=value`` (the value as JSON, a string bare
-where it reads as no other value; the camera's numbers to CAMERA_DIGITS significant digits);
-then the display keys that differ from what the base shows (not the viewport: the size is the
-page's own). Restoring opens the base and applies each field through ``ExplorerState.set``,
+where it reads as no other value; every number, the camera's too, in the shortest form that
+reads back as the same float, so the link restores the picture exactly); then the display
+keys that differ from what the base shows (not the viewport: the size is the page's own). Restoring opens the base and applies each field through ``ExplorerState.set``,
 so a bad value gets the same one-line error as an edit, and the state is unchanged by a link
 that is refused. An uploaded scene has no link (None): it is on no one else's disk.
 """
@@ -27,7 +27,6 @@ from .state import UPLOADED, ExplorerState, value_of
 
 MAX_LINK = 8192             # characters of a link's query string
 MAX_LINK_FIELDS = 256       # its key=value pairs
-CAMERA_DIGITS = 6           # significant digits of the camera's numbers in a link
 BASE_KEYS = ("lesson", "panel", "scene")
 LINK_DISPLAY = tuple(key for key in DISPLAY_KEYS if key != "viewport")
 IGNORED = ("token",)        # the page's own key, which it keeps in the address
@@ -54,7 +53,7 @@ def query(state):
         if at is not None and at.part is locate(scratch.scene, fields[0]).part:
             continue                # a part left as it was opened (edits replace parts, never change them)
         for field in fields:
-            value = _rounded(at, value_of(scene, field))
+            value = value_of(scene, field)
             if value != value_of(scratch.scene, field):
                 value = _grey("intensity" if at is None else locate(scene, field).key, value)
                 pairs.append((field, value))
@@ -179,16 +178,6 @@ def _fields(scene):
                for name, material in scene.materials.items()]
     groups += [[f"objects[{k}].{f.name}" for f in file_fields(type(obj))] for k, obj in enumerate(scene.objects)]
     return groups
-
-
-def _rounded(at, value):
-    """A camera's numbers (``at``, the Located of their part, is the camera's) to CAMERA_DIGITS
-    significant digits (what a drag leaves is no reading)."""
-    if at is None or at.holder != "camera":
-        return value
-    if isinstance(value, list):
-        return [_rounded(at, v) for v in value]
-    return float(f"{value:.{CAMERA_DIGITS}g}") if isinstance(value, float) else value
 
 
 def _grey(key, value):
