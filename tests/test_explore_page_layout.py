@@ -133,3 +133,33 @@ def test_a_narrow_window_puts_the_parameters_below_the_picture(browser, server):
     assert panel["y"] >= stage["y"] + stage["height"] - 0.5 and stage["width"] == pytest.approx(640, abs=1)
     assert box(page, "#image-main")["width"] >= PICTURE_SHARE * 640
     close_page(page)
+
+
+@pytest.mark.parametrize("window", [(390, 800), (600, 800), (1400, 900), (3840, 2160)], ids=lambda w: f"{w[0]}x{w[1]}")
+def test_the_lesson_bar_fits_with_previous_and_next_beside_the_chooser(browser, server, window):
+    page = open_page(browser, server, window={"width": window[0], "height": window[1]})
+    page.wait_for_function("() => window.explorer.lessons")
+    settled(page)
+    bar = page.evaluate("""() => {
+        const rect = (e) => { const r = e.getBoundingClientRect(); return {x: r.x, right: r.right, y: r.y, bottom: r.bottom}; };
+        const bar = document.querySelector(".lesson-bar"), stage = document.getElementById("stage");
+        const line = (e) => parseFloat(getComputedStyle(e).lineHeight);
+        return {bar: rect(bar), scroll: bar.scrollWidth, client: bar.clientWidth, stage: stage.getBoundingClientRect().right,
+                label: rect(bar.querySelector("label")), select: rect(document.getElementById("lesson")),
+                buttons: ["lesson-previous", "lesson-next"].map((id) => {
+                    const b = document.getElementById(id);
+                    return {...rect(b), lines: (b.clientHeight - parseFloat(getComputedStyle(b).paddingTop)
+                                                 - parseFloat(getComputedStyle(b).paddingBottom)) / line(b)};
+                })};
+    }""")
+    assert bar["scroll"] <= bar["client"] and bar["bar"]["right"] <= bar["stage"] + 0.5, "nothing overflows the bar"
+    assert bar["label"]["right"] - bar["label"]["x"] <= bar["client"] + 0.5, "the chooser's label within the bar"
+    previous, following = bar["buttons"]
+    assert all(round(b["lines"]) == 1 for b in bar["buttons"]), "each button's text on one line"
+    assert previous["y"] == following["y"] and 0 <= following["x"] - previous["right"] <= 12, "next right after previous"
+    if previous["y"] < bar["select"]["bottom"]:       # on the chooser's line: right after it
+        assert 0 <= previous["x"] - bar["select"]["right"] <= 12
+    else:                                              # on the line below: at its start
+        assert previous["x"] == pytest.approx(bar["bar"]["x"], abs=1)
+    assert following["right"] <= bar["bar"]["right"] + 0.5
+    close_page(page)

@@ -2,6 +2,8 @@
 each opening its scene with its caption and the fields its panels vary highlighted; next and
 previous walk through the panels and the lessons in the lecture's order."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -91,3 +93,44 @@ def test_next_walks_past_a_lesson_s_last_panel_to_the_next_lesson(page):
     assert page.is_hidden("#lesson-caption") and not highlighted(page)
     assert np.array_equal(shown(page, after=messages_sent(page)[-1]["seq"]),
                           encode(shadelab.render(sized(scene_with(), *shown_size(page))))), "the scene it started with"
+
+
+def open_lesson(page, name, panel=0):
+    page.evaluate("([name, panel]) => window.explorer.ctx.send({op: 'lesson', name, panel})", [name, panel])
+    page.wait_for_function("([name, panel]) => window.explorer.lesson && window.explorer.lesson.name === name"
+                           " && window.explorer.lesson.panel === panel", arg=[name, panel])
+
+
+def test_the_caption_shows_the_values_as_the_controls_do(page):
+    open_lesson(page, "attenuation")
+    varies = page.inner_text("#lesson-caption .varies")
+    listed = next(item for item in lessons.listing() if item["name"] == "attenuation")
+    position = listed["values"][listed["fields"].index("lights[0].position")][0]
+    assert "lights[0].attenuation ([1, 0, 0], [1, 0.25, 0], [1, 0.5, 0]" in varies, "vectors in brackets"
+    assert f"lights[0].position ([{', '.join(str(round(v, 4)) for v in position)}]" in varies, "four decimals at most"
+    assert not re.search(r"\d\.\d{5}", varies)
+
+
+def in_sight(page, selector):
+    """Whether the element is inside the box of the scrolling parameters (or the stage) on screen."""
+    return page.evaluate("""(s) => {
+        const e = document.querySelector(s), r = e.getBoundingClientRect();
+        const box = (e.closest("aside") ?? document.getElementById("stage")).getBoundingClientRect();
+        return r.top >= box.top && r.bottom <= box.bottom && r.top < innerHeight && e.closest("details")?.open !== false;
+    }""", selector)
+
+
+def test_what_a_lesson_highlights_is_opened_and_scrolled_to(page):
+    page.evaluate("document.getElementById('controls').scrollTop = 0")
+    open_lesson(page, "slide14_specular")
+    rows = highlighted(page)
+    assert len(rows) == 6 and in_sight(page, f'[data-row="{rows[0]}"]'), "the first highlighted row in sight"
+
+    open_lesson(page, "terms")
+    assert page.evaluate("document.getElementById('view').closest('label').classList.contains('lesson-field')"), \
+        "the view chooser, which the lesson varies"
+
+    open_lesson(page, "section95_shading")
+    assert highlighted(page) == ["render.shading", "objects[*].subdivisions"], \
+        "the tessellation beside the shading switch, not the first object's, folded away"
+    assert in_sight(page, '[data-row="objects[*].subdivisions"]')

@@ -31,6 +31,9 @@ export function notation(text) {
 // A number as the page shows it: at most 4 decimals, no trailing zeros.
 export const format = (v) => (typeof v === "number" ? String(+v.toFixed(4)) : String(v));
 
+// A value as the controls show it: a number by ``format``, a vector (or a list of them) in brackets.
+export const formatValue = (v) => (Array.isArray(v) ? `[${v.map(formatValue).join(", ")}]` : format(v));
+
 export const seconds = (ms) => (ms < 1000 ? `${Math.round(ms)} ms` : `${(ms / 1000).toFixed(1)} s`);
 
 // Offer ``blob`` as a download named ``name`` (the link lives in ``container`` for the click).

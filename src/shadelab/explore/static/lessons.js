@@ -2,7 +2,10 @@
 // caption, the fields its panels vary highlighted among the controls, and buttons that step
 // through the panels and the lessons in the lecture's order.
 
-import {element, format, notation} from "./dom.js";
+import {element, formatValue, notation} from "./dom.js";
+
+// The view a lesson varies has its control in the chooser above the picture.
+const VIEW_FIELD = "view";
 
 // Ask for the list (once connected).
 export function askLessons(ctx) {
@@ -37,18 +40,32 @@ export function showLesson(ctx, lesson) {
       ...(lesson.panels > 1 ? [element("span", {className: "panel", textContent:
         ` \u2014 panel ${lesson.panel + 1} of ${lesson.panels}${panel ? `: ${panel}` : ""}`})] : []),
       ...(lesson.fields.length ? [element("div", {className: "varies", textContent: `the slide varies ${lesson.fields.map((f, i) =>
-        f + (listed && listed.values[i] ? ` (${listed.values[i].map(format).join(", ")})` : "")).join("; ")}`})] : []));
+        f + (listed && listed.values[i] ? ` (${listed.values[i].map(formatValue).join(", ")})` : "")).join("; ")}`})] : []));
   }
-  for (const row of Object.values(ctx.rows ?? {})) row.classList.remove("lesson-field");
-  for (const field of lesson ? lesson.fields : []) {
-    const row = ctx.rows?.[field];
-    if (!row) continue;
+  for (const row of ctx.root.querySelectorAll(".lesson-field")) row.classList.remove("lesson-field");
+  const rows = (lesson ? lesson.fields : []).map((field) => controlOf(ctx, field)).filter(Boolean);
+  for (const row of rows) {
     row.classList.add("lesson-field");
-    row.closest("details").open = true;
+    const group = row.closest("details");
+    if (group) group.open = true;
   }
+  const first = rows.find((row) => row.closest("aside"));       // the parameters scroll to the first of theirs
+  if (first) first.scrollIntoView({block: "nearest"});
   const [previous, next] = [step(ctx, -1), step(ctx, 1)];
   ctx.$("lesson-previous").disabled = !previous;
   ctx.$("lesson-next").disabled = !next;
+}
+
+// The element that holds the control of ``field``: the row of a field of every part at once
+// where there is one ("objects[*].subdivisions", beside the shading switch, for
+// "objects[0].subdivisions"), else its own row of the parameters, or the view chooser's label;
+// null where it has none.
+function controlOf(ctx, field) {
+  if (field === VIEW_FIELD) return ctx.$("view").closest("label");
+  const rows = ctx.rows ?? {};
+  const index = field.match(/\[\d+\]/)?.[0];
+  const every = index && Object.keys(rows).find((f) => f.includes("[*]") && field === f.replace("[*]", index));
+  return rows[every] ?? rows[field] ?? null;
 }
 
 // The lesson and panel one step before (-1) or after (+1) the one open, or null; with no lesson
