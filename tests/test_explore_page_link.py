@@ -64,4 +64,25 @@ def test_a_refused_link_says_why_and_shows_the_scene_as_started(browser, server)
     assert page.inner_text("#error") == "materials.left.ks: must be between 0 and 1, got 5"
     settled(page)
     assert np.array_equal(shown(page), encode(shadelab.render(sized(scene_with(), *shown_size(page)))))
+    page.wait_for_function("() => !window.explorer.rendering")
+    assert "rendering" not in page.inner_text("#status")
+
+    # the order that left "rendering..." on: the link refused while the picture before it is on its
+    # way, a first smaller frame of that picture, then its full frame
+    state = page.evaluate("""async () => {
+        const {describeFrame, expectPicture, pictureSettled} = await import("/static/frames.js");
+        const ctx = window.explorer.ctx, before = window.explorer.seq + 1, refused = before + 1;
+        const header = (partial) => ({seq: before, slot: "main", width: partial ? 40 : 320, height: partial ? 18 : 150,
+                                      full: [320, 150], preview: false, partial, ms: 10});
+        expectPicture(ctx, before);
+        expectPicture(ctx, refused);
+        pictureSettled(ctx, refused);           // the link's error
+        describeFrame(ctx, header(true));
+        const during = window.explorer.rendering;
+        describeFrame(ctx, header(false));
+        return {during, after: window.explorer.rendering, status: document.getElementById("status").textContent,
+                badge: document.getElementById("rendering").textContent};
+    }""")
+    assert state["during"] and not state["after"] and state["badge"] == ""
+    assert state["status"].startswith("320 \u00d7 150 pixels, rendered in")
     close_page(page)

@@ -110,9 +110,10 @@ export function expectPicture(ctx, seq) {
 }
 
 // Nothing more is coming for the messages up to ``seq`` (its picture is shown, or the server
-// said it was current, or refused it).
+// said it was current, or refused it). With nothing pending (the latest request was refused),
+// a finished picture of an earlier one ends the "rendering..." its partial frames began.
 export function pictureSettled(ctx, seq) {
-  if (ctx.pending !== null && seq >= ctx.pending) {
+  if (ctx.pending === null || seq >= ctx.pending) {
     ctx.pending = null;
     clearTimeout(ctx.renderingTimer);
     showRendering(ctx, false);
