@@ -135,11 +135,21 @@ def test_the_spot_curve_and_the_probed_angle_off_its_axis(page):
 
 def test_a_refused_value_puts_the_curve_back(page):
     settled(page)
+    console = []
+    page.on("console", lambda message: console.append(message.text) if message.type == "error" else None)
+    drawn = []
+    page.expose_function("curveDrawn", lambda label: drawn.append(label))
+    page.evaluate("""() => new MutationObserver(() => window.curveDrawn(
+        document.querySelector('[data-curve="materials.left.n"] svg').getAttribute("aria-label")))
+        .observe(document.querySelector('[data-curve="materials.left.n"]'), {childList: true})""")
     box = '[data-field="materials.left.n"] input[type=number]'
     page.fill(box, "-3")
     page.dispatch_event(box, "change")
     page.wait_for_selector("#error:not([hidden])")
     page.wait_for_function("(s) => document.querySelector(s).value === '20'", arg=box)
+    assert page.evaluate("document.querySelector('[data-row=\"materials.left.n\"]').classList.contains('refused')")
+    assert all("-3" not in label for label in drawn), "the refused value is never drawn"
+    assert not console, console
     curve = plotted(page, "materials.left.n")
     for alpha in ALPHAS:
         assert curve_at(curve["points"], alpha) == pytest.approx(math.cos(math.radians(alpha)) ** 20, abs=0.02)

@@ -118,3 +118,30 @@ def test_the_diagram_follows_the_light(page):
     N, L = np.array(sample["N"]), np.array(sample["lights"][0]["L"])
     theta = page.evaluate("window.explorer.diagram[0].theta")
     assert theta == pytest.approx(math.degrees(math.acos(N @ L))) and theta > before + 10
+
+
+def test_the_gouraud_probe_draws_the_corner_of_the_largest_weight_and_says_so(page):
+    settled(page)
+    page.select_option('[data-field="render.shading"] select', label="gouraud")
+    settled(page)
+    x, y, probe = probe_left_sphere(page)
+    for dx in range(1, 12):         # a pixel whose heaviest corner is not corner 0
+        weights = [s["weight"] for s in probe["samples"]]
+        heaviest = int(np.argmax(weights))
+        if heaviest:
+            break
+        before = page.evaluate("window.explorer.seq")
+        click_pixel(page, x + dx, y)
+        probe = probe_of(page, before)
+    assert heaviest, "a pixel nearer another corner than corner 0"
+    assert len(weights) == 3 and sum(weights) == pytest.approx(1)
+    page.wait_for_function("() => window.explorer.diagram && window.explorer.diagram.length === 1")
+    chosen = page.eval_on_selector("#probe .diagrams h3 select", "(s) => +s.value")
+    assert chosen == heaviest, "the corner nearest the pixel, not corner 0"
+    sample = probe["samples"][heaviest]
+    N, L = np.array(sample["N"]), np.array(sample["lights"][0]["L"])
+    assert page.evaluate("window.explorer.diagram[0].cosTheta") == pytest.approx(N @ L, abs=1e-12)
+    mark = page.evaluate("window.explorer.curves['materials.left.kd'].mark")
+    assert mark["x"] == pytest.approx(math.degrees(math.acos(N @ L))), "the curve's mark at the same corner"
+    note = page.inner_text("#probe .diagrams .note")
+    assert note.startswith("The corner of the largest weight") and "interpolated" in note

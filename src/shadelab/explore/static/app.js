@@ -13,7 +13,7 @@ import {describeFrame, expectPicture, frameBlob, pictureSettled, readFrame, show
 import {sendViewport, watchLayout} from "./layout.js";
 import {askLessons, showLesson, showLessons, wireLessons} from "./lessons.js";
 import {restoreLink, showLink, wireLink} from "./link.js";
-import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe} from "./probe.js";
+import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe, shownSample} from "./probe.js";
 import {wireUpload} from "./upload.js";
 
 // What the ambient view shows: the lecture's constant term, or what it stands for.
@@ -29,7 +29,7 @@ export function mount(root, transport) {
                     probe: null, rendering: false};
   const ctx = {root, transport, explorer, $: (id) => root.getElementById(id),
                container: root.querySelector(".shadelab-explorer"), slots: {}, pending: null, probing: null,
-               sceneChange: null, controls: {}, values: {}, perLight: [], byLight: []};
+               sceneChange: null, controls: {}, values: {}, unaccepted: {}, perLight: [], byLight: []};
   ctx.send = (message) => {
     message.seq = ++explorer.seq;
     explorer.sent[message.seq] = performance.now();
@@ -75,7 +75,10 @@ function onMessage(ctx, message) {
   else if (message.type === "error") showError(ctx, message);
   else if (message.type === "probe") probeReplied(ctx, message, (p) => showProbeAndCurves(ctx, p));
   else if (message.type === "lessons") showLessons(ctx, message);
-  else if (message.type === "link") showLink(ctx, message.link);
+  else if (message.type === "link") {
+    accepted(ctx, message.seq);
+    showLink(ctx, message.link);
+  }
   else if (message.type === "toml") saveBlob(ctx.container, new Blob([message.text], {type: "application/toml"}), "scene.toml");
 }
 
@@ -102,9 +105,21 @@ function showError(ctx, message) {
     probeRefused(ctx, message.seq);
     if (ctx.sceneChange === message.seq) ctx.sceneChange = null;     // the scene stays as it was
   }
+  if (message.seq in ctx.unaccepted) delete ctx.unaccepted[message.seq];
   if (message.value !== undefined && message.value !== null) {       // the control as it was, and its curve
     setControl(ctx, message.field, message.value);
+    ctx.rows[message.field]?.classList.add("refused");
     drawCurves(ctx, message.field);
+  }
+}
+
+// The server took the edits up to ``seq`` (its reply to them came): their curves follow them (a
+// value is drawn on its curve only once accepted, never one the server refuses).
+function accepted(ctx, seq) {
+  for (const [sent, field] of Object.entries(ctx.unaccepted)) {
+    if (+sent > seq) continue;
+    delete ctx.unaccepted[sent];
+    drawCurves(ctx, field);
   }
 }
 
@@ -122,9 +137,9 @@ function sceneArrived(ctx, message) {
     !(equation.dataset.renderer === "local" && ["raster", "raytrace"].includes(message.renderer));
   ctx.perLight = message.per_light;
   ctx.byLight = [...message.split_by_light, ...ctx.perLight];
+  ctx.unaccepted = {};
   buildControls(ctx, message, (field, value, preview) => {
-    ctx.send({op: "set", field, value, preview});
-    drawCurves(ctx, field);
+    ctx.unaccepted[ctx.send({op: "set", field, value, preview})] = field;
   });
   explorer.controls = ctx.controls;
   attachCurves(ctx);
@@ -147,7 +162,7 @@ function sceneArrived(ctx, message) {
 // The probe's panel with its vector diagrams, and the curves' marks at the probed point.
 function showProbeAndCurves(ctx, p) {
   ctx.explorer.diagram = [];
-  showProbe(ctx, p, () => vectorDiagrams(p, ctx.probeSample ?? 0, (k) => {
+  showProbe(ctx, p, () => vectorDiagrams(p, shownSample(ctx, p), (k) => {
     ctx.probeSample = k;
     showProbeAndCurves(ctx, p);
   }, ctx.explorer.diagram));
@@ -199,7 +214,7 @@ function wire(ctx) {
   $("reset-camera").addEventListener("click", () => ctx.send({op: "camera", reset: true}));
   for (const image of ctx.root.querySelectorAll("canvas[data-slot]")) {
     attachCamera(ctx, image, (event) => {
-      ctx.probeSample = 0;
+      ctx.probeSample = null;
       probePixel(ctx, pointedAt(event));
     });
   }

@@ -6,6 +6,7 @@
 
 import {element, format, svgElement} from "./dom.js";
 import {lightGeometry, spotAngle} from "./geometry.js";
+import {shownSample} from "./probe.js";
 
 const PLOT = {width: 260, height: 96, left: 30, right: 8, top: 8, bottom: 22};
 const POINTS = 91;                      // samples of each curve
@@ -34,7 +35,7 @@ export function spotFactor(gamma, cutoff, p) {
 function probed(ctx, name, j) {
   const p = ctx.explorer.probe;
   if (!p || !p.hit || !p.samples || !p.samples.length) return {};
-  const s = p.samples[Math.min(ctx.probeSample ?? 0, p.samples.length - 1)];
+  const s = p.samples[shownSample(ctx, p)];
   const found = {};
   if (j !== undefined) {
     const l = s.lights.find((x) => x.light === j);

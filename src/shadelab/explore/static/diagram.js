@@ -2,7 +2,7 @@
 // L, with the surface; V (and Blinn's H) as their projections onto that plane, dashed where they
 // leave it; the angles theta (N to L) and alpha (R to V, or N to H) marked, with their cosines.
 
-import {element, svgElement} from "./dom.js";
+import {element, format, svgElement} from "./dom.js";
 import {lightGeometry} from "./geometry.js";
 
 const SIZE = [250, 200];            // the drawing's width and height, CSS pixels
@@ -82,14 +82,18 @@ export function vectorDiagrams(p, index, choose, record) {
   const s = p.samples[Math.min(index, p.samples.length - 1)];
   const box = element("div", {className: "diagrams"});
   const title = element("h3", {textContent: `The vectors at ${s.where}`});
-  if (p.samples.length > 1) {
+  box.append(title);
+  if (p.samples.length > 1) {       // Gouraud's corners: the pixel is their I, weighted
     const pick = element("select", {title: "where the model was evaluated"},
-                         ...p.samples.map((t, k) => new Option(t.where, k)));
+                         ...p.samples.map((t, k) => new Option(`${t.where} (weight ${format(t.weight)})`, k)));
     pick.value = String(p.samples.indexOf(s));
     pick.addEventListener("change", () => choose(+pick.value));
     title.replaceChildren("The vectors at ", pick);
+    const heaviest = Math.max(...p.samples.map((t) => t.weight));
+    box.append(element("p", {className: "note", textContent: `${s.weight === heaviest ? "The corner of the largest weight, " +
+      "nearest the pixel" : `A corner of weight ${format(s.weight)}`}; the factors above (N\u00b7L, R\u00b7V, fatt, spot) are the ` +
+      "pixel's, interpolated from the three corners with their weights, as its I is."}));
   }
-  box.append(title);
   if (!s.lights.length) box.append(element("p", {className: "note", textContent: "No lights: only N and V."}));
   const row = element("div", {className: "diagram-row"}, ...s.lights.map((l) => lightDiagram(s, l, p.material.specular, record)));
   box.append(row);

@@ -5,6 +5,15 @@
 import {SHADING_NAME, element, format, notation} from "./dom.js";
 
 
+// Which of probe ``p``'s samples the diagrams and the curves' marks show: the one the reader
+// picked (ctx.probeSample), else the one of the largest weight (of Gouraud's corners, the one
+// nearest the pixel; the pixel itself under Phong, the centroid under flat shading).
+export function shownSample(ctx, p) {
+  const samples = p.samples ?? [];
+  if (ctx.probeSample !== null && ctx.probeSample !== undefined && ctx.probeSample < samples.length) return ctx.probeSample;
+  return samples.reduce((best, s, k) => (s.weight > samples[best].weight ? k : best), 0);
+}
+
 // The pixel under a pointer event on an image, as fractions of the image's box.
 export function pointedAt(event) {
   const image = event.currentTarget;
@@ -34,6 +43,7 @@ function askProbe(ctx) {
 // probe the same pixel again (one request at a time: a reply that finds a still later picture
 // asks once more).
 export function reprobe(ctx, shown) {
+  showOnScreen(ctx);
   const p = ctx.probing;
   if (!p || p.inFlight || shown.preview) return;
   const done = shown.progress && shown.progress.done && p.done !== shown.seq;
@@ -84,6 +94,23 @@ export function markPixel(ctx) {
   }
 }
 
+// The probe's row of what the screen shows at the pixel (0 to 255): the stored value of the
+// sharp picture the terms explain, or, once the antialiased frames are in, the mean of their
+// samples, which the terms do not explain.
+function showOnScreen(ctx) {
+  const row = ctx.$("probe").querySelector("tr.on-screen");
+  const p = ctx.explorer.probe;
+  const canvas = ctx.probing && ctx.root.querySelector(`canvas[data-slot="${ctx.probing.slot}"]`);
+  if (!row || !p || !canvas || p.x >= canvas.width || p.y >= canvas.height) return;
+  const shown = [...canvas.getContext("2d").getImageData(p.x, p.y, 1, 1).data.slice(0, 3)];
+  const samples = ctx.explorer.last[ctx.probing.slot]?.antialias ?? 1;
+  const note = samples > 1 ? `antialiased: the mean of ${samples} samples in the pixel; the terms above are of one ` +
+    "sample at its centre, the sharp picture" : "the sharp picture: one sample at the pixel's centre";
+  row.replaceChildren(element("td", {textContent: "on screen (0 to 255)"}), element("td", {className: "formula", textContent: note}),
+                      ...cells(shown));
+  ctx.explorer.onScreen = {pixel: shown, samples};
+}
+
 const rgb = (v) => v.map(format).join(", ");
 const cells = (v) => v.map((x) => element("td", {textContent: format(x)}));
 // A vector as a table shows it: its components, which may wrap between them.
@@ -120,6 +147,8 @@ export function showProbe(ctx, p, diagrams) {
   terms.append(element("tr", {}, element("td", {textContent: "the pixel's I"}), element("td"), ...cells(p.pixel)));
   terms.append(element("tr", {}, element("td", {textContent: "stored (0 to 255)"}),
                        element("td", {className: "formula", textContent: p.clipped ? "clipped above 1" : ""}), ...cells(p.encoded)));
+  terms.append(element("tr", {className: "on-screen"}));
+  showOnScreen(ctx);
   const figure = diagrams(p);
   panel.append(element("div", {className: "probe-top"}, element("div", {},
     element("h3", {textContent: "Terms of the model at this pixel"}), terms), ...(figure ? [figure] : [])));
