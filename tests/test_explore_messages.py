@@ -218,9 +218,9 @@ def test_a_link_restores_the_camera_exactly_and_opens_scene_files_by_name(state,
     ("render.width=[[[[1]]]]", "render.width: nested too deeply (at most 3 levels)"),
     ("a=1&a=2", "a: given twice"),
     ("bogus=1", "bogus: unknown field (expected one of ambient.intensity, render.*, radiosity.*, camera.*, "
-                "materials.NAME.*, lights[J].*, objects[K].*, objects[*].subdivisions)"),
+                "materials.NAME.*, lights[J].*, objects[K].*, objects[*].subdivisions, objects[K].materials[I].*)"),
     ("materials.left.ks%0A=1", '"materials.left.ks\\n": unknown field (expected one of ambient.intensity, render.*, '
-                               'radiosity.*, camera.*, materials.NAME.*, lights[J].*, objects[K].*, objects[*].subdivisions)'),
+                               'radiosity.*, camera.*, materials.NAME.*, lights[J].*, objects[K].*, objects[*].subdivisions, objects[K].materials[I].*)'),
     ("&".join(["view=image"] * 300), "query: more than 256 fields"),
     ("view=" + "i" * 9000, "query: too long (9005 characters, at most 8192)")])
 def test_a_hostile_link_is_refused_naming_its_key_and_changes_nothing(state, tmp_path, query, text):

@@ -225,6 +225,55 @@ def test_a_mesh_path_is_read_in_the_folder_and_only_a_mesh_has_one(examples_dir,
         assert str(error.value) == text and state.scene is before
 
 
+def test_a_mesh_s_own_materials_get_controls_edits_links_and_the_probe_s_name(examples_dir):
+    from shadelab.explore import link
+    from shadelab.explore.controls import controls
+    from shadelab.explore.probe import probe
+    from shadelab.raster import rasterize
+
+    state = ExplorerState.from_file(examples_dir / "knot_mesh.toml")
+    state.set("render.width", 96)
+    state.set("render.height", 72)
+    k = next(i for i, o in enumerate(state.scene.objects) if isinstance(o, shadelab.MeshObject))
+    groups = {g["title"]: [c["field"] for c in g["controls"]] for g in controls(state)}
+    for i, name in enumerate(("ivory", "copper")):
+        fields = groups[f"Material \u201c{name}\u201d (object {k}: mesh, from its file)"]
+        assert {f"objects[{k}].materials[{i}].{key}" for key in ("ka", "kd", "ks", "n", "color")} <= set(fields)
+    before = shadelab.render(state.scene)
+    assert state.set(f"objects[{k}].materials[1].kd", 0.2) is False
+    copper = state.scene.objects[k].mesh.materials[1]
+    assert copper.kd == 0.2 and state.scene.objects[k].mesh.materials[0].kd != 0.2
+    assert not np.array_equal(shadelab.render(state.scene), before), "the edit reaches the picture"
+
+    query = link.query(state)
+    assert query == f"render.width=96&render.height=72&objects[{k}].materials[1].kd=0.2"
+    other = ExplorerState.from_file(examples_dir / "knot_mesh.toml")
+    link.restore(other, query)
+    assert other.scene.objects[k].mesh.materials[1].kd == 0.2
+
+    packed = state.packed_arrays()
+    buffer = rasterize(packed, 96, 72)
+    row = next(r for r in range(len(packed.materials)) if np.array_equal(packed.materials[r],
+                                                                         shadelab.packed.material_row(copper)))
+    ids = buffer.ids
+    y, x = np.argwhere((ids >= 0) & (packed.material_ids[np.maximum(ids, 0)] == row))[0]
+    material = probe(state.scene, packed, int(x), int(y))["material"]
+    assert (material["name"], material["part"], material["kd"]) == ("copper", f"objects[{k}].materials[1]", 0.2)
+
+    plane = next(i for i, o in enumerate(state.scene.objects) if isinstance(o, shadelab.Plane))
+    for field, value, text in (
+            (f"objects[{k}].materials[2].kd", 0.5, f"objects[{k}].materials[2].kd: object {k} has no material 2 of "
+             "its own (a mesh file's)"),
+            (f"objects[{plane}].materials[0].kd", 0.5, f"objects[{plane}].materials[0].kd: object {plane} has no "
+             "material 0 of its own (a mesh file's)"),
+            (f"objects[{k}].materials[0].kd", 2, f"objects[{k}].materials[0].kd: must be between 0 and 1, got 2"),
+            (f"objects[{k}].materials[0].bogus", 1, f"objects[{k}].materials[0].bogus: unknown key (expected one of ")):
+        before = state.scene
+        with pytest.raises(shadelab.SceneError) as error:
+            state.set(field, value)
+        assert str(error.value).startswith(text) and state.scene is before
+
+
 def test_a_material_named_as_toml_quotes_it_is_edited_and_patched(tmp_path):
     scene = shadelab.Scene(materials={"a b": shadelab.Material(ks=0.2)}, objects=[shadelab.Sphere(material="a b")])
     state = ExplorerState(scene, tmp_path)

@@ -11,7 +11,7 @@ from ..scene.objects import Sphere
 from ..scene.scene import GAMMAS, RENDERERS, SHADING_MODES
 from .caps import CAPS, SAMPLE_CAPS
 from .protocol import jsonable
-from .state import ALL_SUBDIVISIONS
+from .state import ALL_SUBDIVISIONS, mesh_materials
 
 
 def _slider(name, top=None):
@@ -151,6 +151,9 @@ def controls(state):
         users = [f"{type(o).__name__.lower()} {i}" for i, o in enumerate(scene.objects) if o.material == name]
         groups.append({"title": f"Material \u201c{name}\u201d" + (f" ({', '.join(users)})" if users else ""),
                        "controls": _part_controls(material, f"materials.{name}", renderer)})
+    for k, i, material, name in mesh_materials(scene):
+        groups.append({"title": f"Material \u201c{name}\u201d (object {k}: mesh, from its file)",
+                       "controls": _part_controls(material, f"objects[{k}].materials[{i}]", renderer)})
     for i, obj in enumerate(scene.objects):
         rows = _part_controls(obj, f"objects[{i}]", renderer, options={"material": tuple(scene.materials)})
         groups.append({"title": f"Object {i}: {type(obj).__name__.lower()}", "closed": True, "controls": rows})

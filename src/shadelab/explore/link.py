@@ -23,7 +23,7 @@ from . import lessons
 from .caps import MAX_LIGHTS
 from .display import DISPLAY_KEYS
 from .protocol import MAX_WHOLE, check_json, parse_json, shown_value
-from .state import UPLOADED, ExplorerState, value_of
+from .state import MESH_MATERIAL, UPLOADED, ExplorerState, mesh_materials, value_of
 
 MAX_LINK = 8192             # characters of a link's query string
 MAX_LINK_FIELDS = 256       # its key=value pairs
@@ -49,13 +49,14 @@ def query(state):
         pairs.append(("lights", len(scene.lights)))
         _light_count(scratch, len(scene.lights), "lights")
     for fields in _fields(scene):
-        at = None if fields[0] == "ambient.intensity" else locate(scene, fields[0])
+        whole = fields[0] == "ambient.intensity" or MESH_MATERIAL.fullmatch(fields[0])   # no part of locate's
+        at = None if whole else locate(scene, fields[0])
         if at is not None and at.part is locate(scratch.scene, fields[0]).part:
             continue                # a part left as it was opened (edits replace parts, never change them)
         for field in fields:
             value = value_of(scene, field)
             if value != value_of(scratch.scene, field):
-                value = _grey("intensity" if at is None else locate(scene, field).key, value)
+                value = _grey(field.rpartition(".")[2], value)
                 pairs.append((field, value))
                 scratch.set(field, parse_value(_text(value), field))
     display, opened = state.display, scratch.display
@@ -177,6 +178,8 @@ def _fields(scene):
     groups += [[f"materials.{name}.{f.name}" for f in file_fields(type(material))]
                for name, material in scene.materials.items()]
     groups += [[f"objects[{k}].{f.name}" for f in file_fields(type(obj))] for k, obj in enumerate(scene.objects)]
+    groups += [[f"objects[{k}].materials[{i}].{f.name}" for f in file_fields(type(material))]
+               for k, i, material, _ in mesh_materials(scene)]
     return groups
 
 

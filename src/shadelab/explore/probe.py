@@ -28,6 +28,7 @@ from ..scene.fields import SceneError
 from ..scene.lights import LIGHT_TYPES
 from ..scene.material import SPECULAR_MODELS
 from .progressive import PROGRESSIVE, refinement
+from .state import mesh_materials
 from .display import Display
 from .protocol import jsonable
 from .views import RAY_TILE, finished, kept_buffer
@@ -46,8 +47,9 @@ def probe(scene, packed, x, y, shading=None, refined=None, buffers=None):
     The dict: x, y, width, height, shading, renderer, pixel (RGB, the pixel's intensity),
     clipped, encoded (its 8-bit value), Ia, hit; where nothing is hit background, else terms
     [{name, aov, light, value}] (the model's terms, which sum to pixel), sum, lights [{light,
-    kind, IL, n_dot_l, r_dot_v, fatt, spot}], material {name, Od, Os, ki, ka, kd, ks, n,
-    specular}, samples [{where, weight, point, N, V, I, lights [{light, L, R, d, samples}]}]
+    kind, IL, n_dot_l, r_dot_v, fatt, spot}], material {name, part (of a mesh's own material,
+    its fields' prefix objects[K].materials[I], else None), Od, Os, ki, ka, kd, ks, n, specular},
+    samples [{where, weight, point, N, V, I, lights [{light, L, R, d, samples}]}]
     (where the model was evaluated), and for a refining picture ``refined`` (its samples or
     shots)."""
     settings = scene.render
@@ -99,7 +101,10 @@ def probe(scene, packed, x, y, shading=None, refined=None, buffers=None):
     m = int(geometry.material_ids[t])
     row = geometry.materials[m]
     names = [name for name, r in geometry.material_rows.items() if r == m]
-    result["material"] = {"name": names[0] if len(names) == 1 else None, "Od": row[pk.OD:pk.OD + 3],
+    own = [(name, f"objects[{k}].materials[{i}]") for k, i, material, name in mesh_materials(scene)
+           if np.array_equal(pk.material_row(material), row)] if not names else []
+    result["material"] = {"name": names[0] if len(names) == 1 else own[0][0] if own else None,
+                          "part": own[0][1] if own else None, "Od": row[pk.OD:pk.OD + 3],
                           "Os": row[pk.OS:pk.OS + 3], "ki": row[pk.KI], "ka": row[pk.KA], "kd": row[pk.KD],
                           "ks": row[pk.KS], "n": row[pk.N_EXP], "specular": SPECULAR_MODELS[int(row[pk.MODEL])]}
     traced = settings.renderer in ("raytrace", "pathtrace")

@@ -6,6 +6,9 @@ by its scene-file path and gives the new value::
     {"op": "set", "field": "materials.left.ks", "value": 0.5}
     {"op": "set", "field": "lights[0].attenuation", "value": [1, 0.1, 0]}
     {"op": "set", "field": "render.shading", "value": "gouraud"}
+    {"op": "set", "field": "objects[0].materials[1].kd", "value": 0.2}
+
+(the last a mesh's own material, from its MTL file: ``mesh_materials``).
 
 The path is read and the part rebuilt through its own constructor by ``scene/edit.py``, within
 the explorer's caps (``caps.py``), so a bad value is refused with the same SceneError a scene
@@ -26,6 +29,7 @@ packs again.
 """
 
 import dataclasses
+import re
 from pathlib import Path
 from typing import NamedTuple
 
@@ -35,10 +39,10 @@ from ..packed import PackedScene, pack, packing
 from ..scene.edit import FORMS as SCENE_FORMS
 from ..scene.edit import edited, field_value, locate, rebuilt
 from ..scene.fields import SceneError, quoted
-from ..scene.file import file_fields, load_scene, parse_scene
+from ..scene.file import check_known_keys, file_fields, load_scene, parse_scene
 from ..scene.lights import LIGHT_TYPES, PointLight
 from ..scene.material import Material
-from ..scene.objects import Sphere
+from ..scene.objects import MeshObject, Sphere
 from ..scene.scene import SHADING_MODES, Scene
 from ..vec import unit
 from .access import confined
@@ -48,7 +52,9 @@ from .protocol import choice, jsonable, required, shown_value, unknown_operation
 
 ORBIT_MAX, PAN_MAX, ZOOM_MAX = 360, 10, 100      # one camera message's degrees, picture heights and factor
 ALL_SUBDIVISIONS = "objects[*].subdivisions"      # the field of every sphere's tessellation at once
-FORMS = f"{SCENE_FORMS}, {ALL_SUBDIVISIONS}"      # the fields ``ExplorerState.set`` takes
+MESH_MATERIALS = "objects[K].materials[I].*"      # the fields of a mesh's own materials (from its file)
+MESH_MATERIAL = re.compile(r"objects\[(\d{1,9})\]\.materials\[(\d{1,9})\]\.(\w+)", re.ASCII)
+FORMS = f"{SCENE_FORMS}, {ALL_SUBDIVISIONS}, {MESH_MATERIALS}"      # the fields ``ExplorerState.set`` takes
 SAVED = ("scene", "packed", "display", "initial", "initial_packed", "initial_display", "base")   # ExplorerState.saved
 UPLOADED = ("upload",)      # the base of a scene the page uploaded
 
@@ -191,6 +197,15 @@ class ExplorerState:
                 objects[i] = rebuilt(objects[i], {"subdivisions": value}, f"objects[{i}]")
             self._replace_scene(objects=objects)
             return False
+        own = mesh_material(scene, field)
+        if own is not None:         # a material of a mesh file: the mesh object with it replaced
+            k, i, material, key = own
+            check_cap(material, key, value, field)
+            new = rebuilt(material, {key: value}, f"objects[{k}].materials[{i}]")
+            obj = scene.objects[k]
+            mesh = dataclasses.replace(obj.mesh, materials=obj.mesh.materials[:i] + (new,) + obj.mesh.materials[i + 1:])
+            self._replace_scene(objects=scene.objects[:k] + [dataclasses.replace(obj, mesh=mesh)] + scene.objects[k + 1:])
+            return False
         at = locate(scene, field, FORMS)
         if at.holder == "lights" and at.key == "type":
             new = _light_of_kind(at.part, value, at.where)
@@ -286,12 +301,42 @@ def value_of(scene, field):
     """The value (as ``jsonable`` gives it) of ``field`` in ``scene``, the field named as
     ``ExplorerState.set`` takes it (a light's ``type`` is its kind's name); a SceneError if
     ``scene`` has no such field."""
+    own = mesh_material(scene, field)
+    if own is not None:
+        return jsonable(getattr(own[2], own[3]))
     if field.endswith(".type"):
         at = locate(scene, field, FORMS)
         kinds = {cls: kind for kind, cls in LIGHT_TYPES.items()}
         if type(at.part) in kinds:
             return kinds[type(at.part)]
     return jsonable(field_value(scene, field))
+
+
+def mesh_materials(scene):
+    """[(k, i, material, name)] of every material a mesh object of ``scene`` has of its own (from
+    its file; an object given a material of the scene uses that one instead), ``name`` the file's
+    (or "material i")."""
+    found = []
+    for k, obj in enumerate(scene.objects):
+        if isinstance(obj, MeshObject) and obj.material is None:
+            names = obj.mesh.material_names
+            found += [(k, i, material, (names[i] if i < len(names) else "") or f"material {i}")
+                      for i, material in enumerate(obj.mesh.materials)]
+    return found
+
+
+def mesh_material(scene, field):
+    """(k, i, material, key) of a field of a mesh's own material, ``objects[K].materials[I].key``;
+    None for a field of another form; a SceneError where object K has no material I of its own."""
+    match = MESH_MATERIAL.fullmatch(field) if isinstance(field, str) else None
+    if not match:
+        return None
+    k, i, key = int(match[1]), int(match[2]), match[3]
+    own = {(a, b): material for a, b, material, _ in mesh_materials(scene)}
+    if (k, i) not in own:
+        raise SceneError(f"object {k} has no material {i} of its own (a mesh file's)", field)
+    check_known_keys({key: None}, [f.name for f in file_fields(Material)], f"objects[{k}].materials[{i}]")
+    return k, i, own[k, i], key
 
 
 def named_materials(scene):

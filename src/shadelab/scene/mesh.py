@@ -22,7 +22,8 @@ class Mesh:
 
     ``closed``: a watertight surface seen only from outside (its back faces are culled); an open
     one is lit two-sided. ``face_groups`` (F,) int indexes ``materials``, the mesh's own
-    materials (from an MTL or glTF file), or is None.
+    materials (from an MTL or glTF file), or is None; ``material_names`` are their names in the
+    file ("" where it gives none).
     """
 
     vertices: np.ndarray
@@ -31,17 +32,18 @@ class Mesh:
     closed: bool = True
     face_groups: np.ndarray | None = None
     materials: tuple = ()
+    material_names: tuple = ()
 
     def transformed(self, matrix):
         """This mesh under the (4, 4) affine ``matrix``; normals by its inverse transpose."""
         linear = matrix[:3, :3]
         if np.array_equal(linear, np.eye(3)):          # a translation (or nothing): normals as they are
             return Mesh(self.vertices + matrix[:3, 3], self.faces, self.normals, self.closed, self.face_groups,
-                        self.materials)
+                        self.materials, self.material_names)
         vertices = self.vertices @ linear.T + matrix[:3, 3]
         normals = unit(self.normals @ np.linalg.inv(linear))
         faces = self.faces if np.linalg.det(linear) > 0 else self.faces[:, ::-1]
-        return Mesh(vertices, faces, normals, self.closed, self.face_groups, self.materials)
+        return Mesh(vertices, faces, normals, self.closed, self.face_groups, self.materials, self.material_names)
 
 
 @functools.lru_cache(maxsize=16)
@@ -146,7 +148,7 @@ def load_mesh(path):
             loaded = trimesh.load(str(path), process=False, force="scene")
     except Exception as error:  # trimesh raises many kinds for unreadable files
         raise SceneError(f"cannot read mesh file {quoted(path)}: {error}", "path") from None
-    parts, materials, groups = [], [], []
+    parts, materials, names, groups = [], [], [], []
     for node in loaded.graph.nodes_geometry:
         transform, name = loaded.graph[node]
         geometry = loaded.geometry[name]
@@ -169,6 +171,7 @@ def load_mesh(path):
         groups.append(np.full(len(faces), len(materials) if material else -1))
         if material:
             materials.append(material)
+            names.append(getattr(geometry.visual.material, "name", None) or "")
         parts.append(mesh)
     if not parts:
         raise SceneError(f"mesh file {quoted(path)} holds no triangles", "path")
@@ -178,7 +181,7 @@ def load_mesh(path):
         np.concatenate([p.normals for p in parts]), "path", path)
     group_array = np.concatenate(groups)
     return Mesh(vertices, faces, normals, _is_closed(vertices, faces),
-                group_array if materials else None, tuple(materials))
+                group_array if materials else None, tuple(materials), tuple(names))
 
 
 STL_HEADER = 84        # a binary STL: 80 bytes, the triangle count (uint32), then 50 bytes a triangle

@@ -41,7 +41,7 @@ function probed(ctx, name, j) {
     const l = s.lights.find((x) => x.light === j);
     if (l) Object.assign(found, {d: l.d, L: l.L});
   }
-  if (name !== undefined && p.material && p.material.name === name && s.lights.length) {
+  if (name !== undefined && p.material && (p.material.part ?? p.material.name) === name && s.lights.length) {
     const g = lightGeometry(s, s.lights[0], p.material.specular);
     Object.assign(found, {alpha: g.alpha, theta: g.theta, light: s.lights[0].light});
   }
@@ -79,10 +79,13 @@ const CURVES = [
    }},
 ];
 
-// A field's parts: "materials.left.n" -> {of: "material", name: "left", key: "n"};
+// A field's parts: "materials.left.n" -> {of: "material", name: "left", key: "n"}; a mesh's own
+// material "objects[0].materials[1].n" -> {of: "material", name: "objects[0].materials[1]", key: "n"};
 // "lights[0].cutoff" -> {of: "light", j: 0, key: "cutoff"}.
 function fieldParts(field) {
-  let m = /^materials\.(.+)\.(\w+)$/.exec(field);
+  let m = /^(objects\[\d+\]\.materials\[\d+\])\.(\w+)$/.exec(field);
+  if (m) return {of: "material", name: m[1], key: m[2], prefix: `${m[1]}.`};
+  m = /^materials\.(.+)\.(\w+)$/.exec(field);
   if (m) return {of: "material", name: m[1], key: m[2], prefix: `materials.${m[1]}.`};
   m = /^lights\[(\d+)\]\.(\w+)$/.exec(field);
   if (m) return {of: "light", j: +m[1], key: m[2], prefix: `lights[${m[1]}].`};
