@@ -144,18 +144,29 @@ def settled(page):
 
 
 def drag(page, field, values):
-    """Move the slider of ``field`` through ``values`` as a hand would, then let it go; returns
-    the seq of the last request."""
+    """Move the slider of ``field`` through ``values`` (where its track puts them: a logarithmic
+    one, as n's, at their positions) as a hand would, then let it go; returns the seq of the
+    last request."""
     return page.evaluate("""([field, values]) => {
         const range = document.querySelector(`[data-field="${field}"] input[type=range]`);
-        for (const v of values) { range.value = v; range.dispatchEvent(new Event("input")); }
+        const at = window.explorer.controls[field].position ?? ((v) => v);
+        for (const v of values) { range.value = at(v); range.dispatchEvent(new Event("input")); }
         range.dispatchEvent(new Event("change"));
         return window.explorer.seq;
     }""", [field, values])
 
 
+def unfold(page, field):
+    """Open the group of ``field``'s control, as a hand clicks its title, if it is folded."""
+    summary = f'details:not([open]):has([data-field="{field}"]) > summary'
+    if page.locator(summary).count():
+        page.click(summary)
+
+
 def type_value(page, field, value):
-    """Type ``value`` into the number box of ``field`` and let it go; returns the request's seq."""
+    """Type ``value`` into the number box of ``field`` (its group opened first) and let it go;
+    returns the request's seq."""
+    unfold(page, field)
     box = f'[data-field="{field}"] input[type=number]'
     page.fill(box, str(value))
     page.dispatch_event(box, "change")

@@ -10,7 +10,7 @@ from shadelab.cli import main
 from shadelab.image import aov_picture, encode
 
 from explore_page import (browser, server, page, click_pixel, close_page, drag, needs_chromium, open_page, projected,  # noqa: F401
-                          scene_with, serving, shown, shown_size, sized)
+                          scene_with, serving, shown, shown_size, sized, unfold)
 
 pytestmark = needs_chromium
 
@@ -109,6 +109,7 @@ def test_two_tabs_have_their_own_scene(page, browser, server):
 
 
 def test_the_path_traced_picture_refines_and_an_edit_restarts_it(page):
+    unfold(page, "render.renderer")
     page.select_option('[data-field="render.renderer"] select', label="pathtrace")
     switched = page.evaluate("window.explorer.seq")
 
@@ -129,6 +130,7 @@ def test_the_path_traced_picture_refines_and_an_edit_restarts_it(page):
     counts = page.evaluate("""(after) => window.explorer.received.filter((h) => h.slot === "main" && h.seq >= after)
                                   .map((h) => h.progress.samples)""", seq)
     assert counts[0] == 1 and counts == sorted(counts) and again >= 8, f"the count starts again: {counts}"
+    unfold(page, "render.samples")
     page.fill('[data-field="render.samples"] input[type=number]', "24")
     page.dispatch_event('[data-field="render.samples"] input[type=number]', "change")
     seq = page.evaluate("window.explorer.seq")

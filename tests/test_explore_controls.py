@@ -11,8 +11,22 @@ from shadelab.explore.controls import controls
 from explore_scene import state  # noqa: F401
 
 
+def test_the_lecture_s_coefficients_come_first_and_the_technical_settings_last_folded(state):
+    groups = controls(state)
+    titles = [group["title"] for group in groups]
+    assert titles[:5] == ["Material \u201cleft\u201d (sphere 0)", "Material \u201ccenter\u201d (sphere 1)",
+                          "Material \u201cright\u201d (sphere 2)", "Ambient light", "Light 0"]
+    assert titles[5:] == ["Shading", "Object 0: sphere", "Object 1: sphere", "Object 2: sphere", "Camera",
+                          "Renderer and image"]
+    assert [c["label"] for c in groups[0]["controls"]][:6] == ["ka", "kd", "ks", "n", "Od", "Os"]
+    assert [c["label"] for c in groups[4]["controls"]] == ["kind", "position", "IL", "c1 c2 c3"]
+    assert [g.get("closed", False) for g in groups] == [False] * 6 + [True] * 5
+    last = {c["field"] for c in groups[-1]["controls"]}
+    assert {"render.renderer", "render.shadows", "render.width", "render.gamma"} <= last
+
+
 def test_one_control_sets_the_tessellation_of_every_sphere_beside_the_shading(state):
-    rows = controls(state)[0]["controls"]
+    rows = next(group for group in controls(state) if group["title"] == "Shading")["controls"]
     fields = [control["field"] for control in rows]
     tessellation = rows[fields.index("render.shading") + 1]
     assert tessellation["field"] == "objects[*].subdivisions" and tessellation["label"] == "tessellation"

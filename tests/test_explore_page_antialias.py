@@ -26,8 +26,8 @@ def test_the_probe_says_the_pixel_on_screen_is_antialiased(browser, server):
     page.wait_for_function("() => (window.explorer.last.main?.antialias ?? 1) === 16", timeout=60000)
     x, y, probe = probe_left_sphere(page)
     page.wait_for_selector("#probe tr.on-screen td")
-    row = page.inner_text("#probe tr.on-screen")
-    assert "antialiased: the mean of 16 samples" in row and "the sharp picture" in row
+    assert "antialiased: the mean of 16 samples" in page.inner_text("#probe tr.on-screen")
+    assert "the sharp picture" in page.inner_text("#probe p.on-screen")
     on_screen = page.evaluate("window.explorer.onScreen")
     assert on_screen["samples"] == 16 and on_screen["pixel"] == on_screen_pixel(page, x, y)
     close_page(page)

@@ -68,9 +68,11 @@ def test_the_specular_curve_is_cos_n_with_the_probed_alpha_marked(page):
     assert record["mark"]["y"] == pytest.approx(probe["lights"][0]["r_dot_v"] ** 20, rel=1e-6), "the renderer's (R.V)^n"
     assert curve["mark"] == pytest.approx([alpha, record["mark"]["y"]], abs=0.05)
 
-    # the slider moves the curve while it moves
+    # the slider moves the curve while it moves (once the server takes each value)
     page.evaluate("""() => { const r = document.querySelector('[data-field="materials.left.n"] input[type=range]');
-                             r.value = 80; r.dispatchEvent(new Event("input")); }""")
+                             r.value = window.explorer.controls["materials.left.n"].position(80);
+                             r.dispatchEvent(new Event("input")); }""")
+    page.wait_for_function("(f) => window.explorer.curves[f].label.endsWith('^80')", arg=field)
     curve = plotted(page, field)
     for alpha in ALPHAS:
         assert curve_at(curve["points"], alpha) == pytest.approx(math.cos(math.radians(alpha)) ** 80, abs=0.02)

@@ -4,9 +4,11 @@ device pixel ratio (sent as the display's viewport, again after a resize) and sh
 folded sections have a disclosure marker; the probe's tables fit; number boxes show their whole
 value; controls show their unit."""
 
+import math
+
 import pytest
 
-from explore_page import (browser, server, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
+from explore_page import (browser, server, click_pixel, close_page, drag, messages_sent, needs_chromium, open_page,  # noqa: F401
                           probe_of, record_messages, serving, settled, shown, shown_size)
 
 pytestmark = needs_chromium
@@ -162,4 +164,23 @@ def test_the_lesson_bar_fits_with_previous_and_next_beside_the_chooser(browser, 
     else:                                              # on the line below: at its start
         assert previous["x"] == pytest.approx(bar["bar"]["x"], abs=1)
     assert following["right"] <= bar["bar"]["right"] + 0.5
+    close_page(page)
+
+
+def test_the_lecture_s_coefficients_open_at_the_top_and_n_has_a_logarithmic_track(browser, server):
+    page = open_page(browser, server)
+    settled(page)
+    panel = box(page, "#controls")
+    for key in ("ka", "kd", "ks", "n", "color", "specular_color"):
+        row = box(page, f'[data-row="materials.left.{key}"]')
+        assert row["y"] + row["height"] <= panel["y"] + panel["height"], f"{key} in sight without scrolling"
+    assert page.evaluate("() => { const d = [...document.querySelectorAll('#groups details')].at(-1);"
+                         " return [d.dataset.title, d.open]; }") == ["Renderer and image", False]
+    position = page.evaluate("""() => { const r = document.querySelector('[data-field="materials.center.n"] input[type=range]');
+        return +r.value / +r.max; }""")
+    assert position == pytest.approx(math.log(6) / math.log(201), abs=1e-3), "n = 5 at a third of the track"
+    seq = drag(page, "materials.center.n", [40, 120])
+    settled(page)
+    assert page.input_value('[data-field="materials.center.n"] input[type=number]') == "120"
+    assert page.evaluate("window.explorer.ctx.values['materials.center.n']") == 120
     close_page(page)

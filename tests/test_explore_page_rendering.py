@@ -5,7 +5,7 @@ far of its total), the controls live meanwhile, and the finished picture's time 
 import pytest
 
 from explore_page import (browser, server, close_page, drag, needs_chromium, open_page, serving, settled,  # noqa: F401
-                          type_value)
+                          type_value, unfold)
 
 pytestmark = needs_chromium
 
@@ -32,6 +32,7 @@ def log(page):
 
 
 def test_a_refining_picture_says_rendering_with_its_samples_and_the_controls_stay_live(page):
+    unfold(page, "render.renderer")
     page.select_option('[data-field="render.renderer"] select', label="pathtrace")
     page.wait_for_function("() => { const s = window.explorer.last.main; return s.progress && s.progress.samples >= 2; }",
                            timeout=30000)
@@ -59,6 +60,7 @@ def test_a_refining_picture_says_rendering_with_its_samples_and_the_controls_sta
 def test_a_first_smaller_picture_says_rendering_until_the_full_one(page):
     # 16 rays a pixel, by a renderer not timed yet: a smaller picture comes first
     page.evaluate("() => window.explorer.ctx.send({op: 'set', field: 'render.samples', value: 16})")
+    unfold(page, "render.renderer")
     page.select_option('[data-field="render.renderer"] select', label="raytrace")
     switched = page.evaluate("window.explorer.seq")
     page.wait_for_function("(seq) => window.explorer.received.some((h) => h.seq >= seq && !h.partial && !h.preview)",

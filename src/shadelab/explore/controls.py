@@ -1,6 +1,7 @@
 """The page's controls: one for every field of the scene that its renderer uses, grouped by part
-(shading and image, ambient light, each light, each material, each object, the camera), each
-labelled in the lecture's notation with a hint and a widget."""
+(each material, the ambient light, each light, the shading, each object, the camera, the
+renderer and image), the lecture's first, each labelled in the lecture's notation with a hint
+and a widget."""
 
 import numpy as np
 
@@ -22,7 +23,7 @@ def _slider(name, top=None):
 
 
 # How the page shows a field: its label in the lecture's notation, a hint, and its widget.
-# Widgets: number (min, max, step), int (min, max), choice (options), colour (Od, Os in [0, 1]),
+# Widgets: number (min, max, step), log (the same on a logarithmic track), int (min, max), choice (options), colour (Od, Os in [0, 1]),
 # intensity (an RGB light, >= 0: a level and a colour), vector (x, y, z), triple (named numbers),
 # optional (a number or, left empty, None: step).
 FIELD_LOOK = {
@@ -30,7 +31,7 @@ FIELD_LOOK = {
     "kd": ("kd", "diffuse reflection coefficient", "number", *_slider("kd"), 0.01),
     "ks": ("ks", "specular reflection coefficient", "number", *_slider("ks"), 0.01),
     "ki": ("ki", "intrinsic (emitted) intensity", "number", *_slider("ki", 20.0), 0.01),
-    "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "number", *_slider("n", 200), 1),
+    "n": ("n", "specular exponent: larger is a smaller, sharper highlight", "log", *_slider("n", 200), 1),
     "kr": ("kr", "mirror reflection (ray tracer)", "number", *_slider("kr"), 0.01),
     "kt": ("kt", "transmission (ray tracer)", "number", *_slider("kt"), 0.01),
     "ior": ("ior", "index of refraction (ray tracer)", "number", 1, _slider("ior", 3)[1], 0.01),
@@ -123,21 +124,32 @@ FIRST = ("ka", "kd", "ks", "n", "color", "specular_color", "specular", "position
          "shading", "renderer", "shadows", "material", "subdivisions", "segments", "tube_segments")
 
 
+SHADING_ROWS = ("render.shading", ALL_SUBDIVISIONS)      # the lecture's switch, with the triangles it shows
+
+
 def controls(state):
     """The page's controls, grouped: [{"title", "controls": [{"field", "label", "hint",
-    "widget", "value", ...}]}], built from the scene's own fields so every parameter has one
-    (those the scene's renderer uses, see ``USED_BY``)."""
+    "widget", "value", ...}], "closed" (folded at first)}], built from the scene's own fields so
+    every parameter has one (those the scene's renderer uses, see ``USED_BY``). The lecture
+    first: each material (ka, kd, ks, n, Od, Os), the ambient light and each light (IL, position,
+    c1 c2 c3), the shading mode; then the objects and the camera, and the renderer's and the
+    image's settings last, folded."""
     scene = state.scene
     renderer = scene.render.renderer
-    shading = _part_controls(scene.render, "render", renderer)
+    settings = _part_controls(scene.render, "render", renderer)
     spheres = [obj for obj in scene.objects if isinstance(obj, Sphere)]
-    after = [i for i, control in enumerate(shading) if control["field"] == "render.shading"]
+    after = [i for i, control in enumerate(settings) if control["field"] == "render.shading"]
     if spheres and after:         # what flat and Gouraud shading look like depends on the triangles
-        shading.insert(after[0] + 1, _control(ALL_SUBDIVISIONS, "subdivisions", spheres[0].subdivisions, renderer,
-                                              part_kind="spheres"))
-    groups = [{"title": "Shading and image", "controls": shading}]
-    if renderer == "radiosity":
-        groups.append({"title": "Radiosity", "controls": _part_controls(scene.radiosity, "radiosity", renderer)})
+        settings.insert(after[0] + 1, _control(ALL_SUBDIVISIONS, "subdivisions", spheres[0].subdivisions, renderer,
+                                               part_kind="spheres"))
+    groups = []
+    for name, material in scene.materials.items():
+        users = [f"{type(o).__name__.lower()} {i}" for i, o in enumerate(scene.objects) if o.material == name]
+        groups.append({"title": f"Material \u201c{name}\u201d" + (f" ({', '.join(users)})" if users else ""),
+                       "controls": _part_controls(material, f"materials.{name}", renderer)})
+    for k, i, material, name in mesh_materials(scene):
+        groups.append({"title": f"Material \u201c{name}\u201d (object {k}: mesh, from its file)",
+                       "controls": _part_controls(material, f"objects[{k}].materials[{i}]", renderer)})
     groups.append({"title": "Ambient light", "controls": [
         _control("ambient.intensity", "intensity", scene.ambient, renderer, label="Ia",
                  hint="intensity of the environment light")]})
@@ -147,17 +159,17 @@ def controls(state):
                         options=tuple(LIGHT_TYPES))
         groups.append({"title": f"Light {j}", "light": j,
                        "controls": [kind] + _part_controls(light, f"lights[{j}]", renderer)})
-    for name, material in scene.materials.items():
-        users = [f"{type(o).__name__.lower()} {i}" for i, o in enumerate(scene.objects) if o.material == name]
-        groups.append({"title": f"Material \u201c{name}\u201d" + (f" ({', '.join(users)})" if users else ""),
-                       "controls": _part_controls(material, f"materials.{name}", renderer)})
-    for k, i, material, name in mesh_materials(scene):
-        groups.append({"title": f"Material \u201c{name}\u201d (object {k}: mesh, from its file)",
-                       "controls": _part_controls(material, f"objects[{k}].materials[{i}]", renderer)})
+    shading = [control for control in settings if control["field"] in SHADING_ROWS]
+    if shading:
+        groups.append({"title": "Shading", "controls": shading})
+    if renderer == "radiosity":
+        groups.append({"title": "Radiosity", "controls": _part_controls(scene.radiosity, "radiosity", renderer)})
     for i, obj in enumerate(scene.objects):
         rows = _part_controls(obj, f"objects[{i}]", renderer, options={"material": tuple(scene.materials)})
         groups.append({"title": f"Object {i}: {type(obj).__name__.lower()}", "closed": True, "controls": rows})
     groups.append({"title": "Camera", "closed": True, "controls": _part_controls(scene.camera, "camera", renderer)})
+    groups.append({"title": "Renderer and image", "closed": True,
+                   "controls": [control for control in settings if control["field"] not in SHADING_ROWS]})
     return groups
 
 
@@ -191,7 +203,7 @@ def _control(field, name, value, renderer, label=None, hint=None, options=None, 
                                                  (SHORT, field), (SHORT, name)) if key in table), "")
     control = {"field": field, "label": label, "short": short if look else "",
                "hint": hint, "widget": widget, "value": jsonable(value)}
-    if widget in ("number", "intensity", "vector", "triple"):
+    if widget in ("number", "log", "intensity", "vector", "triple"):
         control.update(zip(("min", "max", "step"), extra))
     elif widget == "int":
         control.update(zip(("min", "max"), extra))

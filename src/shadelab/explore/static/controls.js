@@ -3,21 +3,42 @@
 
 import {element, format, notation} from "./dom.js";
 
-function slider(min, max, step, value, onValue, integer) {
+const LOG_STEPS = 1000;             // positions of a logarithmic slider's track
+
+// A slider's track: linear from min to max, or (``log``) logarithmic, position t in [0, 1] at
+// v = (1 + max)^t - 1, so that n = 5 sits at 34 % of a 0 to 200 track, not 2.5 % (whole
+// numbers from 10 up, tenths below).
+function track(min, max, step, log) {
+  if (!log) return {min, max, step, position: (v) => v, value: (t) => t};
+  const top = Math.log1p(max);
+  return {min: 0, max: LOG_STEPS, step: 1, position: (v) => Math.round((Math.log1p(Math.max(v, 0)) / top) * LOG_STEPS),
+          value: (t) => { const v = Math.expm1((t / LOG_STEPS) * top); return v < 10 ? +v.toFixed(1) : Math.round(v); }};
+}
+
+function slider(min, max, step, value, onValue, integer, log = false) {
   if (min === undefined || max === undefined) return numberBox(step, value, onValue, integer);
-  const range = element("input", {type: "range", min, max: Math.max(max, value), step, value});
+  let scale = track(min, Math.max(max, value), step, log);
+  const range = element("input", {type: "range", min: scale.min, max: scale.max, step: scale.step, value: scale.position(value)});
+  if (log) range.dataset.scale = "log";
   const number = element("input", {type: "number", step, value: format(value)});
   const parse = (text) => (integer ? parseInt(text, 10) : parseFloat(text));
-  range.addEventListener("input", () => { number.value = format(parse(range.value)); onValue(parse(range.value), true); });
-  range.addEventListener("change", () => onValue(parse(range.value), false));
+  const fromRange = () => scale.value(parse(range.value));
+  const widen = (v) => {          // a typed value beyond the track's end becomes its end
+    if (!(Number.isFinite(v) && v > scale.value(+range.max))) return;
+    scale = track(min, v, step, log);
+    range.max = scale.max;
+  };
+  range.addEventListener("input", () => { number.value = format(fromRange()); onValue(fromRange(), true); });
+  range.addEventListener("change", () => onValue(fromRange(), false));
   number.addEventListener("change", () => {
     const v = parse(number.value);
-    if (Number.isFinite(v) && v > +range.max) range.max = v;
-    range.value = number.value;
+    widen(v);
+    if (Number.isFinite(v)) range.value = scale.position(v);
     onValue(Number.isFinite(v) ? v : number.value, false);
   });
-  const set = (v) => { range.max = Math.max(max, v); range.value = v; number.value = format(v); };
-  return {node: element("span", {className: "widget"}, range, number), set, range, number};
+  const set = (v) => { scale = track(min, Math.max(max, v), step, log); range.max = scale.max; range.value = scale.position(v);
+                       number.value = format(v); };
+  return {node: element("span", {className: "widget"}, range, number), set, range, number, position: (v) => scale.position(v)};
 }
 
 function numberBox(step, value, onValue, integer) {
@@ -35,6 +56,7 @@ const unhex = (text) => [1, 3, 5].map((i) => parseInt(text.slice(i, i + 2), 16) 
 // Each widget kind: (control, send(value, preview)) -> {node, set(value), ...its inputs}.
 const WIDGETS = {
   number: (c, send) => slider(c.min, c.max, c.step, c.value, send, false),
+  log: (c, send) => slider(c.min, c.max, c.step, c.value, send, false, true),
   // A number that may be left out (null): an empty box, which shows "auto".
   optional(c, send) {
     const number = element("input", {type: "number", step: c.step ?? "any", placeholder: "auto", value: c.value ?? ""});

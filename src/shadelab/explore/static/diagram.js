@@ -91,8 +91,8 @@ export function vectorDiagrams(p, index, choose, record) {
     title.replaceChildren("The vectors at ", pick);
     const heaviest = Math.max(...p.samples.map((t) => t.weight));
     box.append(element("p", {className: "note", textContent: `${s.weight === heaviest ? "The corner of the largest weight, " +
-      "nearest the pixel" : `A corner of weight ${format(s.weight)}`}; the factors above (N\u00b7L, R\u00b7V, fatt, spot) are the ` +
-      "pixel's, interpolated from the three corners with their weights, as its I is."}));
+      "nearest the pixel" : `A corner of weight ${format(s.weight)}`}; the table of factors (N\u00b7L, R\u00b7V, fatt, spot) ` +
+      "gives the pixel's, interpolated from the three corners with their weights, as its I is."}));
   }
   if (!s.lights.length) box.append(element("p", {className: "note", textContent: "No lights: only N and V."}));
   const row = element("div", {className: "diagram-row"}, ...s.lights.map((l) => lightDiagram(s, l, p.material.specular, record)));

@@ -49,8 +49,8 @@ export function showLesson(ctx, lesson) {
     const group = row.closest("details");
     if (group) group.open = true;
   }
-  const first = rows.find((row) => row.closest("aside"));       // the parameters scroll to the first of theirs
-  if (first) first.scrollIntoView({block: "nearest"});
+  const inPanel = [...ctx.root.querySelectorAll("aside .lesson-field")];     // the parameters scroll to theirs: all, or the first ones
+  for (const row of [inPanel.at(-1), inPanel[0]]) row?.scrollIntoView({block: "nearest"});
   const [previous, next] = [step(ctx, -1), step(ctx, 1)];
   ctx.$("lesson-previous").disabled = !previous;
   ctx.$("lesson-next").disabled = !next;

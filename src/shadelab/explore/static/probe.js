@@ -104,10 +104,13 @@ function showOnScreen(ctx) {
   if (!row || !p || !canvas || p.x >= canvas.width || p.y >= canvas.height) return;
   const shown = [...canvas.getContext("2d").getImageData(p.x, p.y, 1, 1).data.slice(0, 3)];
   const samples = ctx.explorer.last[ctx.probing.slot]?.antialias ?? 1;
-  const note = samples > 1 ? `antialiased: the mean of ${samples} samples in the pixel; the terms above are of one ` +
-    "sample at its centre, the sharp picture" : "the sharp picture: one sample at the pixel's centre";
-  row.replaceChildren(element("td", {textContent: "on screen (0 to 255)"}), element("td", {className: "formula", textContent: note}),
+  row.replaceChildren(element("td", {textContent: "shown (0 to 255)"}),
+                      element("td", {className: "formula", textContent: samples > 1 ? `antialiased: the mean of ${samples} samples` : ""}),
                       ...cells(shown));
+  ctx.$("probe").querySelector("p.on-screen").textContent = samples > 1
+    ? `The terms are of one sample at the pixel's centre, the sharp picture; the pixel on screen is the mean of ${samples} ` +
+      "samples within it (antialiased), which may differ."
+    : "The terms are of one sample at the pixel's centre, the picture on screen.";
   ctx.explorer.onScreen = {pixel: shown, samples};
 }
 
@@ -148,10 +151,11 @@ export function showProbe(ctx, p, diagrams) {
   terms.append(element("tr", {}, element("td", {textContent: "stored (0 to 255)"}),
                        element("td", {className: "formula", textContent: p.clipped ? "clipped above 1" : ""}), ...cells(p.encoded)));
   terms.append(element("tr", {className: "on-screen"}));
-  showOnScreen(ctx);
   const figure = diagrams(p);
   panel.append(element("div", {className: "probe-top"}, element("div", {},
-    element("h3", {textContent: "Terms of the model at this pixel"}), terms), ...(figure ? [figure] : [])));
+    element("h3", {textContent: "Terms of the model at this pixel"}), terms,
+    element("p", {className: "note on-screen"})), ...(figure ? [figure] : [])));
+  showOnScreen(ctx);
   if (p.renderer === "radiosity") {
     panel.append(element("p", {className: "note", textContent: "Radiosity: B = E + \u03c1 \u03a3 F B of the patches, " +
       "spread over the pixels, plus the lights' highlight per pixel; its ambient term is the light of the other patches " +
