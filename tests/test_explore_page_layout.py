@@ -6,10 +6,14 @@ value; controls show their unit."""
 
 import math
 
+import numpy as np
 import pytest
 
+import shadelab
+from shadelab.image import encode
+
 from explore_page import (browser, server, click_pixel, close_page, drag, messages_sent, needs_chromium, open_page,  # noqa: F401
-                          probe_of, record_messages, serving, settled, shown, shown_size)
+                          probe_of, record_messages, scene_with, serving, settled, shown, shown_size, sized)
 
 pytestmark = needs_chromium
 WINDOWS = [(800, 600), (1400, 900), (3840, 2160)]
@@ -183,4 +187,32 @@ def test_the_lecture_s_coefficients_open_at_the_top_and_n_has_a_logarithmic_trac
     settled(page)
     assert page.input_value('[data-field="materials.center.n"] input[type=number]') == "120"
     assert page.evaluate("window.explorer.ctx.values['materials.center.n']") == 120
+    close_page(page)
+
+
+def test_every_term_view_has_a_colour_bar_that_reads_its_grey_levels(browser, server):
+    page = open_page(browser, server)
+    settled(page)
+    assert page.is_hidden("#legend"), "the image itself has no bar"
+    for view in ("ambient", "diffuse", "specular", "n_dot_l", "r_dot_v", "fatt", "spot"):
+        page.select_option("#view", view)
+        page.wait_for_function("(v) => window.explorer.legend === v", arg=view)
+        assert page.is_visible("#legend .legend-bar")
+        name = page.eval_on_selector("#legend .legend-name", "(n) => n.textContent")
+        assert name == page.eval_on_selector("#view", "(s) => s.selectedOptions[0].textContent").replace("^", "")
+        ticks = page.eval_on_selector_all("#legend .legend-ticks span", "(s) => s.map((t) => t.textContent)")
+        assert ticks == ["0", "0.25", "0.5", "0.75", "1"]
+        gradient = page.eval_on_selector("#legend .legend-bar", "(b) => getComputedStyle(b).backgroundImage")
+        assert gradient == "linear-gradient(to right, rgb(0, 0, 0), rgb(255, 255, 255))"
+    page.select_option("#view", "n_dot_l")        # what the bar says: value x 255
+    picture = shown(page, after=page.evaluate("window.explorer.seq"))
+    width, height = shown_size(page)
+    _, aovs = shadelab.render(sized(scene_with(), width, height), aovs=True)
+    assert np.array_equal(picture[..., 0], encode(np.repeat(aovs["n_dot_l_0"][..., None], 3, axis=2))[..., 0])
+    page.select_option("#view", "depth")
+    page.wait_for_function("() => window.explorer.legend === 'depth'")
+    assert page.eval_on_selector_all("#legend .legend-ticks span", "(s) => s.map((t) => t.textContent)") == \
+        ["nearest", "farthest"]
+    page.select_option("#view", "image")
+    page.wait_for_function("() => window.explorer.legend === null")
     close_page(page)

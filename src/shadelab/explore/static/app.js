@@ -11,6 +11,7 @@ import {vectorDiagrams} from "./diagram.js";
 import {SHADING_NAME, notation, saveBlob} from "./dom.js";
 import {describeFrame, expectPicture, frameBlob, pictureSettled, readFrame, showFrame} from "./frames.js";
 import {sendViewport, watchLayout} from "./layout.js";
+import {showLegend} from "./legend.js";
 import {askLessons, showLesson, showLessons, wireLessons} from "./lessons.js";
 import {restoreLink, showLink, wireLink} from "./link.js";
 import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe, shownSample} from "./probe.js";
@@ -150,6 +151,7 @@ function sceneArrived(ctx, message) {
                         ...Array.from({length: message.lights}, (_, j) => new Option(`light ${j}`, j)));
   light.value = message.display.light === null ? "all" : message.display.light;
   ctx.$("view").value = message.display.view;
+  showLegend(ctx);
   ctx.$("compare").checked = message.display.compare;
   ctx.$("compare").disabled = message.renderer === "pathtrace";     // the path tracer has no shading modes
   showCompare(ctx, message.display.compare);
@@ -198,7 +200,10 @@ function showLightChoice(ctx) {
 
 function wire(ctx) {
   const $ = ctx.$;
-  $("view").addEventListener("change", () => display(ctx, {view: $("view").value}));
+  $("view").addEventListener("change", () => {
+    showLegend(ctx);
+    display(ctx, {view: $("view").value});
+  });
   $("light").addEventListener("change", () => display(ctx, {light: $("light").value === "all" ? "all" : +$("light").value}));
   $("compare").addEventListener("change", () => display(ctx, {compare: $("compare").checked}));
   for (const id of ["pair-a", "pair-b"]) $(id).addEventListener("change", () => display(ctx, {pair: [$("pair-a").value, $("pair-b").value]}));
