@@ -27,7 +27,7 @@ MAX_NESTING = 3              # levels of lists and objects in a message, the mes
 MAX_WHOLE = 2 ** 53          # the largest whole number of a message (every one up to it is exact as a float)
 # The keys each operation's message may hold, besides "op" and "seq".
 MESSAGES = {"set": ("field", "value", "preview"), "display": DISPLAY_KEYS, "add_light": (),
-            "remove_light": ("index",), "open": ("path",), "reset": (), "probe": ("x", "y", "shading"),
+            "remove_light": ("index",), "open": ("path",), "reset": (), "probe": ("x", "y", "shading"), "profile": ("from", "to"),
             "scene_toml": (), "png": (), "camera": ("orbit", "pan", "zoom", "reset", "preview"),
             "lessons": (), "lesson": ("name", "panel"), "upload": ("files",), "link": ("query",), "hello": ()}
 

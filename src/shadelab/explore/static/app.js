@@ -15,6 +15,7 @@ import {showLegend} from "./legend.js";
 import {askLessons, showLesson, showLessons, wireLessons} from "./lessons.js";
 import {restoreLink, showLink, wireLink} from "./link.js";
 import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe, shownSample} from "./probe.js";
+import {clearProfile, reprofile, showProfile, wireProfile} from "./profile.js";
 import {wireUpload} from "./upload.js";
 
 // What the ambient view shows: the lecture's constant term, or what it stands for.
@@ -75,6 +76,7 @@ function onMessage(ctx, message) {
   else if (message.type === "current") pictureSettled(ctx, message.seq);
   else if (message.type === "error") showError(ctx, message);
   else if (message.type === "probe") probeReplied(ctx, message, (p) => showProbeAndCurves(ctx, p));
+  else if (message.type === "profile") showProfile(ctx, message);
   else if (message.type === "lessons") showLessons(ctx, message);
   else if (message.type === "link") {
     accepted(ctx, message.seq);
@@ -93,6 +95,7 @@ function onFrame(ctx, buffer) {
   showFrame(ctx, frame, received, (shown, header) => {
     describeFrame(ctx, header);
     reprobe(ctx, shown);
+    reprofile(ctx, shown);
   });
 }
 
@@ -131,6 +134,7 @@ function sceneArrived(ctx, message) {
   if (ctx.sceneChange !== null) {        // another scene: the probe was of the one before
     ctx.sceneChange = null;
     clearProbe(ctx);
+    clearProfile(ctx);
   }
   explorer.renderer = message.renderer;
   ctx.$("view").querySelector('option[value="ambient"]').textContent = AMBIENT_VIEW[message.renderer] || "ambient: Ia ka Od";
@@ -224,6 +228,7 @@ function wire(ctx) {
     });
   }
   wireLessons(ctx);
+  wireProfile(ctx);
   wireLink(ctx);
   wireUpload(ctx);
   watchLayout(ctx);
