@@ -4,6 +4,7 @@
 // Jupyter). Controls come from the server's list; every edit goes out as a message; frames
 // come back and are shown as they arrive.
 
+import {showSnapshots, wireSnapshots} from "./ab.js";
 import {attachCamera} from "./camera.js";
 import {buildControls, setControl} from "./controls.js";
 import {attachCurves, drawCurves} from "./curves.js";
@@ -96,6 +97,7 @@ function onFrame(ctx, buffer) {
     describeFrame(ctx, header);
     reprobe(ctx, shown);
     reprofile(ctx, shown);
+    if (shown.slot === "main" && !shown.preview) showSnapshots(ctx);
   });
 }
 
@@ -229,6 +231,7 @@ function wire(ctx) {
   }
   wireLessons(ctx);
   wireProfile(ctx);
+  wireSnapshots(ctx);
   wireLink(ctx);
   wireUpload(ctx);
   watchLayout(ctx);
