@@ -6,6 +6,7 @@
 
 import {showSnapshots, wireSnapshots} from "./ab.js";
 import {attachCamera} from "./camera.js";
+import {recordState, wireHistory} from "./history.js";
 import {buildControls, setControl} from "./controls.js";
 import {attachCurves, drawCurves} from "./curves.js";
 import {vectorDiagrams} from "./diagram.js";
@@ -32,9 +33,10 @@ export function mount(root, transport) {
                     probe: null, rendering: false};
   const ctx = {root, transport, explorer, $: (id) => root.getElementById(id),
                container: root.querySelector(".shadelab-explorer"), slots: {}, pending: null, probing: null,
-               sceneChange: null, controls: {}, values: {}, unaccepted: {}, perLight: [], byLight: []};
+               sceneChange: null, controls: {}, values: {}, unaccepted: {}, previews: new Set(), perLight: [], byLight: []};
   ctx.send = (message) => {
     message.seq = ++explorer.seq;
+    if (message.preview === true) ctx.previews.add(message.seq);
     explorer.sent[message.seq] = performance.now();
     if (PICTURE_OPS.includes(message.op) && message.preview !== true) expectPicture(ctx, message.seq);   // a hand still moving: its previews come as they can
     if (SCENE_OPS.includes(message.op)) ctx.sceneChange = message.seq;
@@ -82,6 +84,7 @@ function onMessage(ctx, message) {
   else if (message.type === "link") {
     accepted(ctx, message.seq);
     showLink(ctx, message.link);
+    recordState(ctx, message.link, message.seq);
   }
   else if (message.type === "toml") saveBlob(ctx.container, new Blob([message.text], {type: "application/toml"}), "scene.toml");
 }
@@ -151,7 +154,10 @@ function sceneArrived(ctx, message) {
   explorer.controls = ctx.controls;
   attachCurves(ctx);
   showLesson(ctx, message.lesson ?? null);
-  if ("link" in message) showLink(ctx, message.link);
+  if ("link" in message) {
+    showLink(ctx, message.link);
+    recordState(ctx, message.link, message.seq);
+  }
   const light = ctx.$("light");
   light.replaceChildren(new Option("all lights", "all"),
                         ...Array.from({length: message.lights}, (_, j) => new Option(`light ${j}`, j)));
@@ -232,6 +238,7 @@ function wire(ctx) {
   wireLessons(ctx);
   wireProfile(ctx);
   wireSnapshots(ctx);
+  wireHistory(ctx);
   wireLink(ctx);
   wireUpload(ctx);
   watchLayout(ctx);
