@@ -2,6 +2,8 @@
 what the page shows after each control must be what ``shadelab.render`` gives at the size it is
 shown, pixel for pixel."""
 
+import re
+
 import numpy as np
 from PIL import Image as PILImage
 
@@ -122,7 +124,7 @@ def test_the_path_traced_picture_refines_and_an_edit_restarts_it(page):
 
     first = samples_shown(switched, 1)
     later = samples_shown(switched, first + 4)
-    assert later > first and page.inner_text("#progress").endswith("samples of 256")
+    assert later > first and re.search(r"samples of 256, about [\d.]+ m?s to go$", page.inner_text("#progress"))
     assert page.is_visible("#progress") and page.is_disabled("#compare"), "the path tracer has no shading modes"
     assert page.is_hidden('[data-field="materials.left.ka"]'), "the integral computes what ka stood for"
     seq = drag(page, "materials.left.kd", [0.5, 0.4, 0.3])

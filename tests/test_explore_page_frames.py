@@ -84,3 +84,32 @@ def test_a_slot_shows_one_frame_at_a_time_and_skips_to_the_newest(browser, antia
     assert page.evaluate("window.explorer.received.filter((h) => h.seq > 1000).length") == 3
     assert np.array_equal(on_screen(page), np.full((30, 40, 3), (0, 0, 250), dtype=np.uint8))
     close_page(page)
+
+
+def test_a_refining_picture_tells_the_time_to_its_samples(browser, antialiasing):
+    page = open_page(browser, antialiasing)
+    text = page.evaluate("""async () => {
+        const {describeFrame} = await import("/static/frames.js");
+        const ctx = window.explorer.ctx, seq = window.explorer.seq + 1;
+        describeFrame(ctx, {seq, slot: "main", width: 320, height: 150, full: [320, 150], preview: false, partial: true,
+                            ms: 2000, progress: {renderer: "pathtrace", samples: 16, of: 64, done: false}});
+        const during = [document.getElementById("progress").textContent, document.getElementById("status").textContent];
+        describeFrame(ctx, {seq, slot: "main", width: 320, height: 150, full: [320, 150], preview: false, partial: false,
+                            ms: 8000, progress: {renderer: "pathtrace", samples: 64, of: 64, done: true}});
+        return [...during, document.getElementById("progress").textContent];
+    }""")
+    assert text[0] == "16 samples of 64, about 6.0 s to go", "the rest at the rate so far: 2 s x 48 / 16"
+    assert text[1].startswith("rendering\u2026 16 samples of 64, about 6.0 s to go: 320 \u00d7 150 pixels")
+    assert text[2] == "64 samples"
+    close_page(page)
+
+
+def test_a_picture_capped_in_size_says_it_is_enlarged(browser, antialiasing):
+    page = open_page(browser, antialiasing, window={"width": 3840, "height": 2160})
+    page.wait_for_function("() => !window.explorer.rendering && window.explorer.enlarged !== undefined", timeout=60000)
+    width, _ = shown_size(page)
+    scale = page.evaluate("window.explorer.enlarged")
+    on_page = page.locator("#image-main").bounding_box()["width"]
+    assert width == 2048 and scale == pytest.approx(on_page / width, abs=0.01) and scale > 1
+    assert f"enlarged {scale:.1f}\u00d7 on screen" in page.inner_text("#status")
+    close_page(page)

@@ -2,6 +2,8 @@
 on the picture and in the status line, with the frames' progress (the path tracer's samples so
 far of its total), the controls live meanwhile, and the finished picture's time once it is done."""
 
+import re
+
 import pytest
 
 from explore_page import (browser, server, close_page, drag, needs_chromium, open_page, serving, settled,  # noqa: F401
@@ -38,7 +40,7 @@ def test_a_refining_picture_says_rendering_with_its_samples_and_the_controls_sta
                            timeout=30000)
     assert page.is_visible("#rendering") and page.evaluate("window.explorer.rendering")
     badge, status = page.evaluate("() => ['rendering', 'status'].map((id) => document.getElementById(id).textContent)")
-    assert badge.startswith("rendering\u2026 ") and badge.endswith(" samples of 256")
+    assert badge.startswith("rendering\u2026 ") and re.search(r" samples of 256, about [\d.]+ m?s to go$", badge)
     assert status.startswith(badge + ": ") and "rendered in" not in status
 
     seq = drag(page, "materials.left.kd", [0.5, 0.3])         # a control moved while it renders

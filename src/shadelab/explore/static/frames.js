@@ -16,11 +16,13 @@ export function readFrame(buffer) {
 // The image of a frame as a Blob of its format (the header's "format", png if none).
 export const frameBlob = (frame) => new Blob([frame.bytes], {type: `image/${frame.header.format ?? "png"}`});
 
-// A refining picture's state: "64 samples of 256" (the path tracer), "1,200 shots on 3,000
-// patches, converging" (radiosity), "3 tiles of 16" (a picture made tile by tile).
-export function progressText(p) {
+// A refining picture's state: "64 samples of 256, about 12 s to go" (the path tracer, its time
+// to the rest at the rate so far, ``ms`` the time since it began), "1,200 shots on 3,000 patches,
+// converging" (radiosity), "3 tiles of 16" (a picture made tile by tile).
+export function progressText(p, ms) {
   const count = (k, one) => `${k.toLocaleString("en")} ${one}${k === 1 ? "" : "s"}`;
-  if (p.samples !== undefined) return count(p.samples, "sample") + (p.done ? "" : ` of ${p.of.toLocaleString("en")}`);
+  if (p.samples !== undefined) return count(p.samples, "sample") + (p.done ? "" : ` of ${p.of.toLocaleString("en")}`) +
+    (p.done || !p.samples || ms === undefined ? "" : `, about ${seconds((ms * (p.of - p.samples)) / p.samples)} to go`);
   if (p.shots !== undefined) {
     return `${count(p.shots, "shot")} on ${p.patches.toLocaleString("en")} patches` +
       (p.converged ? ", converged" : p.done ? "" : ", converging");
@@ -122,11 +124,11 @@ export function pictureSettled(ctx, seq) {
 
 // "rendering..." on the image and in the status line, with ``progress`` (a frame header's) when
 // known; ``false`` ends it.
-export function showRendering(ctx, progress) {
+export function showRendering(ctx, progress, ms) {
   const on = progress !== false;
   ctx.container.classList.toggle("rendering", on);
   ctx.explorer.rendering = on;
-  const text = on ? `rendering\u2026${progress ? ` ${progressText(progress)}` : ""}` : "";
+  const text = on ? `rendering\u2026${progress ? ` ${progressText(progress, ms)}` : ""}` : "";
   ctx.$("rendering").textContent = text;
   if (on) ctx.$("status").textContent = text;
 }
@@ -138,13 +140,13 @@ export function describeFrame(ctx, header) {
   if (error && header.seq > error.seq) ctx.$("error").hidden = true;
   if (header.seq < (explorer.note ?? -1)) return;     // a picture from before the long step the status tells of
   const progress = header.progress;
-  ctx.$("progress").textContent = progress ? progressText(progress) : "";
+  ctx.$("progress").textContent = progress ? progressText(progress, header.ms) : "";
   const size = `${header.full[0]} \u00d7 ${header.full[1]} pixels`;
   const finished = progress ? progress.done : !header.partial && !header.preview;
   if (header.seq >= (ctx.pending ?? -1) && finished) pictureSettled(ctx, header.seq);
   if (!finished && (progress || header.partial)) {
     clearTimeout(ctx.renderingTimer);
-    showRendering(ctx, progress ?? null);
+    showRendering(ctx, progress ?? null, header.ms);
     ctx.$("status").textContent = `${ctx.$("rendering").textContent}: ${size}` +
       (header.width !== header.full[0] ? `, a first picture at ${header.width} \u00d7 ${header.height}` : "") +
       `, ${seconds(header.ms)} so far`;
@@ -156,5 +158,13 @@ export function describeFrame(ctx, header) {
   }
   if (explorer.rendering) return;         // a picture of an earlier request, while a later one renders
   ctx.$("status").textContent = `${size}, ${progress ? "done" : "rendered"} in ${seconds(header.ms)}` +
-    (header.antialias ? `, ${header.antialias} samples per pixel` : "") + ". Click a pixel to see how its intensity is made.";
+    (header.antialias ? `, ${header.antialias} samples per pixel` : "") + enlarged(ctx, header) +
+    ". Click a pixel to see how its intensity is made.";
+}
+
+// Where a picture capped in size is shown larger than its pixels (a 4K screen): say by how much.
+function enlarged(ctx, header) {
+  const scale = (shownWidth(header.full, ctx.viewport) * (window.devicePixelRatio || 1)) / header.full[0];
+  ctx.explorer.enlarged = scale;
+  return scale > 1.01 ? `, enlarged ${scale.toFixed(1)}\u00d7 on screen (the largest picture the explorer renders)` : "";
 }
