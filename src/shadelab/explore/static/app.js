@@ -17,6 +17,7 @@ import {showLegend} from "./legend.js";
 import {askLessons, showLesson, showLessons, wireLessons} from "./lessons.js";
 import {restoreLink, showLink, wireLink} from "./link.js";
 import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe, shownSample} from "./probe.js";
+import {wirePlay} from "./play.js";
 import {clearProfile, reprofile, showProfile, wireProfile} from "./profile.js";
 import {wireUpload} from "./upload.js";
 
@@ -239,6 +240,7 @@ function wire(ctx) {
   wireProfile(ctx);
   wireSnapshots(ctx);
   wireHistory(ctx);
+  wirePlay(ctx);
   wireLink(ctx);
   wireUpload(ctx);
   watchLayout(ctx);
