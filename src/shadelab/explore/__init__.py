@@ -6,8 +6,9 @@ rendered again while a control moves.
 shows the explorer inline in a Jupyter notebook: ``scene`` (a Scene; default: the lecture's
 slide-14 spheres) with a control for each of its parameters, its image redrawn as they move,
 lights to add and remove, the probe (click a pixel: the vectors N, L, R, V there and each term
-of the equation), flat, Gouraud and Phong compared, the lecture's figures as lessons, the camera
-dragged (orbit, pan, zoom), and downloads of the scene file and the image. ``root`` is the only
+of the equation), a line's profile (I along it, its terms stacked), flat, Gouraud and Phong
+compared, A/B snapshots, undo and redo, the lecture's figures as lessons, the camera dragged
+(orbit, pan, zoom), and downloads of the scene file and the image. ``root`` is the only
 folder the explorer opens scene files in. It returns the widget (``notebook.Explorer``); its
 ``.state.scene`` is the scene as the controls left it. Needs the explore extra
 (``pip install "shadelab[explore]"``: anywidget).
@@ -19,7 +20,7 @@ may drive it in ``access.py``). The page (``static/``, bundled for the notebook 
 the caps of ``caps.py``, and what the page shows (``display.py``), under the controls of
 ``controls.py``, with lessons (``lessons.py``), links (``link.py``) and uploads (``upload.py``);
 all sessions share one render thread (``turns.py``) that draws the pictures (``views.py``,
-``progressive.py``); ``probe.py`` explains one pixel.
+``progressive.py``); ``probe.py`` explains one pixel, ``profile.py`` a line of them.
 
 This package is itself callable, so that ``shadelab.explore(scene)`` is ``explore(scene)`` while
 ``shadelab.explore.state`` stays importable as a module.
