@@ -204,7 +204,8 @@ class ExplorerState:
             new = rebuilt(material, {key: value}, f"objects[{k}].materials[{i}]")
             obj = scene.objects[k]
             mesh = dataclasses.replace(obj.mesh, materials=obj.mesh.materials[:i] + (new,) + obj.mesh.materials[i + 1:])
-            self._replace_scene(objects=scene.objects[:k] + [dataclasses.replace(obj, mesh=mesh)] + scene.objects[k + 1:])
+            objects = scene.objects[:k] + [dataclasses.replace(obj, mesh=mesh)] + scene.objects[k + 1:]
+            self._replace_scene(objects=objects)
             return False
         at = locate(scene, field, FORMS)
         if at.holder == "lights" and at.key == "type":
