@@ -10,7 +10,8 @@ where it reads as no other value; every number, the camera's too, in the shortes
 reads back as the same float, so the link restores the picture exactly); then the display
 keys that differ from what the base shows (not the viewport: the size is the page's own).
 Restoring opens the base and applies each field through ``ExplorerState.set``, so a bad value
-gets the same one-line error as an edit, and the state is unchanged by a link that is refused. An uploaded scene has no link (None): it is on no one else's disk.
+gets the same one-line error as an edit, and the state is unchanged by a link that is refused.
+An uploaded scene has no link (None): it is on no one else's disk.
 """
 
 import json
