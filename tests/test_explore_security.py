@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import shadelab
+from shadelab.explore.profile import profile
 from shadelab.explore.protocol import MESSAGES, parse_message
 from shadelab.explore.state import ExplorerState
 from shadelab.scene.file import dump_scene, parse_scene
@@ -327,6 +328,8 @@ GOOD = {"field": st.sampled_from(FIELDS), "value": st.sampled_from([0.3, 1, [0.2
         "pair": st.sampled_from([["flat", "phong"], ["phong"]]), "index": st.sampled_from([0, 1, -1]),
         "path": st.sampled_from(["scene.toml", "../scene.toml", "/etc/hostname", "missing.toml", "."]),
         "x": st.integers(-2, 50), "y": st.integers(-2, 50), "shading": st.sampled_from([None, "flat", "smooth"]),
+        "from": st.sampled_from([[0, 0], [39, 19], [40, 0], [-1, 2], [1.5, 2]]),
+        "to": st.sampled_from([[10, 5], [39, 0], [0, 20], [3]]),
         "viewport": st.sampled_from([[640, 480], [0, 10], [4096, 10], "640x480"]),
         "orbit": st.sampled_from([[10, 5], [-720, 0], [0, 89.5], [1]]), "pan": st.sampled_from([[0.1, -0.2], [1e6, 0]]),
         "zoom": st.sampled_from([2, 0.5, 0, 1e9, -1]), "reset": st.sampled_from([True, False]),
@@ -373,8 +376,10 @@ def test_fuzz_a_message_is_refused_naming_its_field_or_leaves_a_valid_state(tmp_
     state = ExplorerState(small_default(40, 20), root)
     try:
         message = parse_message(text)
-        if message["op"] not in ("probe", "scene_toml", "png", "upload", "lessons", "hello"):
+        if message["op"] not in ("probe", "profile", "scene_toml", "png", "upload", "lessons", "hello"):
             apply(state, message)
+        if message["op"] == "profile":          # what the render thread does with it
+            profile(state.scene, state.packed_arrays(), message.get("from"), message.get("to"))
     except shadelab.SceneError as error:
         assert error.field and "\n" not in str(error) and str(error).isprintable(), str(error)
         return
