@@ -1,0 +1,63 @@
+"""The server's memory over many tabs, in headless Chromium: twenty tabs opened (each showing
+its picture) and closed leave no page's state behind, and the memory the server's process
+allocates (tracemalloc, NumPy's arrays included) returns to within 10 % of where it started."""
+
+import gc
+import threading
+import tracemalloc
+
+import pytest
+
+from shadelab.explore import session as session_module
+from shadelab.explore.state import ExplorerState
+
+from explore_page import browser, close_page, needs_chromium, open_page, scene_with, serving  # noqa: F401
+
+pytestmark = needs_chromium
+TABS = 20
+WINDOW = {"width": 800, "height": 600}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """The server, its allocations traced from before it starts."""
+    tracemalloc.start()
+    try:
+        with serving(tmp_path_factory, scene=scene_with(160, 75)) as url:
+            yield url
+    finally:
+        tracemalloc.stop()
+
+
+def live_states():
+    return sum(isinstance(o, ExplorerState) for o in gc.get_objects())
+
+
+def test_closed_tabs_give_back_what_they_held(browser, server, monkeypatch):
+    closed = threading.Semaphore(0)
+    close = session_module.Session.close
+
+    def closing(self):
+        close(self)
+        closed.release()
+
+    monkeypatch.setattr(session_module.Session, "close", closing)
+
+    def one_tab():
+        page = open_page(browser, server, window=WINDOW)
+        page.evaluate("window.explorer.ctx.send({op: 'set', field: 'materials.left.ks', value: 0.5})")
+        close_page(page)
+        assert closed.acquire(timeout=30), "the server closed the tab's session"
+
+    one_tab()                   # the first tab fills the caches every tab shares
+    gc.collect()
+    states = live_states()
+    start, _ = tracemalloc.get_traced_memory()
+    tracemalloc.reset_peak()
+    for _ in range(TABS):
+        one_tab()
+    gc.collect()
+    end, peak = tracemalloc.get_traced_memory()
+    assert live_states() == states, "no closed tab's state is kept"
+    assert end <= 1.1 * start, f"{start / 2**20:.1f} MB at the start, {end / 2**20:.1f} MB after {TABS} tabs"
+    assert peak > start + 1_000_000, "the tabs allocated while open"
