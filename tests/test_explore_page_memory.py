@@ -1,7 +1,9 @@
 """The server's memory over many tabs, in headless Chromium: twenty tabs opened (each showing
-its picture) and closed leave no page's state behind, and the memory the server's process
-allocates (tracemalloc, NumPy's arrays included) returns to within 10 % of where it started."""
+its picture, radiosity's solved to the end with its form factors) and closed leave no page's
+state behind, and the memory the server's process allocates (tracemalloc, NumPy's arrays
+included) returns to within 10 % of where it started."""
 
+import dataclasses
 import gc
 import threading
 import tracemalloc
@@ -18,12 +20,15 @@ TABS = 20
 WINDOW = {"width": 800, "height": 600}
 
 
-@pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    """The server, its allocations traced from before it starts."""
+@pytest.fixture(scope="module", params=["raster", "radiosity"])
+def server(tmp_path_factory, request):
+    """A server of the spheres drawn by ``request.param``, its allocations traced from before it
+    starts."""
+    scene = scene_with(160, 75)
     tracemalloc.start()
     try:
-        with serving(tmp_path_factory, scene=scene_with(160, 75)) as url:
+        with serving(tmp_path_factory, scene=dataclasses.replace(
+                scene, render=dataclasses.replace(scene.render, renderer=request.param))) as url:
             yield url
     finally:
         tracemalloc.stop()
@@ -45,6 +50,8 @@ def test_closed_tabs_give_back_what_they_held(browser, server, monkeypatch):
 
     def one_tab():
         page = open_page(browser, server, window=WINDOW)
+        page.wait_for_function("() => { const p = window.explorer.last.main.progress; return !p || p.done; }",
+                               timeout=60000)
         page.evaluate("window.explorer.ctx.send({op: 'set', field: 'materials.left.ks', value: 0.5})")
         close_page(page)
         assert closed.acquire(timeout=30), "the server closed the tab's session"
