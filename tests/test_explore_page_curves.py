@@ -68,9 +68,11 @@ def test_the_specular_curve_is_cos_n_with_the_probed_alpha_marked(page):
     assert record["mark"]["y"] == pytest.approx(probe["lights"][0]["r_dot_v"] ** 20, rel=1e-6), "the renderer's (R.V)^n"
     assert curve["mark"] == pytest.approx([alpha, record["mark"]["y"]], abs=0.05)
 
-    # the slider moves the curve while it moves
+    # the slider moves the curve while it moves (once the server takes each value)
     page.evaluate("""() => { const r = document.querySelector('[data-field="materials.left.n"] input[type=range]');
-                             r.value = 80; r.dispatchEvent(new Event("input")); }""")
+                             r.value = window.explorer.controls["materials.left.n"].position(80);
+                             r.dispatchEvent(new Event("input")); }""")
+    page.wait_for_function("(f) => window.explorer.curves[f].label.endsWith('^80')", arg=field)
     curve = plotted(page, field)
     for alpha in ALPHAS:
         assert curve_at(curve["points"], alpha) == pytest.approx(math.cos(math.radians(alpha)) ** 80, abs=0.02)
@@ -135,11 +137,21 @@ def test_the_spot_curve_and_the_probed_angle_off_its_axis(page):
 
 def test_a_refused_value_puts_the_curve_back(page):
     settled(page)
+    console = []
+    page.on("console", lambda message: console.append(message.text) if message.type == "error" else None)
+    drawn = []
+    page.expose_function("curveDrawn", lambda label: drawn.append(label))
+    page.evaluate("""() => new MutationObserver(() => window.curveDrawn(
+        document.querySelector('[data-curve="materials.left.n"] svg').getAttribute("aria-label")))
+        .observe(document.querySelector('[data-curve="materials.left.n"]'), {childList: true})""")
     box = '[data-field="materials.left.n"] input[type=number]'
     page.fill(box, "-3")
     page.dispatch_event(box, "change")
     page.wait_for_selector("#error:not([hidden])")
     page.wait_for_function("(s) => document.querySelector(s).value === '20'", arg=box)
+    assert page.evaluate("document.querySelector('[data-row=\"materials.left.n\"]').classList.contains('refused')")
+    assert all("-3" not in label for label in drawn), "the refused value is never drawn"
+    assert not console, console
     curve = plotted(page, "materials.left.n")
     for alpha in ALPHAS:
         assert curve_at(curve["points"], alpha) == pytest.approx(math.cos(math.radians(alpha)) ** 20, abs=0.02)

@@ -4,10 +4,16 @@ device pixel ratio (sent as the display's viewport, again after a resize) and sh
 folded sections have a disclosure marker; the probe's tables fit; number boxes show their whole
 value; controls show their unit."""
 
+import math
+
+import numpy as np
 import pytest
 
-from explore_page import (browser, server, click_pixel, close_page, messages_sent, needs_chromium, open_page,  # noqa: F401
-                          probe_of, record_messages, serving, settled, shown, shown_size)
+import shadelab
+from shadelab.image import encode
+
+from explore_page import (browser, server, click_pixel, close_page, drag, messages_sent, needs_chromium, open_page,  # noqa: F401
+                          probe_of, record_messages, scene_with, serving, settled, shown, shown_size, sized)
 
 pytestmark = needs_chromium
 WINDOWS = [(800, 600), (1400, 900), (3840, 2160)]
@@ -132,4 +138,81 @@ def test_a_narrow_window_puts_the_parameters_below_the_picture(browser, server):
     stage, panel = box(page, "#stage"), box(page, "#controls")
     assert panel["y"] >= stage["y"] + stage["height"] - 0.5 and stage["width"] == pytest.approx(640, abs=1)
     assert box(page, "#image-main")["width"] >= PICTURE_SHARE * 640
+    close_page(page)
+
+
+@pytest.mark.parametrize("window", [(390, 800), (600, 800), (1400, 900), (3840, 2160)], ids=lambda w: f"{w[0]}x{w[1]}")
+def test_the_lesson_bar_fits_with_previous_and_next_beside_the_chooser(browser, server, window):
+    page = open_page(browser, server, window={"width": window[0], "height": window[1]})
+    page.wait_for_function("() => window.explorer.lessons")
+    settled(page)
+    bar = page.evaluate("""() => {
+        const rect = (e) => { const r = e.getBoundingClientRect(); return {x: r.x, right: r.right, y: r.y, bottom: r.bottom}; };
+        const bar = document.querySelector(".lesson-bar"), stage = document.getElementById("stage");
+        const line = (e) => parseFloat(getComputedStyle(e).lineHeight);
+        return {bar: rect(bar), scroll: bar.scrollWidth, client: bar.clientWidth, stage: stage.getBoundingClientRect().right,
+                label: rect(bar.querySelector("label")), select: rect(document.getElementById("lesson")),
+                buttons: ["lesson-previous", "lesson-next"].map((id) => {
+                    const b = document.getElementById(id);
+                    return {...rect(b), lines: (b.clientHeight - parseFloat(getComputedStyle(b).paddingTop)
+                                                 - parseFloat(getComputedStyle(b).paddingBottom)) / line(b)};
+                })};
+    }""")
+    assert bar["scroll"] <= bar["client"] and bar["bar"]["right"] <= bar["stage"] + 0.5, "nothing overflows the bar"
+    assert bar["label"]["right"] - bar["label"]["x"] <= bar["client"] + 0.5, "the chooser's label within the bar"
+    previous, following = bar["buttons"]
+    assert all(round(b["lines"]) == 1 for b in bar["buttons"]), "each button's text on one line"
+    assert previous["y"] == following["y"] and 0 <= following["x"] - previous["right"] <= 12, "next right after previous"
+    if previous["y"] < bar["select"]["bottom"]:       # on the chooser's line: right after it
+        assert 0 <= previous["x"] - bar["select"]["right"] <= 12
+    else:                                              # on the line below: at its start
+        assert previous["x"] == pytest.approx(bar["bar"]["x"], abs=1)
+    assert following["right"] <= bar["bar"]["right"] + 0.5
+    close_page(page)
+
+
+def test_the_lecture_s_coefficients_open_at_the_top_and_n_has_a_logarithmic_track(browser, server):
+    page = open_page(browser, server)
+    settled(page)
+    panel = box(page, "#controls")
+    for key in ("ka", "kd", "ks", "n", "color", "specular_color"):
+        row = box(page, f'[data-row="materials.left.{key}"]')
+        assert row["y"] + row["height"] <= panel["y"] + panel["height"], f"{key} in sight without scrolling"
+    assert page.evaluate("() => { const d = [...document.querySelectorAll('#groups details')].at(-1);"
+                         " return [d.dataset.title, d.open]; }") == ["Renderer and image", False]
+    position = page.evaluate("""() => { const r = document.querySelector('[data-field="materials.center.n"] input[type=range]');
+        return +r.value / +r.max; }""")
+    assert position == pytest.approx(math.log(6) / math.log(201), abs=1e-3), "n = 5 at a third of the track"
+    seq = drag(page, "materials.center.n", [40, 120])
+    settled(page)
+    assert page.input_value('[data-field="materials.center.n"] input[type=number]') == "120"
+    assert page.evaluate("window.explorer.ctx.values['materials.center.n']") == 120
+    close_page(page)
+
+
+def test_every_term_view_has_a_colour_bar_that_reads_its_grey_levels(browser, server):
+    page = open_page(browser, server)
+    settled(page)
+    assert page.is_hidden("#legend"), "the image itself has no bar"
+    for view in ("ambient", "diffuse", "specular", "n_dot_l", "r_dot_v", "fatt", "spot"):
+        page.select_option("#view", view)
+        page.wait_for_function("(v) => window.explorer.legend === v", arg=view)
+        assert page.is_visible("#legend .legend-bar")
+        name = page.eval_on_selector("#legend .legend-name", "(n) => n.textContent")
+        assert name == page.eval_on_selector("#view", "(s) => s.selectedOptions[0].textContent").replace("^", "")
+        ticks = page.eval_on_selector_all("#legend .legend-ticks span", "(s) => s.map((t) => t.textContent)")
+        assert ticks == ["0", "0.25", "0.5", "0.75", "1"]
+        gradient = page.eval_on_selector("#legend .legend-bar", "(b) => getComputedStyle(b).backgroundImage")
+        assert gradient == "linear-gradient(to right, rgb(0, 0, 0), rgb(255, 255, 255))"
+    page.select_option("#view", "n_dot_l")        # what the bar says: value x 255
+    picture = shown(page, after=page.evaluate("window.explorer.seq"))
+    width, height = shown_size(page)
+    _, aovs = shadelab.render(sized(scene_with(), width, height), aovs=True)
+    assert np.array_equal(picture[..., 0], encode(np.repeat(aovs["n_dot_l_0"][..., None], 3, axis=2))[..., 0])
+    page.select_option("#view", "depth")
+    page.wait_for_function("() => window.explorer.legend === 'depth'")
+    assert page.eval_on_selector_all("#legend .legend-ticks span", "(s) => s.map((t) => t.textContent)") == \
+        ["nearest", "farthest"]
+    page.select_option("#view", "image")
+    page.wait_for_function("() => window.explorer.legend === null")
     close_page(page)

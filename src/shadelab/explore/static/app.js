@@ -4,16 +4,21 @@
 // Jupyter). Controls come from the server's list; every edit goes out as a message; frames
 // come back and are shown as they arrive.
 
+import {showSnapshots, wireSnapshots} from "./ab.js";
 import {attachCamera} from "./camera.js";
+import {recordState, wireHistory} from "./history.js";
 import {buildControls, setControl} from "./controls.js";
 import {attachCurves, drawCurves} from "./curves.js";
 import {vectorDiagrams} from "./diagram.js";
 import {SHADING_NAME, notation, saveBlob} from "./dom.js";
 import {describeFrame, expectPicture, frameBlob, pictureSettled, readFrame, showFrame} from "./frames.js";
 import {sendViewport, watchLayout} from "./layout.js";
+import {showLegend} from "./legend.js";
 import {askLessons, showLesson, showLessons, wireLessons} from "./lessons.js";
 import {restoreLink, showLink, wireLink} from "./link.js";
-import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe} from "./probe.js";
+import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe, shownSample} from "./probe.js";
+import {wirePlay} from "./play.js";
+import {clearProfile, reprofile, showProfile, wireProfile} from "./profile.js";
 import {wireUpload} from "./upload.js";
 
 // The messages after which the picture changes, and those after which the scene is another one.
@@ -26,9 +31,10 @@ export function mount(root, transport) {
                     probe: null, rendering: false};
   const ctx = {root, transport, explorer, $: (id) => root.getElementById(id),
                container: root.querySelector(".shadelab-explorer"), slots: {}, pending: null, probing: null,
-               sceneChange: null, controls: {}, values: {}, perLight: [], byLight: []};
+               sceneChange: null, controls: {}, values: {}, unaccepted: {}, previews: new Set(), perLight: [], byLight: []};
   ctx.send = (message) => {
     message.seq = ++explorer.seq;
+    if (message.preview === true) ctx.previews.add(message.seq);
     explorer.sent[message.seq] = performance.now();
     if (PICTURE_OPS.includes(message.op) && message.preview !== true) expectPicture(ctx, message.seq);   // a hand still moving: its previews come as they can
     if (SCENE_OPS.includes(message.op)) ctx.sceneChange = message.seq;
@@ -71,8 +77,13 @@ function onMessage(ctx, message) {
   else if (message.type === "current") pictureSettled(ctx, message.seq);
   else if (message.type === "error") showError(ctx, message);
   else if (message.type === "probe") probeReplied(ctx, message, (p) => showProbeAndCurves(ctx, p));
+  else if (message.type === "profile") showProfile(ctx, message);
   else if (message.type === "lessons") showLessons(ctx, message);
-  else if (message.type === "link") showLink(ctx, message.link);
+  else if (message.type === "link") {
+    accepted(ctx, message.seq);
+    showLink(ctx, message.link);
+    recordState(ctx, message.link, message.seq);
+  }
   else if (message.type === "toml") saveBlob(ctx.container, new Blob([message.text], {type: "application/toml"}), "scene.toml");
 }
 
@@ -86,6 +97,8 @@ function onFrame(ctx, buffer) {
   showFrame(ctx, frame, received, (shown, header) => {
     describeFrame(ctx, header);
     reprobe(ctx, shown);
+    reprofile(ctx, shown);
+    if (shown.slot === "main" && !shown.preview) showSnapshots(ctx);
   });
 }
 
@@ -99,9 +112,21 @@ function showError(ctx, message) {
     probeRefused(ctx, message.seq);
     if (ctx.sceneChange === message.seq) ctx.sceneChange = null;     // the scene stays as it was
   }
+  if (message.seq in ctx.unaccepted) delete ctx.unaccepted[message.seq];
   if (message.value !== undefined && message.value !== null) {       // the control as it was, and its curve
     setControl(ctx, message.field, message.value);
+    ctx.rows[message.field]?.classList.add("refused");
     drawCurves(ctx, message.field);
+  }
+}
+
+// The server took the edits up to ``seq`` (its reply to them came): their curves follow them (a
+// value is drawn on its curve only once accepted, never one the server refuses).
+function accepted(ctx, seq) {
+  for (const [sent, field] of Object.entries(ctx.unaccepted)) {
+    if (+sent > seq) continue;
+    delete ctx.unaccepted[sent];
+    drawCurves(ctx, field);
   }
 }
 
@@ -130,6 +155,7 @@ function sceneArrived(ctx, message) {
   if (ctx.sceneChange !== null) {        // another scene: the probe was of the one before
     ctx.sceneChange = null;
     clearProbe(ctx);
+    clearProfile(ctx);
   }
   explorer.renderer = message.renderer;
   labelTerms(ctx, message.terms);
@@ -137,19 +163,23 @@ function sceneArrived(ctx, message) {
     !(equation.dataset.renderer === "local" && ["raster", "raytrace"].includes(message.renderer));
   ctx.perLight = message.per_light;
   ctx.byLight = [...message.split_by_light, ...ctx.perLight];
+  ctx.unaccepted = {};
   buildControls(ctx, message, (field, value, preview) => {
-    ctx.send({op: "set", field, value, preview});
-    drawCurves(ctx, field);
+    ctx.unaccepted[ctx.send({op: "set", field, value, preview})] = field;
   });
   explorer.controls = ctx.controls;
   attachCurves(ctx);
   showLesson(ctx, message.lesson ?? null);
-  if ("link" in message) showLink(ctx, message.link);
+  if ("link" in message) {
+    showLink(ctx, message.link);
+    recordState(ctx, message.link, message.seq);
+  }
   const light = ctx.$("light");
   light.replaceChildren(new Option("all lights", "all"),
                         ...Array.from({length: message.lights}, (_, j) => new Option(`light ${j}`, j)));
   light.value = message.display.light === null ? "all" : message.display.light;
   ctx.$("view").value = message.display.view;
+  showLegend(ctx);
   ctx.$("compare").checked = message.display.compare;
   ctx.$("compare").disabled = message.renderer === "pathtrace";     // the path tracer has no shading modes
   showCompare(ctx, message.display.compare);
@@ -162,7 +192,7 @@ function sceneArrived(ctx, message) {
 // The probe's panel with its vector diagrams, and the curves' marks at the probed point.
 function showProbeAndCurves(ctx, p) {
   ctx.explorer.diagram = [];
-  showProbe(ctx, p, () => vectorDiagrams(p, ctx.probeSample ?? 0, (k) => {
+  showProbe(ctx, p, () => vectorDiagrams(p, shownSample(ctx, p), (k) => {
     ctx.probeSample = k;
     showProbeAndCurves(ctx, p);
   }, ctx.explorer.diagram));
@@ -198,7 +228,10 @@ function showLightChoice(ctx) {
 
 function wire(ctx) {
   const $ = ctx.$;
-  $("view").addEventListener("change", () => display(ctx, {view: $("view").value}));
+  $("view").addEventListener("change", () => {
+    showLegend(ctx);
+    display(ctx, {view: $("view").value});
+  });
   $("light").addEventListener("change", () => display(ctx, {light: $("light").value === "all" ? "all" : +$("light").value}));
   $("compare").addEventListener("change", () => display(ctx, {compare: $("compare").checked}));
   for (const id of ["pair-a", "pair-b"]) $(id).addEventListener("change", () => display(ctx, {pair: [$("pair-a").value, $("pair-b").value]}));
@@ -214,11 +247,15 @@ function wire(ctx) {
   $("reset-camera").addEventListener("click", () => ctx.send({op: "camera", reset: true}));
   for (const image of ctx.root.querySelectorAll("canvas[data-slot]")) {
     attachCamera(ctx, image, (event) => {
-      ctx.probeSample = 0;
+      ctx.probeSample = null;
       probePixel(ctx, pointedAt(event));
     });
   }
   wireLessons(ctx);
+  wireProfile(ctx);
+  wireSnapshots(ctx);
+  wireHistory(ctx);
+  wirePlay(ctx);
   wireLink(ctx);
   wireUpload(ctx);
   watchLayout(ctx);

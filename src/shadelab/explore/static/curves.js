@@ -6,6 +6,7 @@
 
 import {element, format, svgElement} from "./dom.js";
 import {lightGeometry, spotAngle} from "./geometry.js";
+import {shownSample} from "./probe.js";
 
 const PLOT = {width: 260, height: 96, left: 30, right: 8, top: 8, bottom: 22};
 const POINTS = 91;                      // samples of each curve
@@ -34,13 +35,13 @@ export function spotFactor(gamma, cutoff, p) {
 function probed(ctx, name, j) {
   const p = ctx.explorer.probe;
   if (!p || !p.hit || !p.samples || !p.samples.length) return {};
-  const s = p.samples[Math.min(ctx.probeSample ?? 0, p.samples.length - 1)];
+  const s = p.samples[shownSample(ctx, p)];
   const found = {};
   if (j !== undefined) {
     const l = s.lights.find((x) => x.light === j);
     if (l) Object.assign(found, {d: l.d, L: l.L});
   }
-  if (name !== undefined && p.material && p.material.name === name && s.lights.length) {
+  if (name !== undefined && p.material && (p.material.part ?? p.material.name) === name && s.lights.length) {
     const g = lightGeometry(s, s.lights[0], p.material.specular);
     Object.assign(found, {alpha: g.alpha, theta: g.theta, light: s.lights[0].light});
   }
@@ -78,10 +79,13 @@ const CURVES = [
    }},
 ];
 
-// A field's parts: "materials.left.n" -> {of: "material", name: "left", key: "n"};
+// A field's parts: "materials.left.n" -> {of: "material", name: "left", key: "n"}; a mesh's own
+// material "objects[0].materials[1].n" -> {of: "material", name: "objects[0].materials[1]", key: "n"};
 // "lights[0].cutoff" -> {of: "light", j: 0, key: "cutoff"}.
 function fieldParts(field) {
-  let m = /^materials\.(.+)\.(\w+)$/.exec(field);
+  let m = /^(objects\[\d+\]\.materials\[\d+\])\.(\w+)$/.exec(field);
+  if (m) return {of: "material", name: m[1], key: m[2], prefix: `${m[1]}.`};
+  m = /^materials\.(.+)\.(\w+)$/.exec(field);
   if (m) return {of: "material", name: m[1], key: m[2], prefix: `materials.${m[1]}.`};
   m = /^lights\[(\d+)\]\.(\w+)$/.exec(field);
   if (m) return {of: "light", j: +m[1], key: m[2], prefix: `lights[${m[1]}].`};
