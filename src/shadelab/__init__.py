@@ -31,7 +31,7 @@ _HOMES = {
     "PackedScene": "packed", "pack": "packed",
     "Image": "image", "save_image": "image",
     "render": "rendering",
-    "export": "convention",
+    "export": "convention", "import_scene": "convention",
     "fit": "fitting",
     "sweep": "scale.sweep", "Sweep": "scale.sweep", "animate": "scale.animate",
 }
