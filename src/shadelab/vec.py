@@ -13,41 +13,27 @@ the (..., 3) NumPy form of ``normalize``, ``face_normals`` the unit normals of t
 
 from __future__ import annotations
 
+import math
+
 import cython
 import numpy as np
-from cython.cimports.libc.math import sqrt
 from cython.parallel import prange
 
-if not cython.compiled:
+if not cython.compiled:       # compiled, vec3 and these three are vec.pxd's, inlined in every module
     vec3 = tuple
 
+    def dot(a, b):
+        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
-@cython.cfunc
-@cython.exceptval(check=False)
-@cython.inline
-@cython.nogil
-def dot(a: vec3, b: vec3) -> cython.double:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    def cross(a, b):
+        return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
-
-@cython.cfunc
-@cython.exceptval(check=False)
-@cython.inline
-@cython.nogil
-def cross(a: vec3, b: vec3) -> vec3:
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-@cython.cfunc
-@cython.exceptval(check=False)
-@cython.inline
-@cython.nogil
-def normalize(a: vec3) -> vec3:
-    """a / |a|; the zero vector stays zero."""
-    length: cython.double = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-    if length == 0.0:
-        return (0.0, 0.0, 0.0)
-    return (a[0] / length, a[1] / length, a[2] / length)
+    def normalize(a):
+        """a / |a|; the zero vector stays zero."""
+        length = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+        if length == 0.0:
+            return (0.0, 0.0, 0.0)
+        return (a[0] / length, a[1] / length, a[2] / length)
 
 
 def _face_normals(triangles: cython.double[:, :, ::1], normals: cython.double[:, ::1]):
