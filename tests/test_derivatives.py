@@ -169,12 +169,58 @@ def test_render_gives_the_derivative_aovs_in_every_raster_mode(setup):
         assert np.array_equal(aovs[name], plain[name]), name
 
 
-def test_derivatives_of_the_tracers_are_refused_in_one_line(setup):
+def test_derivatives_of_the_path_tracer_and_radiosity_are_refused_in_one_line(setup):
     scene, _, _ = setup
-    with pytest.raises(shadelab.SceneError) as error:
-        shadelab.render(scene, aovs=True, derivs=True, renderer="raytrace", progress=False)
-    assert str(error.value) == ('derivs: derivative AOVs come with aovs=True, from the rasterizer only '
-                                '(the renderer is "raytrace")')
+    for renderer in ("pathtrace", "radiosity"):
+        with pytest.raises(shadelab.SceneError) as error:
+            shadelab.render(scene, aovs=True, derivs=True, renderer=renderer, progress=False)
+        assert str(error.value) == ("derivs: derivative AOVs come with aovs=True, from the rasterizer and the ray "
+                                    f'tracer only (the renderer is "{renderer}")')
+
+
+@pytest.fixture(scope="module")
+def traced():
+    scene = shadelab.parse_scene(SCENE)
+    return scene, shadelab.pack(scene, "raytrace")
+
+
+def _traced_image(packed, derivs=False):
+    """The ray tracer's image in float64 (its primary hits' terms summed: no mirror here), and
+    its derivatives; without shadows, whose edges are gates of the light's position."""
+    from shadelab.trace import trace_image
+
+    traced = trace_image(packed, 48, 32, shadows=False, aovs=True, quiet=True, derivs=derivs)
+    return traced.terms.sum(axis=1), traced.derivs
+
+
+def test_the_ray_tracers_derivatives_are_the_central_finite_differences(traced):
+    """At the ray tracer's primary hits, on the exact spheres and plane, every derivative is the
+    central finite difference of the traced image."""
+    _, packed = traced
+    image, d = _traced_image(packed, derivs=True)
+    names = deriv_names(packed.n_lights)
+    assert d.shape == (48 * 32, len(names), 3)
+    for slot, name in enumerate(names):
+        h = 1e-4 if name[2:] == "n" else 1e-6
+        key = name[2:]
+        fd = (_traced_image(_nudged(packed, key, h))[0] - _traced_image(_nudged(packed, key, -h))[0]) / (2 * h)
+        scale = np.abs(fd).max()
+        assert (scale == 0) == (name in NOT_SPOTS), name
+        assert np.allclose(d[:, slot], fd, rtol=1e-4, atol=1e-7 * scale), name
+
+
+def test_render_gives_the_ray_tracers_derivative_aovs_beside_its_other_aovs(traced):
+    scene, _ = traced
+    image, aovs = shadelab.render(scene, renderer="raytrace", aovs=True, derivs=["d_ks", "d_IL_1"], progress=False)
+    plain_image, plain = shadelab.render(scene, renderer="raytrace", aovs=True, progress=False)
+    assert set(aovs) - set(plain) == {"d_ks", "d_IL_1"}
+    assert aovs["d_ks"].shape == (32, 48, 3) and aovs["d_ks"].dtype == np.float32
+    assert np.array_equal(image, plain_image)
+    for name in plain:
+        assert np.array_equal(aovs[name], plain[name]), name
+    # dI_c / dIa_c = ka Od_c at the primary hits: times Ia it is the ambient term
+    _, every = shadelab.render(scene, renderer="raytrace", aovs=True, derivs=["d_Ia"], progress=False)
+    assert np.allclose(every["d_Ia"] * np.array([0.3, 0.25, 0.2], np.float32), every["ambient"], rtol=1e-6, atol=0)
 
 
 def test_the_command_line_writes_derivative_aovs_as_values_and_pictures(tmp_path, capsys, setup):
@@ -193,14 +239,23 @@ def test_the_command_line_writes_derivative_aovs_as_values_and_pictures(tmp_path
     assert (picture == 247).all(axis=-1).any()
 
 
-def test_derivative_aovs_from_the_ray_tracer_exit_2(tmp_path, capsys):
+def test_derivative_aovs_from_the_path_tracer_exit_2(tmp_path, capsys):
     path = tmp_path / "scene.toml"
     path.write_text(SCENE)
-    status = main(["render", str(path), "-o", str(tmp_path / "out.png"), "--aov", "d_ks", "--renderer", "raytrace"])
+    status = main(["render", str(path), "-o", str(tmp_path / "out.png"), "--aov", "d_ks", "--renderer", "pathtrace"])
     assert status == 2
-    assert capsys.readouterr().err == ('shadelab: --aov: derivative AOVs come from the rasterizer only '
-                                       '(the renderer is "raytrace")\n')
+    assert capsys.readouterr().err == ('shadelab: --aov: derivative AOVs come from the rasterizer and the ray tracer '
+                                       'only (the renderer is "pathtrace")\n')
     assert not (tmp_path / "out.png").exists()
+
+
+def test_the_command_line_writes_the_ray_tracers_derivative_aovs(tmp_path, traced):
+    path = tmp_path / "scene.toml"
+    path.write_text(SCENE)
+    assert main(["render", str(path), "-o", str(tmp_path / "out.npy"), "--aov", "d_kd", "--renderer", "raytrace",
+                 "-q"]) == 0
+    _, aovs = shadelab.render(traced[0], renderer="raytrace", aovs=True, derivs=["d_kd"], progress=False)
+    assert np.array_equal(np.load(tmp_path / "out_d_kd.npy"), aovs["d_kd"])
 
 
 def test_derivatives_asked_for_by_name_are_those_of_the_whole_set_alone(setup):

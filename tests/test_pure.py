@@ -300,8 +300,9 @@ def test_closest_hits_and_surfaces():
 
 def test_trace_image():
     packed = traced_scene(CAMERAS[0])
-    kwargs = dict(samples=2, max_depth=3, background=(0.1, 0.2, 0.3), aovs=True, quiet=True)
+    kwargs = dict(samples=2, max_depth=3, background=(0.1, 0.2, 0.3), aovs=True, quiet=True, derivs=True)
     compiled = trace.trace_image(packed, 10, 8, **kwargs)
     uncompiled = pure.trace.trace_image(packed, 10, 8, **kwargs)
+    assert compiled.derivs is not None and np.abs(compiled.derivs).max() > 0
     for a, b in zip(compiled, uncompiled):
         same(a, b)

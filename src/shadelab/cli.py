@@ -240,7 +240,7 @@ def _render(args):
     from .rendering.budget import out_of_memory
     from .image import check_output, save_aov, save_image
     from .model import deriv_names
-    from .rendering import render
+    from .rendering import DIFFERENTIATED, render
     from .scene.fields import integer
     from .scene.file import load_scene
     from .scene.scene import MAX_DEPTH, MAX_SAMPLES
@@ -273,8 +273,8 @@ def _render(args):
             raise SceneError(f"unknown derivative {name!r} (this scene has: {', '.join(known)})", "--aov")
     if derivs and args.tiles is not None:
         raise SceneError("derivative AOVs are not rendered in --tiles", "--aov")
-    if derivs and (args.renderer or scene.render.renderer) != "raster":
-        raise SceneError(f'derivative AOVs come from the rasterizer only (the renderer is '
+    if derivs and (args.renderer or scene.render.renderer) not in DIFFERENTIATED:
+        raise SceneError(f'derivative AOVs come from the rasterizer and the ray tracer only (the renderer is '
                          f'"{args.renderer or scene.render.renderer}")', "--aov")
     options = dict(shading=args.shading, width=args.width, height=args.height, renderer=args.renderer,
                    samples=args.samples, max_depth=args.max_depth, shadows=args.shadows, denoise=args.denoise,

@@ -643,7 +643,7 @@ def _outputs(count, n_lights, split, factors):
     return terms, np.zeros((count if factors else 0, n_lights, FACTORS))
 
 
-def _derivative_outputs(count, n_lights, derivs):
+def derivative_outputs(count, n_lights, derivs):
     """(derivs (P, S, 3) zeros, or (0, 1, 3) for none; rows (deriv_count(n_lights),)), see
     ``shade_point_derivs``; an unknown name is a ValueError naming the known ones."""
     names = deriv_names(n_lights)
@@ -672,7 +672,7 @@ def shade(points, normals, views, mat_ids, materials, Ia, lights, n_lights, vis=
     count = len(points)
     lights, vis = _lights_and_vis(lights, vis, count)
     terms, fac = _outputs(count, n_lights, split, factors)
-    d, rows = _derivative_outputs(count, n_lights, derivs)
+    d, rows = derivative_outputs(count, n_lights, derivs)
     image = np.empty((count, 3))
     _shade_points(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
                   np.ascontiguousarray(views, dtype=np.float64), np.ascontiguousarray(mat_ids, dtype=np.int64),
@@ -695,7 +695,7 @@ def shade_hits(ids, b1, b2, packed, smooth=True, lights=None, vis=None, split=Fa
     count = len(ids)
     lights, vis = _lights_and_vis(packed.lights if lights is None else lights, vis, count)
     terms, fac = _outputs(count, packed.n_lights, split, factors)
-    d, rows = _derivative_outputs(count, packed.n_lights, derivs)
+    d, rows = derivative_outputs(count, packed.n_lights, derivs)
     image = np.empty((count, 3), np.float32)
     camera = packed.camera
     _shade_hits(np.ascontiguousarray(ids, dtype=np.int32).reshape(-1),

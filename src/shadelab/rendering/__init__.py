@@ -37,8 +37,10 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     seconds its form factors took (0 when kept from an earlier render), its shots and whether
     it converged.
 
-    With ``aovs`` and ``derivs`` (the rasterizer's, in every shading mode) the dict also holds
-    forward derivatives of the image, signed (H, W, 3) float32, computed with it by the model:
+    With ``aovs`` and ``derivs`` (the rasterizer's, in every shading mode, and the ray tracer's,
+    of the model at its primary hits: not through the mirror and refracted rays, nor the
+    shadows' edges) the dict also holds forward derivatives of the image, signed (H, W, 3)
+    float32, computed with it by the model:
     all of them for True, else those named in the sequence ``derivs``: ``d_ka``, ``d_kd``,
     ``d_ks``, ``d_n`` of each pixel's material, ``d_Ia``, ``d_Od``, ``d_Os`` channel by channel
     (dI_c / dIa_c), and for light j ``d_IL_j`` (channel by channel), ``d_c1_j``, ``d_c2_j``,
@@ -75,8 +77,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     band = _rows(rows, height)
     if denoise and rows is not None:
         raise SceneError("the denoiser filters the whole image at once: it has no rows", "denoise")
-    if derivs and not (aovs and renderer == "raster"):
-        raise SceneError("derivative AOVs come with aovs=True, from the rasterizer only"
+    if derivs and not (aovs and renderer in DIFFERENTIATED):
+        raise SceneError("derivative AOVs come with aovs=True, from the rasterizer and the ray tracer only"
                          f' (the renderer is "{renderer}")', "derivs")
     check(scene, renderer, width, height, aovs or denoise, max_memory)
     exact = renderer in TRACERS
@@ -85,7 +87,8 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
     # a value past float32 is reported once, below, not as NumPy's warnings on the way
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         if renderer == "raytrace":
-            result = _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, band)
+            result = _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, band,
+                                 derivs)
         elif renderer == "pathtrace":
             result = _path_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, denoise,
                                   band)
@@ -99,6 +102,9 @@ def render(scene, *, aovs=False, shading=None, width=None, height=None, packed=N
                                  derivs)
     _report_non_finite(result[0] if aovs else result, band[0])
     return result
+
+
+DIFFERENTIATED = ("raster", "raytrace")      # the renderers that give derivative AOVs
 
 
 def _rows(rows, height):
@@ -177,14 +183,21 @@ def _rasterized(packed, aovs, width, height, mode, shadows, progress, settings, 
     return image, out
 
 
-def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, rows):
+def _ray_traced(packed, aovs, width, height, shadows, progress, settings, samples, max_depth, rows, derivs=False):
     from ..trace import trace_image
 
     first, end = rows
     traced = trace_image(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
                          background=settings.background, aovs=aovs, quiet=not progress, bailout=settings.adc_bailout,
-                         span=(first * width, end * width))
-    return ray_traced_image(traced, width, end - first, settings, aovs)
+                         span=(first * width, end * width), derivs=derivs)
+    result = ray_traced_image(traced, width, end - first, settings, aovs)
+    if derivs:
+        from ..model import deriv_names
+        from ..raster.modes import planes
+
+        names = deriv_names(packed.n_lights) if derivs is True else derivs
+        result[1].update(zip(names, planes(traced.derivs).reshape((-1, end - first, width, 3))))
+    return result
 
 
 def ray_traced_image(traced, width, height, settings, aovs=False):

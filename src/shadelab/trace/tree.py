@@ -11,7 +11,7 @@ its parent, and not traced where that falls below a bailout.
 from __future__ import annotations
 
 import cython
-from cython.cimports.shadelab.model import MATERIAL_COLUMNS, reflect, shade_point
+from cython.cimports.shadelab.model import MATERIAL_COLUMNS, reflect, shade_point, shade_point_derivs
 from cython.cimports.shadelab.trace.embree import hit_t
 from cython.cimports.shadelab.trace.queries import closest, point_visibility
 from cython.cimports.shadelab.trace.rays import (IOR, KR, KT, PRIMARY, REFLECTED, TRANSMITTED, camera_ray, hit_surface_t,
@@ -92,7 +92,8 @@ class Tile:
     color (P, 3) float32; with AOVs (else empty, 0 rows each): terms (P, T, 3) and factors (P,
     J, FACTORS) the model's terms and factors at the primary hit, secondary (P, 2, 3) the light
     that arrived along the mirror and the refracted branches, normal (P, 3), depth and hits
-    (P,) at the primary hits."""
+    (P,) at the primary hits; derivs (P, S, 3) and their rows (``model.derivative_outputs``) the
+    model's derivatives at the primary hit (0 rows: none)."""
 
     materials: cython.double[:, ::1]
     Ia: cython.double[::1]
@@ -113,10 +114,13 @@ class Tile:
     normal: cython.double[:, ::1]
     depth: cython.double[::1]
     hits: cython.double[::1]
+    derivs: cython.double[:, :, ::1]
+    rows: cython.double[::1]
     split: cython.bint
+    differentiate: cython.bint
 
     def __init__(self, materials, Ia, lights, bounds, vis, background, max_depth, shadows, bailout, color, terms,
-                 secondary, factors, normal, depth, hits):
+                 secondary, factors, normal, depth, hits, derivs, rows):
         self.materials, self.Ia, self.lights, self.bounds = materials, Ia, lights, bounds
         self.vis, self.background = vis, background
         self.seen = vis if shadows else vis[:0]          # (0, K): every light visible
@@ -125,6 +129,7 @@ class Tile:
         self.normal, self.depth, self.hits = normal, depth, hits
         self.no_terms, self.no_factors = terms[:0], factors[:0]
         self.split = secondary.shape[0] > 0
+        self.derivs, self.rows, self.differentiate = derivs, rows, derivs.shape[0] > 0
 
 
 @cython.cfunc
@@ -166,8 +171,8 @@ def _trace_tree(S: cython.pointer(tables_t), tile: Tile, k: cython.Py_ssize_t, o
             if tile.shadows:
                 point_visibility(S, p, N, where[3], tile.lights, tile.bounds, tile.vis, k)
             if tile.split and level == 0:
-                I = shade_point(p, N, where[2], tile.materials, where[5], tile.Ia, tile.lights, tile.seen, k,
-                                tile.terms, tile.factors)
+                I = shade_point_derivs(p, N, where[2], tile.materials, where[5], tile.Ia, tile.lights, tile.seen, k,
+                                       tile.terms, tile.factors, tile.derivs, tile.rows, tile.differentiate)
                 tile.normal[k, 0] += N[0]
                 tile.normal[k, 1] += N[1]
                 tile.normal[k, 2] += N[2]

@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..model import FACTORS, term_count
+from ..model import FACTORS, derivative_outputs, term_count
 from ..packed import camera_frame
 from ..progress import progress_bar
 from . import tree
@@ -23,7 +23,8 @@ class Traced(NamedTuple):
     color (H*W, 3) float32. With AOVs, else None: terms (H*W, T, 3) the primary hits' model terms,
     secondary (H*W, 2, 3) what arrived along the mirror and the refracted branches, factors
     (H*W, J, FACTORS), normal (H*W, 3), depth (H*W,) (inf where no sample hit), coverage (H*W,)
-    the fraction of samples that hit a surface.
+    the fraction of samples that hit a surface; with ``derivs``, derivs (H*W, S, 3) the model's
+    derivatives dI/dp at the primary hits (those ``model.shade`` names for the same ``derivs``).
     """
 
     color: np.ndarray
@@ -33,10 +34,11 @@ class Traced(NamedTuple):
     normal: np.ndarray = None
     depth: np.ndarray = None
     coverage: np.ndarray = None
+    derivs: np.ndarray = None
 
 
 def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                aovs=False, quiet=False, bailout=1.0 / 1024, span=None):
+                aovs=False, quiet=False, bailout=1.0 / 1024, span=None, derivs=False):
     """Ray trace ``packed`` (from ``pack(scene, renderer="raytrace")``), seen from
     packed.camera, into a Traced (see there) of height x width pixels.
 
@@ -46,9 +48,11 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     ``bailout`` not traced; ``shadows`` False treats every light as visible; ``background``
     (RGB) is what a ray leaving the scene sees. Samples are summed as they come: memory does
     not grow with their number. ``span`` (first, end): only those pixels (see ``trace_tiles``).
+    ``derivs``, with ``aovs``: True or the names of the derivatives to compute at the primary
+    hits (``model.deriv_names``).
     """
     steps = trace_tiles(packed, width, height, samples=samples, max_depth=max_depth, shadows=shadows,
-                        background=background, aovs=aovs, bailout=bailout, span=span)
+                        background=background, aovs=aovs, bailout=bailout, span=span, derivs=derivs)
     first, end = span or (0, width * height)
     with progress_bar((end - first) * samples, "ray tracing", quiet=quiet) as bar:
         while True:
@@ -59,7 +63,7 @@ def trace_image(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
 
 
 def trace_tiles(packed, width, height, *, samples=1, max_depth=5, shadows=True, background=(0.0, 0.0, 0.0),
-                aovs=False, bailout=1.0 / 1024, tile=None, pixel=None, span=None):
+                aovs=False, bailout=1.0 / 1024, tile=None, pixel=None, span=None, derivs=False):
     """``trace_image``'s work as a generator: after each tile of at most ``tile`` rays (default
     as large as the lights allow) it yields the pixels the tile held, where its caller may do
     other work, or stop; it returns the Traced. With ``span`` (first, end) only the pixels
@@ -70,7 +74,7 @@ def trace_tiles(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
     frame = camera_frame(packed.camera, width, height)
     pixels = width * height
     start, end = (pixel, pixel + 1) if pixel is not None else span or (0, pixels)
-    acc = _Accumulators(end - start, packed.n_lights, aovs)
+    acc = _Accumulators(end - start, packed.n_lights, aovs, derivs)
     background = np.asarray(background, dtype=np.float64)
     ambient = np.asarray(packed.ambient, dtype=np.float64)
     grid = _strata(samples)
@@ -94,8 +98,9 @@ def trace_tiles(packed, width, height, *, samples=1, max_depth=5, shadows=True, 
 class _Accumulators:
     """Per-pixel sums over samples and bounces (see Traced)."""
 
-    def __init__(self, pixels, n_lights, aovs):
+    def __init__(self, pixels, n_lights, aovs, derivs=False):
         self.aovs = aovs
+        self.derivs, self.deriv_rows = derivative_outputs(pixels if aovs else 0, n_lights, derivs if aovs else False)
         self.color = np.zeros((pixels, 3), np.float32)
         size = pixels if aovs else 0
         self.terms = np.zeros((size, term_count(n_lights), 3))
@@ -106,11 +111,13 @@ class _Accumulators:
 
     def rows(self, rows):
         """The AOV sums of pixels ``rows`` (a slice), as ``tree.Tile`` takes them (empty without
-        AOVs): terms, secondary, factors, normal, depth, hits."""
+        AOVs): terms, secondary, factors, normal, depth, hits, derivs and their rows."""
+        derivs = self.derivs[rows] if len(self.derivs) else self.derivs
         if not self.aovs:
-            return self.terms, self.secondary, np.zeros((0, 0, FACTORS)), np.zeros((0, 3)), np.zeros(0), np.zeros(0)
+            return (self.terms, self.secondary, np.zeros((0, 0, FACTORS)), np.zeros((0, 3)), np.zeros(0), np.zeros(0),
+                    derivs, self.deriv_rows)
         return (self.terms[rows], self.secondary[rows], self.factors[rows], self.normal[rows], self.depth[rows],
-                self.hits[rows])
+                self.hits[rows], derivs, self.deriv_rows)
 
     def result(self, samples):
         color = self.color
@@ -122,7 +129,7 @@ class _Accumulators:
         normal = np.divide(self.normal, length, out=np.zeros_like(self.normal), where=length > 0)
         depth = np.divide(self.depth, self.hits, out=np.full_like(self.depth, np.inf), where=self.hits > 0)
         return Traced(color, self.terms / samples, self.secondary / samples, self.factors / samples,
-                      normal, depth, self.hits / samples)
+                      normal, depth, self.hits / samples, self.derivs / samples if len(self.derivs) else None)
 
 
 def _strata(samples):
