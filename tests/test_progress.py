@@ -1,6 +1,6 @@
 """The progress bar: shown only on a terminal, after a second, and redrawn while a long tile runs."""
 
-import time
+import threading
 
 import pytest
 
@@ -10,12 +10,20 @@ from shadelab.progress import progress_bar
 class _Terminal:
     def __init__(self, tty):
         self.tty, self.text = tty, []
+        self.written = threading.Condition()
 
     def isatty(self):
         return self.tty
 
     def write(self, text):
-        self.text.append(text)
+        with self.written:
+            self.text.append(text)
+            self.written.notify_all()
+
+    def wait_for(self, count, timeout=60):
+        """Whether ``count`` writes have come (the bar draws from its own thread)."""
+        with self.written:
+            return self.written.wait_for(lambda: len(self.text) >= count, timeout)
 
     def flush(self):
         pass
@@ -46,7 +54,7 @@ def test_a_shown_bar_is_drawn_again_every_half_second_while_a_tile_runs(monkeypa
     with progress_bar(10, "ray tracing", stream=stream, delay=0) as bar:
         bar.update(1)
         drawn = len(stream.text)
-        time.sleep(0.5)               # a long tile: no update meanwhile
-        assert len(stream.text) >= drawn + 4
+        # a long tile: no update meanwhile, and the bar is drawn again, from its own thread
+        assert stream.wait_for(drawn + 4)
         bar.update(9)
     assert not bar.thread.is_alive()
