@@ -91,3 +91,9 @@ def test_each_renderer_shows_its_own_controls(state):
     state.set("render.renderer", "raytrace")
     assert state.scene.render.samples == 16, "within the ray tracer's cap"
     assert "Radiosity" not in {group["title"] for group in controls(state)}
+
+
+def test_a_materials_normalization_is_chosen_from_its_two_settings(state):
+    rows = controls(state)[0]["controls"]
+    control = next(c for c in rows if c["field"] == "materials.left.normalization")
+    assert (control["widget"], control["options"], control["value"]) == ("choice", ["none", "energy"], "none")

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..scene.file import file_fields
 from ..scene.lights import LIGHT_TYPES
-from ..scene.material import BOUNDS, SPECULAR_MODELS
+from ..scene.material import BOUNDS, NORMALIZATIONS, SPECULAR_MODELS
 from ..scene.objects import Sphere
 from ..scene.scene import GAMMAS, RENDERERS, SHADING_MODES
 from .caps import CAPS, SAMPLE_CAPS
@@ -38,6 +38,8 @@ FIELD_LOOK = {
     "color": ("Od", "diffuse colour of the object", "colour"),
     "specular_color": ("Os", "specular colour of the object", "colour"),
     "specular": ("highlight", "(R.V)^n, the lecture's, or Blinn's (N.H)^n", "choice", SPECULAR_MODELS),
+    "normalization": ("normalization", "none: the lecture's kd and ks; energy: kd / pi and ks (n + 2) / (2 pi), "
+                      "so that the material returns at most the light it receives", "choice", NORMALIZATIONS),
     "intensity": ("IL", "intensity and colour of the light", "intensity", 0, 2, 0.01),
     "position": ("position", "where the light is", "vector", -10, 10, 0.1),
     "Camera.position": ("position", "where the eye is", "vector", -10, 10, 0.1),
