@@ -3,6 +3,7 @@ its picture, radiosity's solved to the end with its form factors) and closed lea
 state behind, and the memory the server's process allocates (tracemalloc, NumPy's arrays
 included) returns to within 10 % of where it started."""
 
+import asyncio
 import dataclasses
 import gc
 import threading
@@ -41,12 +42,22 @@ def live_states():
 def test_closed_tabs_give_back_what_they_held(browser, server, monkeypatch):
     closed = threading.Semaphore(0)
     close = session_module.Session.close
+    server_side = {}
 
     def closing(self):
         close(self)
+        server_side.update(turns=self.turns, loop=asyncio.get_running_loop())
         closed.release()
 
     monkeypatch.setattr(session_module.Session, "close", closing)
+
+    def drained():
+        """Once the render thread has finished the slice a closed tab's work was in (its work is
+        closed after that slice): an empty work, submitted last, has had its turn."""
+        async def barrier():
+            await server_side["turns"].submit(object(), "barrier", lambda work: None).future
+
+        asyncio.run_coroutine_threadsafe(barrier(), server_side["loop"]).result(timeout=120)
 
     def one_tab():
         page = open_page(browser, server, window=WINDOW)
@@ -57,12 +68,14 @@ def test_closed_tabs_give_back_what_they_held(browser, server, monkeypatch):
         assert closed.acquire(timeout=30), "the server closed the tab's session"
 
     one_tab()                   # the first tab fills the caches every tab shares
+    drained()
     gc.collect()
     states = live_states()
     start, _ = tracemalloc.get_traced_memory()
     tracemalloc.reset_peak()
     for _ in range(TABS):
         one_tab()
+    drained()
     gc.collect()
     end, peak = tracemalloc.get_traced_memory()
     assert live_states() == states, "no closed tab's state is kept"
