@@ -2,6 +2,9 @@
 reciprocity, the furnace, a convex object under Ia or one light, the flat display, the kept
 form factors, the refusals, and the compiled kernels against their uncompiled source."""
 
+import math
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -257,6 +260,32 @@ def test_huge_patch_counts_and_hemicubes_are_refused_before_any_work():
         radiosity.radiosity_geometry(packed, 0.3, 4096)
     assert refused.value.field == "radiosity.hemicube"
     assert radiosity.form_factor_bytes(10_000) > 4 * 10_000 ** 2
+
+
+def test_the_suggested_patch_size_fits_and_a_smaller_one_does_not():
+    packed = shadelab.pack(cornell_like(), "radiosity")
+    with pytest.raises(SceneError) as refused:
+        radiosity.split(packed, 1e-9)
+    message = str(refused.value)
+    found = re.fullmatch(r"radiosity\.patch_size: 1e-09 makes \d+ patches, more than the 32768 allowed "
+                         r"\(try ([0-9.e+-]+) or more\)", message)
+    assert found, message
+    suggested = float(found.group(1))
+    k, size, _ = patches_module.divisions(packed, suggested)
+    assert size == suggested and 0.9 * radiosity.MAX_PATCHES < int((k * k).sum()) <= radiosity.MAX_PATCHES
+    smaller = suggested - 10.0 ** (math.floor(math.log10(suggested)) - 2)    # one less in the third figure
+    with pytest.raises(SceneError, match=r"patches, more than the 32768 allowed \(try "):
+        patches_module.divisions(packed, smaller)
+
+
+def test_a_scene_of_more_triangles_than_patches_is_told_no_size_will_do():
+    packed = shadelab.pack(shadelab.Scene(
+        camera=shadelab.Camera(position=[0, 0, 3]), materials={"m": shadelab.Material()},
+        objects=[shadelab.Plane(size=1, subdivisions=130, material="m")]), "radiosity")
+    assert len(packed.triangles) > radiosity.MAX_PATCHES
+    with pytest.raises(SceneError, match=r"^radiosity\.patch_size: 1 makes 33800 patches, more than the 32768 "
+                                         r"allowed; the scene has 33800 triangles, one patch each at the least$"):
+        patches_module.divisions(packed, 1.0)
 
 
 def test_patches_split_every_triangle_uniformly():

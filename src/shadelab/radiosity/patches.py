@@ -93,14 +93,50 @@ def divisions(packed, patch_size=None):
         size = float(patch_size)
     if not size > 0.0:
         raise SceneError(f"must be greater than 0, got {size:g}", "radiosity.patch_size")
+    count = patch_count(longest[real], size)
+    if count > MAX_PATCHES:
+        raise SceneError(f"{size:g} makes {count:.0f} patches, more than the {MAX_PATCHES} allowed"
+                         + suggestion(longest[real]), "radiosity.patch_size")
     k = lattice_counts(longest, size)
     k[~real] = 0
-    count = int((k * k).sum())
-    if count > MAX_PATCHES:
-        smallest = size * math.sqrt(count / MAX_PATCHES)
-        raise SceneError(f"{size:g} makes {count} patches, more than the {MAX_PATCHES} allowed "
-                         f"(try {smallest:.3g} or more)", "radiosity.patch_size")
     return k, size, diagonal
+
+
+def patch_count(longest, size):
+    """sum k^2 over triangles of these longest sides, k = ceil(longest / size) at least 1, as
+    a float (a tiny size would overflow the integers)."""
+    k = np.maximum(1.0, np.ceil(longest / size * (1.0 - 1e-12)))
+    return float((k * k).sum())
+
+
+def fewest_size(longest, limit):
+    """The smallest patch size making at most ``limit`` patches of triangles of these longest
+    sides (the count only falls as the size grows), or None where even one patch per triangle
+    is too many."""
+    if len(longest) > limit:
+        return None
+    low, high = 0.0, float(longest.max())              # too many at low, one per triangle at high
+    while True:
+        middle = 0.5 * (low + high)
+        if middle in (low, high):
+            return high
+        if patch_count(longest, middle) > limit:
+            low = middle
+        else:
+            high = middle
+
+
+def suggestion(longest):
+    """" (try s or more)": the fewest_size for MAX_PATCHES rounded up to three figures, or
+    why no size will do."""
+    size = fewest_size(longest, MAX_PATCHES)
+    if size is None:
+        return f"; the scene has {len(longest)} triangles, one patch each at the least"
+    shown = float(f"{size:.3g}")
+    if shown < size:
+        step = 10.0 ** (math.floor(math.log10(size)) - 2)
+        shown = float(f"{shown + step:.3g}")
+    return f" (try {shown:.3g} or more)"
 
 
 def lattice_counts(longest, size):
@@ -112,16 +148,9 @@ def lattice_counts(longest, size):
 def default_size(longest, diagonal):
     """The default patch size for triangles of these longest sides (see ``divisions``)."""
     size = diagonal / DEFAULT_DIVISIONS
-    if len(longest) == 0 or int((lattice_counts(longest, size) ** 2).sum()) <= DEFAULT_PATCHES:
+    if len(longest) == 0 or patch_count(longest, size) <= DEFAULT_PATCHES:
         return size
-    low, high = size, max(size, float(longest.max()))       # too many at low, one per triangle at high
-    for _ in range(40):
-        middle = 0.5 * (low + high)
-        if int((lattice_counts(longest, middle) ** 2).sum()) > DEFAULT_PATCHES:
-            low = middle
-        else:
-            high = middle
-    return high
+    return max(size, fewest_size(longest, DEFAULT_PATCHES) or float(longest.max()))
 
 
 def split(packed, patch_size=None):
