@@ -175,3 +175,32 @@ def test_the_least_of_the_limits_is_the_memory_free(monkeypatch):
     limits[resource.RLIMIT_DATA] = (resource.RLIM_INFINITY, resource.RLIM_INFINITY)
     monkeypatch.setattr(budget, "_cgroup_room", lambda: 1 << 20)
     assert budget.available_memory() == 1 << 20                 # memory.max less memory.current
+
+
+@pytest.mark.parametrize("version", ["2", "1"])
+def test_the_cgroups_limit_less_its_use_is_read_from_either_version(tmp_path, version):
+    if version == "2":
+        line, folder, limit, usage = "0::/user.slice/job\n", "user.slice/job", "memory.max", "memory.current"
+    else:
+        line, folder = "12:pids:/other\n5:cpuset,memory:/user.slice/job\n", "memory/user.slice/job"
+        limit, usage = "memory.limit_in_bytes", "memory.usage_in_bytes"
+    proc, root = tmp_path / "cgroup", tmp_path / "fs"
+    proc.write_text(line)
+    assert budget._cgroup_room(proc, root) is None                             # no such files: no limit known
+    (root / folder).mkdir(parents=True)
+    (root / folder / limit).write_text(f"{3 << 30}\n")
+    (root / folder / usage).write_text(f"{1 << 30}\n")
+    assert budget._cgroup_room(proc, root) == 2 << 30
+    (root / folder / usage).write_text(f"{4 << 30}\n")
+    assert budget._cgroup_room(proc, root) == 0                                # over its limit: at least 0
+    (root / folder / limit).write_text("max\n" if version == "2" else "garbage\n")
+    assert budget._cgroup_room(proc, root) is None
+
+
+def test_a_cgroup_path_of_the_host_is_looked_for_at_the_mount(tmp_path):
+    proc, root = tmp_path / "cgroup", tmp_path / "fs"
+    proc.write_text("4:memory:/docker/0123abcd\n")               # as a container sees it, its own mount at the root
+    (root / "memory").mkdir(parents=True)
+    (root / "memory" / "memory.limit_in_bytes").write_text(f"{1 << 30}\n")
+    (root / "memory" / "memory.usage_in_bytes").write_text(f"{1 << 28}\n")
+    assert budget._cgroup_room(proc, root) == 3 << 28

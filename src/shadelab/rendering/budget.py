@@ -65,7 +65,7 @@ def out_of_memory(scene, renderer, width, height, aovs=False):
 def available_memory():
     """Bytes this process may still allocate, or None where unknown: the least of Linux's
     MemAvailable, the address-space and data limits (RLIMIT_AS, RLIMIT_DATA) less what the
-    process holds of each (VmSize, VmData), and its cgroup's memory.max less memory.current."""
+    process holds of each (VmSize, VmData), and its cgroup's limit less its use (v2 or v1)."""
     meminfo = _fields("/proc/meminfo")
     status = _fields("/proc/self/status")
     room = [meminfo.get("MemAvailable")]
@@ -103,19 +103,43 @@ def _rlimit(name):
     return None if soft == resource.RLIM_INFINITY else soft
 
 
-def _cgroup_room():
-    """memory.max less memory.current of this process's cgroup (v2), or None where it has no limit."""
+CGROUP_FILES = {"2": ("memory.max", "memory.current"), "1": ("memory.limit_in_bytes", "memory.usage_in_bytes")}
+
+
+def _cgroup_room(proc="/proc/self/cgroup", root="/sys/fs/cgroup"):
+    """The limit less the use of this process's cgroup, or None where it has no limit: v2's
+    memory.max less memory.current (the ``0::path`` line, under ``root``), else v1's
+    memory.limit_in_bytes less memory.usage_in_bytes (the ``n:memory:path`` line, under
+    ``root``/memory); a path not mounted (a container's own) is looked for at the mount."""
     try:
-        with open("/proc/self/cgroup", encoding="ascii", errors="replace") as lines:
-            path = next((line.split(":", 2)[2].strip() for line in lines if line.startswith("0::")), None)
-        if path is None:
-            return None
-        folder = "/sys/fs/cgroup" + path.rstrip("/")
-        with open(f"{folder}/memory.max", encoding="ascii") as limit:
+        with open(proc, encoding="ascii", errors="replace") as lines:
+            entries = [line.rstrip("\n").split(":", 2) for line in lines]
+        for version, controllers, path in (entry for entry in entries if len(entry) == 3):
+            if version == "0" and controllers == "":
+                mount, files = root, CGROUP_FILES["2"]
+            elif "memory" in controllers.split(","):
+                mount, files = f"{root}/memory", CGROUP_FILES["1"]
+            else:
+                continue
+            room = _room(f"{mount}{path.rstrip('/')}", *files)
+            if room is None and path.strip("/"):
+                room = _room(mount, *files)
+            if room is not None:
+                return None if room == "max" else room
+        return None
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _room(folder, limit_file, usage_file):
+    """int(limit) - int(usage) of two files of ``folder`` (at least 0), "max" where the limit
+    is "max", None where the files are not there."""
+    try:
+        with open(f"{folder}/{limit_file}", encoding="ascii") as limit:
             text = limit.read().strip()
         if text == "max":
-            return None
-        with open(f"{folder}/memory.current", encoding="ascii") as current:
-            return max(0, int(text) - int(current.read().strip()))
-    except (OSError, ValueError, IndexError):
+            return "max"
+        with open(f"{folder}/{usage_file}", encoding="ascii") as usage:
+            return max(0, int(text) - int(usage.read().strip()))
+    except FileNotFoundError:
         return None
