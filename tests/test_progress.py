@@ -50,3 +50,23 @@ def test_a_shown_bar_is_drawn_again_every_half_second_while_a_tile_runs(monkeypa
         assert len(stream.text) >= drawn + 4
         bar.update(9)
     assert not bar.thread.is_alive()
+
+
+def test_a_long_renders_bar_shows_its_elapsed_and_remaining_time(monkeypatch):
+    """A render of hours (a sphere light's 4096 samples at 1024 rays per pixel): a quarter done
+    in an hour, the bar says 1:00:00 elapsed and 3:00:00 to go (tqdm's clock injected)."""
+    import tqdm.std
+
+    now = [1000.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: now[0])
+    stream = _Terminal(True)
+    total = 64 * 48 * 1024
+    with progress_bar(total, "ray tracing", stream=stream, delay=0) as bar:
+        now[0] += 3600.0
+        bar.update(total // 4)
+        drawn = stream.text[-1]
+        now[0] += 3600.0
+        bar.update(total // 4)
+        later = stream.text[-1]
+    assert "ray tracing:  25%" in drawn and "786k/3.15M [1:00:00<3:00:00, 218px/s]" in drawn, drawn
+    assert "ray tracing:  50%" in later and "1.57M/3.15M [2:00:00<2:00:00, 218px/s]" in later, later
