@@ -4,7 +4,9 @@ a lost scheduler, Ctrl-C, workers without shadelab or of another version), each 
 command against a real cluster, every wait bounded and ended by an event (a line, a frame, an exit)."""
 
 import fcntl
+import io
 import json
+import logging
 import os
 import pty
 import queue
@@ -453,6 +455,28 @@ def test_a_killed_worker_with_q_prints_nothing(tmp_path, spheres, scheduler):
     command.go()
     assert command.finish() == (0, "", "")
     assert _records(output) == [f"frame_{i:04d}.png" for i in range(24)]
+
+
+def test_dasks_own_lines_such_as_a_lost_workers_rescheduling_are_not_shown_while_connected(scheduler):
+    from shadelab.scale.cluster import connect
+
+    loggers = [logging.getLogger("distributed.client"), logging.getLogger("distributed.scheduler")]
+    shown = io.StringIO()
+    handler = logging.StreamHandler(shown)      # a handler of their own, as a logging configuration may give them
+    for logger in loggers:
+        logger.addHandler(handler)
+    scheduler.worker()
+    try:
+        with connect(scheduler=scheduler.address):
+            loggers[0].warning("Couldn't gather 1 keys, rescheduling ('frame-3',)")
+            loggers[1].critical("Closed comm <BatchedSend: closed> while trying to write [...]")  # a client gone
+        assert shown.getvalue() == ""
+        loggers[0].warning("Couldn't gather 1 keys, rescheduling ('frame-3',)")       # shown again once done
+        loggers[1].critical("Closed comm")
+        assert shown.getvalue() == "Couldn't gather 1 keys, rescheduling ('frame-3',)\nClosed comm\n"
+    finally:
+        for logger in loggers:
+            logger.removeHandler(handler)
 
 
 def test_a_scheduler_without_workers_says_so_after_its_wait(tmp_path, spheres, scheduler):

@@ -97,10 +97,8 @@ def connect(client=None, workers=None, scheduler=None, announce=False):
         yield None
         return
     module = distributed()
-    from distributed.utils import silence_logging_cmgr
-
     cluster, own = None, client is None
-    with silence_logging_cmgr(logging.CRITICAL):
+    with silenced_dask():
         if own and scheduler is not None:
             try:
                 client = module.Client(scheduler, timeout=wait())
@@ -123,6 +121,24 @@ def connect(client=None, workers=None, scheduler=None, announce=False):
                 client.close()
             if cluster is not None:
                 cluster.close()
+
+
+@contextmanager
+def silenced_dask():
+    """Dask's own log lines (a lost worker's "Couldn't gather 1 keys, rescheduling", the
+    scheduler's CRITICAL tracebacks of a client gone on Ctrl-C) are not shown while this is
+    open: every ``distributed`` logger, each with its own level and handler, above CRITICAL;
+    their levels are restored on the way out."""
+    names = [name for name in logging.root.manager.loggerDict if name.split(".")[0] == "distributed"]
+    loggers = [logging.getLogger(name) for name in ["distributed", *names]]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
 
 
 def _stop_workers(cluster):
