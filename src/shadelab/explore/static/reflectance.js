@@ -48,10 +48,8 @@ export function reflectanceReplied(ctx, reply) {
   if (state.visible === null || !reply.models.every((m) => m in state.visible)) {
     state.visible = Object.fromEntries(reply.models.map((m) => [m, m === reply.model]));
   }
-  if (!reply.view) {
-    ctx.$("reflectance-theta").value = reply.theta_l;
-    ctx.$("reflectance-phi").value = reply.phi_l;
-  }
+  ctx.$("reflectance-theta").value = reply.theta_l;       // the probed pixel's theta_L, where the sliders start from
+  ctx.$("reflectance-phi").value = reply.phi_l;
   ctx.$("reflectance-theta-value").textContent = `${reply.theta_l.toFixed(1)}\u00b0`;
   ctx.$("reflectance-phi-value").textContent = `${reply.phi_l.toFixed(0)}\u00b0`;
   showModels(ctx);
