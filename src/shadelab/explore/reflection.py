@@ -33,9 +33,10 @@ def _vector(value, field):
             not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
         raise SceneError(f"expected 3 numbers, got {value!r}"[:80], field)
     vector = np.array(value, dtype=np.float64)
-    length = np.linalg.norm(vector)
-    if length == 0:
-        raise SceneError("expected a direction, got the zero vector", field)
+    with np.errstate(over="ignore"):
+        length = np.linalg.norm(vector)
+    if not 0 < length < math.inf:
+        raise SceneError(f"expected a direction, got a vector of length {length:g}", field)
     return vector / length
 
 
