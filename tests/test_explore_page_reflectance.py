@@ -16,10 +16,12 @@ from explore_page import (browser, page, server, click_pixel, needs_chromium, pr
 pytestmark = needs_chromium
 
 
-def reflected(page, after, probed):
-    """The panel's record once it shows a reply to a message after ``after`` (probed or not)."""
-    page.wait_for_function("([after, probed]) => { const r = window.explorer.reflectance;"
-                           " return r && r.seq > after && r.probed === probed; }", arg=[after, probed], timeout=30000)
+def reflected(page, probe=None, count=1):
+    """The panel's record once it shows the curves of the probe reply of seq ``probe`` (or later),
+    or with no probe those of its ``count``-th message (or later)."""
+    page.wait_for_function("([probe, count]) => { const r = window.explorer.reflectance;"
+                           " return r && (probe === null ? !r.probed && r.count >= count : r.probed && r.probeSeq >= probe); }",
+                           arg=[probe, count], timeout=30000)
     return page.evaluate("window.explorer.reflectance")
 
 
@@ -42,7 +44,7 @@ def test_the_panel_follows_the_probe_and_marks_the_model_s_value_at_v(page):
     before = page.evaluate("window.explorer.seq")
     click_pixel(page, x, y)
     probe = probe_of(page, before)
-    record = reflected(page, probe["seq"], True)
+    record = reflected(page, probe["seq"])
     assert record["material"] == probe["material"]["name"] == "left"
 
     sample = max(probe["samples"], key=lambda s: s["weight"])
@@ -66,21 +68,23 @@ def test_the_panel_follows_the_probe_and_marks_the_model_s_value_at_v(page):
     # an edit of the material: the probe is asked again, and the panel follows it
     seq = page.evaluate("""() => { const box = document.querySelector('[data-field="materials.left.n"] input[type=number]');
         box.value = "60"; box.dispatchEvent(new Event("change")); return window.explorer.seq; }""")
-    again = reflected(page, probe_of(page, seq)["seq"], True)
+    again = reflected(page, probe_of(page, seq)["seq"])
     sharper = rf.reflection(scene_with(left=dict(n=60.0)).materials["left"], L, V, "phong", N=N)
     assert again["marker"]["value"] == pytest.approx(float(grey(sharper)[0]), rel=1e-9)
 
 
 def test_the_sliders_set_l_when_no_pixel_is_probed(page):
     settled(page)
-    first = reflected(page, 0, False)
+    first = reflected(page)
     material = scene_with().materials[first["material"]]
     assert first["material"] == next(iter(scene_with().materials))
-    seq = page.evaluate("""() => { const range = document.querySelector('#reflectance-theta');
+    seq = page.evaluate("window.explorer.seq")
+    asked = page.evaluate("""() => { const range = document.querySelector('#reflectance-theta');
         range.value = "30"; range.dispatchEvent(new Event("input"));
         const phi = document.querySelector('#reflectance-phi');
-        phi.value = "40"; phi.dispatchEvent(new Event("input")); return window.explorer.seq; }""")
-    record = reflected(page, seq - 1, False)
+        phi.value = "40"; phi.dispatchEvent(new Event("input")); return window.explorer.ctx.reflectance.asked; }""")
+    record = reflected(page, count=asked)
+    assert page.evaluate("window.explorer.seq") == seq, "the panel's messages leave the page's count as it was"
     reply = reply_of(page)
     assert (record["theta_l"], reply["phi_l"]) == pytest.approx((30.0, 40.0))
     for model in rf.MODELS:
@@ -91,7 +95,7 @@ def test_the_sliders_set_l_when_no_pixel_is_probed(page):
 
 def test_the_albedo_at_normal_incidence_is_the_closed_form(page):
     settled(page)
-    reflected(page, 0, False)
+    reflected(page)
     reply = reply_of(page)
     material = scene_with().materials[reply["material"]]
     ks, kd, n = material.ks * material.specular_color.mean(), material.kd * material.color.mean(), material.n
@@ -105,7 +109,7 @@ def test_the_albedo_at_normal_incidence_is_the_closed_form(page):
 
 def test_models_overlay_solo_and_a_log_scale_redraw_without_a_message(page):
     settled(page)
-    first = reflected(page, 0, False)
+    first = reflected(page)
     assert first["models"] == ["phong"], "the material's own model is shown first"
     seq = page.evaluate("window.explorer.seq")
     page.check('#reflectance-models input[data-model="blinn"]')

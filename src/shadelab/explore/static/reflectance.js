@@ -13,7 +13,7 @@ const MARKS = {N: "#1d1f21", R: "#1a5fb4", L: "#d97706", V: "#2e7d32"};
 
 export function wireReflectance(ctx) {
   const panel = ctx.$("reflectance");
-  ctx.reflectance = {reply: null, visible: null, solo: null, log: false, asked: null};
+  ctx.reflectance = {reply: null, visible: null, solo: null, log: false, asked: 0, probeSeq: null};
   ctx.explorer.reflectance = null;
   for (const id of ["reflectance-theta", "reflectance-phi"]) ctx.$(id).addEventListener("input", () => askReflectance(ctx));
   ctx.$("reflectance-log").addEventListener("change", () => {
@@ -28,7 +28,8 @@ export function wireReflectance(ctx) {
 }
 
 // Ask for the curves: of the probed sample's N, L (light 0) and V when a pixel is probed, else of
-// the sliders' theta_L and phi_L.
+// the sliders' theta_L and phi_L. The messages count on their own, as seq -1, -2, ...: they are
+// no edits, and the page's count (explorer.seq, the pictures' and the probe's) stays as it was.
 export function askReflectance(ctx, probe = ctx.explorer.probe, sample = null) {
   const state = ctx.reflectance;
   const s = probe && probe.samples && probe.samples[sample ?? 0];
@@ -38,12 +39,14 @@ export function askReflectance(ctx, probe = ctx.explorer.probe, sample = null) {
     ? {op: "reflectance", material: probe.material.name, N: s.N, L: s.lights[0].L, V: s.V}
     : {op: "reflectance", material: state.reply && !state.reply.view ? state.reply.material : null,
        theta_l: +ctx.$("reflectance-theta").value, phi_l: +ctx.$("reflectance-phi").value};
-  state.asked = ctx.send(message);
+  state.asked += 1;
+  state.probeSeq = probed ? probe.seq : null;
+  ctx.transport.send({...message, seq: -state.asked});
 }
 
 export function reflectanceReplied(ctx, reply) {
   const state = ctx.reflectance;
-  if (reply.seq < state.asked) return;           // a later one is on its way
+  if (-reply.seq !== state.asked) return;           // a later one is on its way
   state.reply = reply;
   if (state.visible === null || !reply.models.every((m) => m in state.visible)) {
     state.visible = Object.fromEntries(reply.models.map((m) => [m, m === reply.model]));
@@ -97,7 +100,7 @@ export function drawReflectance(ctx) {
       `I/IL at V = ${format(view.value[reply.model])} (${reply.model})`
     : `material ${reply.material}: \u03b8L and \u03c6L from the sliders (click a pixel to follow it)`;
   ctx.$("reflectance-caption").textContent = caption;
-  ctx.explorer.reflectance = {seq: reply.seq, material: reply.material, model: reply.model, models, log: state.log,
+  ctx.explorer.reflectance = {count: -reply.seq, probeSeq: state.probeSeq, material: reply.material, model: reply.model, models, log: state.log,
                               probed: Boolean(view), theta_l: reply.theta_l, marker, drawMs: performance.now() - start};
 }
 
