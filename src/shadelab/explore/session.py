@@ -83,6 +83,7 @@ class Session:
         self.seconds_per_pixel = {}    # of the last full-resolution frames, by renderer
         self.refinement = None         # the progressive.Refinement of the picture refining now
         self.antialiased = None        # the state version whose antialiased frames were made
+        self.idle_timer = None         # the call of ``antialias`` that waits IDLE_S, if any
         self.uploads = Uploads()       # the folder of the files the page uploaded
         self.outbox = collections.OrderedDict()
         self.mail, self.drained = asyncio.Event(), asyncio.Event()
@@ -104,8 +105,11 @@ class Session:
             await self.drained.wait()
 
     def close(self):
-        """The page has gone: drop its work, stop its sender, delete its uploaded files."""
+        """The page has gone: drop its work and the antialiasing that waits, stop its sender,
+        delete its uploaded files."""
         self.turns.forget(self)
+        if self.idle_timer is not None:
+            self.idle_timer.cancel()
         self.sender.cancel()
         self.uploads.close()
 
@@ -175,7 +179,9 @@ class Session:
         """Once the full frames of ``snap`` are out, ask for its antialiased frames IDLE_S later,
         unless the state has changed by then (``antialias``)."""
         if not future.cancelled() and future.exception() is None:
-            asyncio.get_running_loop().call_later(IDLE_S, self.antialias, snap, seq)
+            if self.idle_timer is not None:
+                self.idle_timer.cancel()
+            self.idle_timer = asyncio.get_running_loop().call_later(IDLE_S, self.antialias, snap, seq)
 
     def antialias(self, snap, seq):
         """Ask for the antialiased frames of ``snap`` if it is still the state shown (they take
