@@ -63,7 +63,6 @@ def test_closed_tabs_give_back_what_they_held(browser, server, monkeypatch):
         page = open_page(browser, server, window=WINDOW)
         page.wait_for_function("() => { const p = window.explorer.last.main.progress; return !p || p.done; }",
                                timeout=60000)
-        page.wait_for_function("() => window.explorer.reflectance !== null", timeout=60000)     # the panel's curves too
         page.evaluate("window.explorer.ctx.send({op: 'set', field: 'materials.left.ks', value: 0.5})")
         close_page(page)
         assert closed.acquire(timeout=30), "the server closed the tab's session"

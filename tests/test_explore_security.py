@@ -17,8 +17,7 @@ from hypothesis import strategies as st
 
 import shadelab
 from shadelab.explore.profile import profile
-from shadelab.explore.protocol import MESSAGES, jsonable, parse_message
-from shadelab.explore.reflection import reflection_reply
+from shadelab.explore.protocol import MESSAGES, parse_message
 from shadelab.explore.state import ExplorerState
 from shadelab.scene.file import dump_scene, parse_scene
 
@@ -339,12 +338,6 @@ GOOD = {"field": st.sampled_from(FIELDS), "value": st.sampled_from([0.3, 1, [0.2
         "query": st.sampled_from(["lesson=slide14_specular&materials.right.n=200&view=specular", "scene=scene.toml",
                                   "scene=../x.toml", "lights=3&lights[2].type=spot", "materials.left.ks=7",
                                   "camera.position=[0,0,1e999]", "a=1&a=2", "&" * 300, "view=image&" * 40]),
-        "material": st.sampled_from(["left", "center", "glass", None, 3]),
-        "models": st.sampled_from([["phong"], ["blinn", "threejs"], [], ["gl"], "phong", [1]]),
-        "N": st.sampled_from([[0, 0, 1], [0.3, -0.2, 1], [0, 0, 0], [1e308, 1e308, 1e308], [1, 2], "up"]),
-        "L": st.sampled_from([[0, 0, 1], [1, 0, 1], [0, 0, -1], [0, 0, 0], [True, 0, 1]]),
-        "V": st.sampled_from([[0, 1, 1], [0, 0, 1], [-1, 0, 0.1], [0, 0, 0], None]),
-        "theta_l": st.sampled_from([0, 45, 90, 91, -1, "x"]), "phi_l": st.sampled_from([0, 180, -181, 30.5]),
         "files": st.sampled_from([[], [{"name": "scene.toml", "data": "W3JlbmRlcl0K"}], [{"name": "../x", "data": ""}]])}
 
 
@@ -383,13 +376,10 @@ def test_fuzz_a_message_is_refused_naming_its_field_or_leaves_a_valid_state(tmp_
     state = ExplorerState(small_default(40, 20), root)
     try:
         message = parse_message(text)
-        if message["op"] not in ("probe", "profile", "scene_toml", "png", "upload", "lessons", "hello", "reflectance"):
+        if message["op"] not in ("probe", "profile", "scene_toml", "png", "upload", "lessons", "hello"):
             apply(state, message)
         if message["op"] == "profile":          # what the render thread does with it
             profile(state.scene, state.packed_arrays(), message.get("from"), message.get("to"))
-        if message["op"] == "reflectance":
-            reply = json.dumps(jsonable(reflection_reply(state.scene, message)))
-            assert '"nan"' not in reply and 'inf"' not in reply, "every number of the panel is finite"
     except shadelab.SceneError as error:
         assert error.field and "\n" not in str(error) and str(error).isprintable(), str(error)
         return

@@ -29,8 +29,7 @@ MAX_WHOLE = 2 ** 53          # the largest whole number of a message (every one 
 MESSAGES = {"set": ("field", "value", "preview"), "display": DISPLAY_KEYS, "add_light": (),
             "remove_light": ("index",), "open": ("path",), "reset": (), "probe": ("x", "y", "shading"), "profile": ("from", "to"),
             "scene_toml": (), "png": (), "camera": ("orbit", "pan", "zoom", "reset", "preview"),
-            "lessons": (), "lesson": ("name", "panel"), "upload": ("files",), "link": ("query",), "hello": (),
-            "reflectance": ("material", "models", "N", "L", "V", "theta_l", "phi_l")}
+            "lessons": (), "lesson": ("name", "panel"), "upload": ("files",), "link": ("query",), "hello": ()}
 
 
 def parse_message(text):

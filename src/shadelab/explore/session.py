@@ -4,8 +4,7 @@ it gives the render thread.
 The browser page's WebSocket (``server.py``) and the notebook's widget (``notebook.py``) each
 make a ``Session`` with a ``send`` coroutine of their own, hand it every message the page sends
 (``receive``), and close it when the page goes. The session answers in JSON replies (dicts:
-``scene``: the controls; ``error``; ``probe``; ``profile``; ``reflectance``: the Reflectance
-panel's curves; ``toml``; ``lessons``; ``status``: a
+``scene``: the controls; ``error``; ``probe``; ``profile``; ``toml``; ``lessons``; ``status``: a
 line to show while a long step runs; ``current``: what is shown is already of the latest state) and in
 frames (bytes: a 4-byte big-endian header length, the header (JSON: seq, slot, width, height,
 full, preview, partial, ms, format: "png" or "jpeg", ``antialias``: the samples per pixel of
@@ -49,7 +48,6 @@ from ..scene.file import dump_scene
 from . import lessons, link, progressive, views
 from .probe import probe
 from .profile import profile
-from .reflection import reflection_reply
 from .controls import controls
 from .display import PER_LIGHT, SPLIT_BY_LIGHT, Display
 from .protocol import jsonable, parse_message
@@ -128,7 +126,7 @@ class Session:
             if op == "lessons":
                 self.post_json({"type": "lessons", "seq": seq, "lessons": lessons.listing()}, "lessons")
                 return
-            if op in ("probe", "png", "profile", "reflectance"):
+            if op in ("probe", "png", "profile"):
                 self.ask(message)
                 return
             rebuild = await self.upload(message) if op == "upload" else apply(self.state, message)
@@ -198,8 +196,7 @@ class Session:
         """A probe, a profile or the PNG, of the current state, in the render thread; it replaces
         the page's request of that kind not yet answered."""
         snap, op, seq = self.state.snapshot(), message["op"], message.get("seq")
-        answer = {"probe": self.probed, "profile": self.profiled, "png": self.download,
-                  "reflectance": self.reflected}[op]
+        answer = {"probe": self.probed, "profile": self.profiled, "png": self.download}[op]
         work = self.turns.submit(self, op, lambda work: answer(snap, message))
         work.future.add_done_callback(lambda future: self.settle(future, seq, message))
 
@@ -290,11 +287,6 @@ class Session:
         result = profile(views.shown_scene(snap.scene, snap.display), packed_of(snap), message.get("from"),
                          message.get("to"), snap.display.compare, self.refinement_of(snap), snap.buffers)
         return [("profile", jsonable({"type": "profile", "seq": message.get("seq"), **result}))]
-
-    def reflected(self, snap, message):
-        """The reply to a reflectance message (the Reflectance panel's curves, ``reflection.py``)."""
-        result = reflection_reply(snap.scene, message)
-        return [("reflectance", jsonable({"type": "reflectance", "seq": message.get("seq"), **result}))]
 
     def download(self, snap, message):
         """The frame of the PNG to download: the image of ``snap`` whatever the view, at the

@@ -18,7 +18,6 @@ import {askLessons, showLesson, showLessons, wireLessons} from "./lessons.js";
 import {restoreLink, showLink, wireLink} from "./link.js";
 import {clearProbe, markPixel, pointedAt, probePixel, probeRefused, probeReplied, reprobe, showProbe, shownSample} from "./probe.js";
 import {wirePlay} from "./play.js";
-import {askReflectance, reflectanceReplied, wireReflectance} from "./reflectance.js";
 import {clearProfile, reprofile, showProfile, wireProfile} from "./profile.js";
 import {wireUpload} from "./upload.js";
 
@@ -79,13 +78,11 @@ function onMessage(ctx, message) {
   else if (message.type === "error") showError(ctx, message);
   else if (message.type === "probe") probeReplied(ctx, message, (p) => showProbeAndCurves(ctx, p));
   else if (message.type === "profile") showProfile(ctx, message);
-  else if (message.type === "reflectance") reflectanceReplied(ctx, message);
   else if (message.type === "lessons") showLessons(ctx, message);
   else if (message.type === "link") {
     accepted(ctx, message.seq);
     showLink(ctx, message.link);
     recordState(ctx, message.link, message.seq);
-    if (!ctx.probing) askReflectance(ctx);       // an edit: the sliders' curves of the material as it is now
   }
   else if (message.type === "toml") saveBlob(ctx.container, new Blob([message.text], {type: "application/toml"}), "scene.toml");
 }
@@ -188,16 +185,13 @@ function sceneArrived(ctx, message) {
   showCompare(ctx, message.display.compare);
   showLightChoice(ctx);
   ctx.$("scene-file").replaceChildren(new Option("(as opened)", ""), ...message.files.map((f) => new Option(f, f)));
-  if (!ctx.probing) askReflectance(ctx);
 }
 
 // --- the probe -------------------------------------------------------------------------------
 
-// The probe's panel with its vector diagrams, the curves' marks at the probed point and the
-// Reflectance panel of its N, L and V.
+// The probe's panel with its vector diagrams, and the curves' marks at the probed point.
 function showProbeAndCurves(ctx, p) {
   ctx.explorer.diagram = [];
-  askReflectance(ctx, p, shownSample(ctx, p));
   showProbe(ctx, p, () => vectorDiagrams(p, shownSample(ctx, p), (k) => {
     ctx.probeSample = k;
     showProbeAndCurves(ctx, p);
@@ -262,7 +256,6 @@ function wire(ctx) {
   wireSnapshots(ctx);
   wireHistory(ctx);
   wirePlay(ctx);
-  wireReflectance(ctx);
   wireLink(ctx);
   wireUpload(ctx);
   watchLayout(ctx);
