@@ -19,7 +19,7 @@ ctypedef struct tables_t:
     const double *plane_kt               # (Q,)
     const double *materials              # (M, MATERIAL_COLUMNS)
 
-cdef Py_ssize_t SPHERE_COLUMNS, PLANE_COLUMNS, TEST_COLUMNS, TEST_NORMAL, TEST_A, TEST_B
+cdef Py_ssize_t SPHERE_COLUMNS, PLANE_COLUMNS, TEST_COLUMNS, TEST_A, TEST_B
 
 cdef class Tables:
     cdef tables_t c

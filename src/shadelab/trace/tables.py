@@ -25,8 +25,7 @@ if not cython.compiled:
 
 SPHERE_COLUMNS = cython.declare(cython.Py_ssize_t, pk.SPHERE_COLUMNS)
 PLANE_COLUMNS = cython.declare(cython.Py_ssize_t, pk.PLANE_COLUMNS)
-# columns of a row of plane_tests: a unit normal or dual axis (3) and its product with the corner
-TEST_NORMAL = cython.declare(cython.Py_ssize_t, 0)
+# columns of a row of plane_tests: n, n.q from column 0, f1, f1.q from TEST_A, f2, f2.q from TEST_B
 TEST_A = cython.declare(cython.Py_ssize_t, 4)
 TEST_B = cython.declare(cython.Py_ssize_t, 8)
 TEST_COLUMNS = cython.declare(cython.Py_ssize_t, 12)
@@ -99,11 +98,6 @@ class Tables:
         self.c.sphere_materials = _ids(arrays["sphere_materials"])
         self.c.plane_materials = _ids(arrays["plane_materials"])
         self.c.two_sided = _bytes(arrays["two_sided"])
-
-    @property
-    def transparent(self):
-        """Whether any triangle lets light through (kt > 0)."""
-        return bool(self.c.transparent)
 
 
 @cython.cfunc
