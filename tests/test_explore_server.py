@@ -211,14 +211,26 @@ def test_hundreds_of_png_and_probe_requests_do_not_delay_another_page(server):
 
 
 def test_past_its_budget_a_frame_comes_smaller_first_marked_partial(server, monkeypatch):
+    """The frames the session makes for an edit, in order (as it posts them: a slow page may
+    be sent only the newest of a slot, the smaller one replaced before it went out)."""
     from shadelab.explore import session
 
     monkeypatch.setattr(session, "FRAME_BUDGET_S", 0.0)
+    posted = []
+    post = session.Session.post
+
+    def recording(self, key, message):
+        if isinstance(message, bytes):
+            length = struct.unpack(">I", message[:4])[0]
+            posted.append(json.loads(message[4:4 + length]))
+        post(self, key, message)
+
+    monkeypatch.setattr(session.Session, "post", recording)
     with Page(server) as page:
         seq = page.send(op="set", field="materials.left.ks", value=0.45)
-        first = page.receive(lambda kind, v: kind == "frame" and v[0]["seq"] == seq)[0]
         full = page.frame(seq)[0]
-        assert first["partial"] and first["preview"] and first["width"] == 160 // 8
+        made = [header for header in posted if header.get("seq") == seq and header.get("slot") == "main"]
+        assert made[0]["partial"] and made[0]["preview"] and made[0]["width"] == 160 // 8
         assert not full["partial"] and full["width"] == 160
 
 
