@@ -61,6 +61,8 @@ def test_the_compare_view_puts_flat_gouraud_and_phong_on_one_plot(page):
     settled(page)
     page.check("#compare")
     settled(page)
+    # the compare view's pictures come after the main one's: wait for the Gouraud one itself
+    page.wait_for_function("() => window.explorer.last.gouraud && window.explorer.last.phong", timeout=60000)
     width, height = shown_size(page, "gouraud")
     y = height // 2
     profile = drag_line(page, (1, y), (width // 3, y), 'canvas[data-slot="gouraud"]')
